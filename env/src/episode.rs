@@ -1,0 +1,524 @@
+//! One episode: a ground motion plus a free-vibration tail, advanced one control period at a time.
+//!
+//! Data flow inside [`Episode::step`]:
+//! `action (ZOH over control_dt)` -> `delay line (physics-step resolution)` -> `+ in-loop acceleration
+//! feedback` -> `physics::substep x n_sub` -> `metrics / cost samples` -> `sensors (+ noise)` ->
+//! `observation`.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::actuator::DelayLine;
+use crate::controller::Controller;
+use crate::ground::GroundMotion;
+use crate::params::BridgeParams;
+use crate::physics::{self, Drive, Energy, Model, Outputs, State};
+use crate::units::G;
+
+/// How observations are scaled. Every entry ends up O(1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObsConfig {
+    /// Number of past commands included (most recent first); set it to `ceil(max_delay / control_dt)`
+    /// so every command still in the delay line is observed (default: 5).
+    pub n_pending: usize,
+    /// Relative velocity scale, m/s (default: 0.5).
+    pub vel_scale_m_s: f64,
+    /// Delay scale, s (default: 0.1).
+    pub delay_scale_s: f64,
+}
+
+impl Default for ObsConfig {
+    fn default() -> Self {
+        ObsConfig { n_pending: 5, vel_scale_m_s: 0.5, delay_scale_s: 0.1 }
+    }
+}
+
+/// Number of measured entries at the start of the observation, before the pending commands.
+pub const OBS_MEASURED: usize = 6;
+
+impl ObsConfig {
+    pub fn size(&self) -> usize {
+        OBS_MEASURED + self.n_pending
+    }
+}
+
+/// Weights of the instantaneous cost, in the form of the paper's `J(t) = z'^T Q z' + R u^2` on
+/// normalized signals: `w_accel (z''/g)^2 + w_disp (x/stroke)^2 + w_force (u/W)^2`, averaged over the
+/// control period at physics resolution. The reward is minus that cost.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardWeights {
+    /// Weight on (absolute deck acceleration / g)^2 (default: 1).
+    pub accel: f64,
+    /// Weight on (relative displacement / stroke limit)^2 (default: 1).
+    pub disp: f64,
+    /// Weight on (control force / weight)^2 (default: 1/0.6 = 1.667, the ratio `R m^2 / Q22` at the
+    /// paper's Q22 = 100.62: with it, the undelayed instantaneous optimum is the paper's law).
+    pub force: f64,
+    /// Penalty per remaining control step when the episode terminates early (default: 1, the cost of
+    /// 1 g of acceleration held for the rest of the episode), so ending early never pays.
+    pub termination_per_step: f64,
+}
+
+impl Default for RewardWeights {
+    fn default() -> Self {
+        RewardWeights { accel: 1.0, disp: 1.0, force: 1.0 / 0.6, termination_per_step: 1.0 }
+    }
+}
+
+/// Episode-level options besides the physics.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EpisodeConfig {
+    pub obs: ObsConfig,
+    pub reward: RewardWeights,
+    /// End the episode (terminated) when |relative displacement| exceeds the stroke (default: true).
+    pub stop_at_stroke: bool,
+    /// Record time histories at the control rate (default: false).
+    pub record_history: bool,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        EpisodeConfig { obs: ObsConfig::default(), reward: RewardWeights::default(), stop_at_stroke: true, record_history: false }
+    }
+}
+
+impl EpisodeConfig {
+    pub fn validate(&self) -> Result<(), String> {
+        let r = &self.reward;
+        for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("`{name}` = {v} must be a finite number >= 0"));
+            }
+        }
+        for (name, v) in [("obs.vel_scale_m_s", self.obs.vel_scale_m_s), ("obs.delay_scale_s", self.obs.delay_scale_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("`{name}` = {v} must be a finite number > 0"));
+            }
+        }
+        if self.obs.n_pending > 10_000 {
+            return Err(format!("`obs.n_pending` = {} must be <= 10000", self.obs.n_pending));
+        }
+        Ok(())
+    }
+}
+
+/// Sensor readings at a control instant, SI (what the paper's computer measured, plus the table
+/// accelerometer and the load cells).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Sensors {
+    pub abs_accel: f64,
+    pub rel_disp: f64,
+    pub rel_vel: f64,
+    pub ground_accel: f64,
+    pub control_force: f64,
+}
+
+/// Time histories sampled at the end of every control period.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct History {
+    pub time: Vec<f64>,
+    pub ground_accel: Vec<f64>,
+    pub abs_accel: Vec<f64>,
+    pub rel_disp: Vec<f64>,
+    pub rel_vel: Vec<f64>,
+    pub control_force: Vec<f64>,
+    pub wen_y: Vec<f64>,
+}
+
+/// Episode summary, SI units.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct EpisodeMetrics {
+    /// Peak |z''| over all physics steps, m/s^2.
+    pub peak_abs_accel: f64,
+    /// RMS of z'' over the duration of the record (tail excluded), m/s^2.
+    pub rms_abs_accel: f64,
+    /// Peak |x|, m.
+    pub peak_rel_disp: f64,
+    /// Peak |v|, m/s.
+    pub peak_rel_vel: f64,
+    /// Permanent offset: mean x over the last second of the simulation (the end of the tail), m.
+    pub residual_disp: f64,
+    /// Peak |u|, N.
+    pub peak_force: f64,
+    /// Peak |u| / weight.
+    pub peak_force_over_weight: f64,
+    /// Fraction of physics steps in which the demanded force reached or exceeded the limit.
+    pub saturated_fraction: f64,
+    /// Peak |table acceleration| of the (scaled) record, m/s^2.
+    pub pga: f64,
+    /// Work terms at the end, J.
+    pub energy: Energy,
+    /// Kinetic + spring + gravity energy at the end, J.
+    pub energy_stored: f64,
+    /// |stored + friction + damping - input - control| / |input|.
+    pub energy_balance_error: f64,
+    /// Simulated time, s.
+    pub duration: f64,
+    /// |x| exceeded the stroke limit at some time.
+    pub stroke_exceeded: bool,
+    /// The integration produced a non-finite or unbounded state; the run stopped there.
+    pub diverged: bool,
+    /// Control steps taken.
+    pub steps: usize,
+}
+
+/// What one control step reports.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepResult {
+    pub reward: f64,
+    pub terminated: bool,
+    pub truncated: bool,
+    pub diverged: bool,
+    pub stroke_exceeded: bool,
+}
+
+#[derive(Clone, Debug, Default)]
+struct Accum {
+    peak_accel: f64,
+    sum_sq_accel: f64,
+    n_rms: u64,
+    peak_disp: f64,
+    peak_vel: f64,
+    peak_force: f64,
+    n_saturated: u64,
+    n_samples: u64,
+    residual_sum: f64,
+    n_residual: u64,
+}
+
+/// A running episode. Built once per reset; stepping never allocates (unless recording history).
+#[derive(Clone, Debug)]
+pub struct Episode {
+    params: BridgeParams,
+    config: EpisodeConfig,
+    model: Model,
+    motion: GroundMotion,
+    gain: f64,
+    dt: f64,
+    n_sub: usize,
+    n_delay: usize,
+    n_steps: usize,
+    record_steps: f64,
+    residual_from: u64,
+    state: State,
+    substep: u64,
+    step_index: usize,
+    action: f64,
+    ext_line: DelayLine,
+    acc_line: DelayLine,
+    actions: DelayLine,
+    left_cmd: f64,
+    sensors: Sensors,
+    true_out: Outputs,
+    acc: Accum,
+    rng: ChaCha8Rng,
+    noise: Option<(Normal<f64>, Normal<f64>, Normal<f64>)>,
+    done: bool,
+    diverged: bool,
+    stroke_exceeded: bool,
+    history: Option<History>,
+}
+
+impl Episode {
+    /// Start an episode at rest. `seed` drives the sensor noise only.
+    pub fn new(params: BridgeParams, motion: GroundMotion, controller: Controller, config: EpisodeConfig, seed: u64) -> Result<Episode, String> {
+        params.validate().map_err(|e| e.to_string())?;
+        controller.validate()?;
+        config.validate()?;
+        let motion = GroundMotion::new(motion.name, motion.dt, motion.accel).map_err(|e| e.to_string())?;
+        let dt = params.physics_dt_s;
+        let n_sub = params.substeps_per_control();
+        let n_delay = params.delay_steps();
+        let total = motion.duration() + params.tail_s;
+        let n_steps = ((total / params.control_dt_s) - 1e-9).ceil().max(1.0) as usize;
+        let total_sub = (n_steps * n_sub) as u64;
+        let last_second = (1.0 / dt).round() as u64;
+        let noise = if params.accel_noise_m_s2 > 0.0 || params.disp_noise_m > 0.0 || params.vel_noise_m_s > 0.0 {
+            let n = |s: f64| Normal::new(0.0, s).map_err(|e| e.to_string());
+            Some((n(params.accel_noise_m_s2)?, n(params.disp_noise_m)?, n(params.vel_noise_m_s)?))
+        } else {
+            None
+        };
+        let history = config.record_history.then(|| {
+            let mut h = History::default();
+            for v in [&mut h.time, &mut h.ground_accel, &mut h.abs_accel, &mut h.rel_disp, &mut h.rel_vel, &mut h.control_force, &mut h.wen_y] {
+                v.reserve_exact(n_steps + 1);
+            }
+            h
+        });
+        let mut ep = Episode {
+            model: Model::new(&params),
+            gain: controller.gain_kg(),
+            dt,
+            n_sub,
+            n_delay,
+            n_steps,
+            record_steps: motion.duration() / dt,
+            residual_from: total_sub.saturating_sub(last_second),
+            state: State::default(),
+            substep: 0,
+            step_index: 0,
+            action: 0.0,
+            ext_line: DelayLine::new(n_delay),
+            acc_line: DelayLine::new(n_delay),
+            actions: DelayLine::new(config.obs.n_pending),
+            left_cmd: 0.0,
+            sensors: Sensors::default(),
+            true_out: Outputs::default(),
+            acc: Accum::default(),
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            noise,
+            done: false,
+            diverged: false,
+            stroke_exceeded: false,
+            history,
+            params,
+            config,
+            motion,
+        };
+        ep.read_sensors();
+        Ok(ep)
+    }
+
+    pub fn params(&self) -> &BridgeParams {
+        &self.params
+    }
+    pub fn motion(&self) -> &GroundMotion {
+        &self.motion
+    }
+    pub fn config(&self) -> &EpisodeConfig {
+        &self.config
+    }
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+    pub fn sensors(&self) -> &Sensors {
+        &self.sensors
+    }
+    /// The true (noise-free) outputs at the current instant.
+    pub fn true_outputs(&self) -> &Outputs {
+        &self.true_out
+    }
+    pub fn time(&self) -> f64 {
+        self.substep as f64 * self.dt
+    }
+    pub fn step_index(&self) -> usize {
+        self.step_index
+    }
+    pub fn n_steps(&self) -> usize {
+        self.n_steps
+    }
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
+    pub fn history(&self) -> Option<&History> {
+        self.history.as_ref()
+    }
+
+    #[inline]
+    fn ground(&self, j: u64, frac: f64) -> f64 {
+        self.motion.at((j as f64 + frac) * self.dt)
+    }
+
+    /// Advance one control period with the normalized `action` (clipped to [-1, 1]) times the force
+    /// limit as the command, plus the in-loop controller. Errors on a non-finite action or a finished
+    /// episode.
+    pub fn step(&mut self, action: f64) -> Result<StepResult, String> {
+        if !action.is_finite() {
+            return Err(format!("action {action} is not a finite number"));
+        }
+        if self.done {
+            return Err("step() called on a finished episode: reset first".into());
+        }
+        let action = action.clamp(-1.0, 1.0);
+        self.action = action;
+        self.actions.push(action);
+        let ext = action * self.model.force_limit;
+        let before = self.state;
+        let (w, g, stroke, weight) = (self.config.reward, G, self.params.stroke_limit_m, self.params.weight_n);
+        let mut cost = 0.0;
+        let instant_gain = if self.n_delay == 0 { self.gain } else { 0.0 };
+        let mut last_drive = Drive::default();
+        for _ in 0..self.n_sub {
+            let j = self.substep;
+            self.ext_line.push(ext);
+            let ext_delayed = self.ext_line.get(self.n_delay);
+            let ground_accel = [self.ground(j, 0.0), self.ground(j, 0.5), self.ground(j, 1.0)];
+            let mut drive = Drive { ground_accel, command: [ext_delayed; 3], instant_gain };
+            let mut pushed = false;
+            if self.gain > 0.0 && self.n_delay > 0 {
+                // u(t) = -gain z''(t - tau): z'' at boundaries j - n_delay and j - n_delay + 1, lerp'd.
+                let a0 = self.acc_line.get(self.n_delay - 1);
+                let a1 = if self.n_delay >= 2 {
+                    self.acc_line.get(self.n_delay - 2)
+                } else {
+                    // z''(t_j) is needed before this step: evaluate it now.
+                    let cmd0 = ext_delayed - self.gain * a0;
+                    let now = physics::outputs(&self.model, &self.state, ground_accel[0], cmd0, 0.0).abs_accel;
+                    self.acc_line.push(now);
+                    pushed = true;
+                    now
+                };
+                drive.command = [ext_delayed - self.gain * a0, ext_delayed - self.gain * 0.5 * (a0 + a1), ext_delayed - self.gain * a1];
+            }
+            let x = self.state.rel_disp;
+            let v = self.state.rel_vel;
+            let out = physics::substep(&self.model, &mut self.state, &drive, self.dt);
+            if !pushed {
+                self.acc_line.push(out.abs_accel);
+            }
+            last_drive = drive;
+            // Samples at t_j.
+            let a = &mut self.acc;
+            let za = out.abs_accel.abs();
+            a.peak_accel = a.peak_accel.max(za);
+            if (j as f64) < self.record_steps {
+                a.sum_sq_accel += out.abs_accel * out.abs_accel;
+                a.n_rms += 1;
+            }
+            a.peak_disp = a.peak_disp.max(x.abs());
+            a.peak_vel = a.peak_vel.max(v.abs());
+            a.peak_force = a.peak_force.max(out.control_force.abs());
+            a.n_saturated += out.saturated as u64;
+            a.n_samples += 1;
+            if j >= self.residual_from {
+                a.residual_sum += x;
+                a.n_residual += 1;
+            }
+            let an = out.abs_accel / g;
+            let xn = x / stroke;
+            let un = out.control_force / weight;
+            cost += w.accel * an * an + w.disp * xn * xn + w.force * un * un;
+            self.substep += 1;
+        }
+        self.left_cmd = last_drive.command[2];
+        self.step_index += 1;
+        let ok = self.state.is_finite() && self.state.wen_y.abs() < 1.5 && self.state.rel_disp.abs() < 1.0e3 && cost.is_finite();
+        let mut result = StepResult { reward: -cost / self.n_sub as f64, ..StepResult::default() };
+        if !ok {
+            // Keep the last good state so observations stay finite.
+            self.state = before;
+            self.diverged = true;
+            result.reward = 0.0;
+        } else {
+            self.read_sensors();
+        }
+        if self.acc.peak_disp > stroke || self.state.rel_disp.abs() > stroke {
+            self.stroke_exceeded = true;
+        }
+        let remaining = (self.n_steps - self.step_index) as f64;
+        result.diverged = self.diverged;
+        result.stroke_exceeded = self.stroke_exceeded;
+        if self.diverged || (self.stroke_exceeded && self.config.stop_at_stroke) {
+            result.terminated = true;
+            result.reward -= w.termination_per_step * remaining;
+            self.done = true;
+        } else if self.step_index >= self.n_steps {
+            result.truncated = true;
+            self.done = true;
+        }
+        if let Some(h) = self.history.as_mut() {
+            let s = &self.state;
+            h.time.push(self.substep as f64 * self.dt);
+            h.ground_accel.push(self.motion.at(self.substep as f64 * self.dt));
+            h.abs_accel.push(self.true_out.abs_accel);
+            h.rel_disp.push(s.rel_disp);
+            h.rel_vel.push(s.rel_vel);
+            h.control_force.push(self.true_out.control_force);
+            h.wen_y.push(s.wen_y);
+        }
+        Ok(result)
+    }
+
+    /// Sensor reading at the current instant: the left limit, before a new command takes effect.
+    fn read_sensors(&mut self) {
+        let ag = self.motion.at(self.substep as f64 * self.dt);
+        let gain = if self.n_delay == 0 { self.gain } else { 0.0 };
+        let cmd = if self.substep == 0 { 0.0 } else { self.left_cmd };
+        self.true_out = physics::outputs(&self.model, &self.state, ag, cmd, gain);
+        let mut s = Sensors {
+            abs_accel: self.true_out.abs_accel,
+            rel_disp: self.state.rel_disp,
+            rel_vel: self.state.rel_vel,
+            ground_accel: ag,
+            control_force: self.true_out.control_force,
+        };
+        if let Some((na, nd, nv)) = self.noise {
+            s.abs_accel += na.sample(&mut self.rng);
+            s.rel_disp += nd.sample(&mut self.rng);
+            s.rel_vel += nv.sample(&mut self.rng);
+        }
+        self.sensors = s;
+    }
+
+    /// Write the observation (see the gymnasium env's docstring for the table) into `out`.
+    pub fn observe(&self, out: &mut [f32]) -> Result<(), String> {
+        let c = &self.config.obs;
+        if out.len() != c.size() {
+            return Err(format!("observation buffer has {} entries, expected {}", out.len(), c.size()));
+        }
+        let s = &self.sensors;
+        out[0] = (s.abs_accel / G) as f32;
+        out[1] = (s.rel_disp / self.params.stroke_limit_m) as f32;
+        out[2] = (s.rel_vel / c.vel_scale_m_s) as f32;
+        out[3] = (s.ground_accel / G) as f32;
+        out[4] = if self.model.force_limit > 0.0 { (s.control_force / self.model.force_limit) as f32 } else { 0.0 };
+        out[5] = (self.params.effective_delay_s() / c.delay_scale_s) as f32;
+        for k in 0..c.n_pending {
+            out[OBS_MEASURED + k] = self.actions.get(k) as f32;
+        }
+        Ok(())
+    }
+
+    /// Run to the end with zero external command (the in-loop controller acts alone).
+    pub fn run_to_end(&mut self) -> Result<(), String> {
+        while !self.done {
+            self.step(0.0)?;
+        }
+        Ok(())
+    }
+
+    /// The episode summary so far.
+    pub fn metrics(&self) -> EpisodeMetrics {
+        let a = &self.acc;
+        // Include the current instant (the end) in the peaks.
+        let peak_accel = a.peak_accel.max(self.true_out.abs_accel.abs());
+        let peak_force = a.peak_force.max(self.true_out.control_force.abs());
+        let peak_disp = a.peak_disp.max(self.state.rel_disp.abs());
+        let e = self.state.energy;
+        let stored = self.state.stored_energy(&self.model);
+        let imbalance = stored + e.friction + e.damping - e.input - e.control;
+        let residual = if a.n_residual > 0 { a.residual_sum / a.n_residual as f64 } else { self.state.rel_disp };
+        EpisodeMetrics {
+            peak_abs_accel: peak_accel,
+            rms_abs_accel: if a.n_rms > 0 { (a.sum_sq_accel / a.n_rms as f64).sqrt() } else { 0.0 },
+            peak_rel_disp: peak_disp,
+            peak_rel_vel: a.peak_vel.max(self.state.rel_vel.abs()),
+            residual_disp: residual,
+            peak_force,
+            peak_force_over_weight: peak_force / self.params.weight_n,
+            saturated_fraction: if a.n_samples > 0 { a.n_saturated as f64 / a.n_samples as f64 } else { 0.0 },
+            pga: self.motion.pga(),
+            energy: e,
+            energy_stored: stored,
+            energy_balance_error: imbalance.abs() / e.input.abs().max(1e-12),
+            duration: self.time(),
+            stroke_exceeded: self.stroke_exceeded,
+            diverged: self.diverged,
+            steps: self.step_index,
+        }
+    }
+}
+
+/// Run a whole episode with an in-loop controller and no external command; never stops at the stroke.
+pub fn simulate(params: &BridgeParams, motion: &GroundMotion, controller: Controller, seed: u64, record_history: bool) -> Result<(EpisodeMetrics, Option<History>), String> {
+    let config = EpisodeConfig { stop_at_stroke: false, record_history, ..EpisodeConfig::default() };
+    let mut ep = Episode::new(params.clone(), motion.clone(), controller, config, seed)?;
+    ep.run_to_end()?;
+    Ok((ep.metrics(), ep.history.take()))
+}

@@ -1,0 +1,28 @@
+//! isobridge-env: a sliding-isolated bridge with hybrid (active + passive) control, after
+//! Nagarajaiah, Riley & Reinhorn (1993), "Control of sliding-isolated bridge with absolute acceleration
+//! feedback", J. Eng. Mech. 119(11).
+//!
+//! Pure Rust, no Python. Modules, one job each:
+//! - [`params`]: physical and numerical parameters (SI), defaults and validation;
+//! - [`physics`]: the equations of motion and the one RK4 substep everything calls;
+//! - [`actuator`]: the pure delay line;
+//! - [`controller`]: passive and the paper's absolute-acceleration law (eq. 14);
+//! - [`ground`]: ground-motion records, AT2 / CSV readers, scaling;
+//! - [`synthetic`]: seeded Clough-Penzien motions (the paper's artificial motion);
+//! - [`episode`]: an episode = record + tail, stepped per control period, with sensors, observation,
+//!   reward and metrics.
+
+pub mod actuator;
+pub mod controller;
+pub mod episode;
+pub mod ground;
+pub mod params;
+pub mod physics;
+pub mod synthetic;
+pub mod units;
+
+pub use controller::{paper_gain_kg, Controller};
+pub use episode::{simulate, Episode, EpisodeConfig, EpisodeMetrics, History, ObsConfig, RewardWeights, StepResult};
+pub use ground::{GroundMotion, MotionError};
+pub use params::{BridgeParams, ParamError};
+pub use synthetic::SyntheticSpec;

@@ -1,0 +1,333 @@
+//! Physical and numerical parameters of the bridge model (SI units throughout).
+//!
+//! [`BridgeParams`] is plain data: serde-serializable, with [`Default`] giving the shake-table bridge
+//! of Nagarajaiah, Riley & Reinhorn (1993), and [`BridgeParams::validate`] returning an error that names
+//! the offending field. Derived constants used in the hot loop live in [`crate::physics::Model`].
+
+use serde::{Deserialize, Serialize};
+use std::fmt;
+
+use crate::units::{G, INCH, LBF};
+
+/// Parameters of the sliding-isolated bridge, its actuator, sensors and the numerical scheme.
+///
+/// Every field is in SI units. Defaults reproduce the paper's test bridge; see `docs/MODEL.md` for the
+/// calibration of `friction_rate_s_per_m` against the paper's Table 2.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BridgeParams {
+    /// Weight of the rigid deck, N (default: 22241.1 = 5000 lbf, the paper's 22.24 kN).
+    pub weight_n: f64,
+    /// Isolation period of the recentering spring alone, s (default: 2.0, i.e. omega = pi rad/s).
+    pub period_s: f64,
+    /// Viscous damping ratio of the isolation mode, dimensionless (default: 0.001).
+    pub damping_ratio: f64,
+    /// Coefficient of friction at high sliding velocity, dimensionless (default: 0.22; measured 0.17-0.22;
+    /// the default is the best fit to the paper's Table 2, see docs/MODEL.md).
+    pub fmax: f64,
+    /// Difference between the high- and low-velocity coefficients of friction, dimensionless
+    /// (default: 0.16; measured 0.16-0.19; Table 2 barely depends on it). Must not exceed `fmax`.
+    pub df: f64,
+    /// Rate `a` in `mu = fmax - df exp(-a |v|)`, s/m (default: 236.22 = 6 s/in; see docs/MODEL.md).
+    pub friction_rate_s_per_m: f64,
+    /// Wen yield displacement `Y` of the Teflon interface before sliding, m (default: 0.000254 = 0.01 in).
+    pub wen_y_m: f64,
+    /// Wen shape parameter gamma, dimensionless (default: 0.9).
+    pub wen_gamma: f64,
+    /// Wen shape parameter beta, dimensionless (default: 0.1).
+    pub wen_beta: f64,
+    /// Bearing inclination in the testing direction, degrees (default: -0.55). Positive: gravity pulls
+    /// the deck towards negative relative displacement with a force `W sin(theta)`. The paper gives
+    /// 0.55 deg without a direction; the sign that fits Table 2 with the PEER Pacoima record is the default.
+    pub incline_deg: f64,
+    /// Actuator force limit, N (default: 24465.2 = 5500 lbf, the paper's 24.46 kN).
+    pub force_limit_n: f64,
+    /// Pure delay between the controller's command and the actuator, s (default: 0.048, as measured).
+    /// Rounded to the nearest multiple of `physics_dt_s`.
+    pub delay_s: f64,
+    /// Time constant of an optional first-order actuator lag, s (default: 0.0 = no lag).
+    pub actuator_lag_s: f64,
+    /// Integration step of the physics (fixed-step RK4), s (default: 0.0001).
+    pub physics_dt_s: f64,
+    /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).
+    /// Must be an integer multiple of `physics_dt_s`.
+    pub control_dt_s: f64,
+    /// Free-vibration tail simulated after the record ends, s (default: 10.0).
+    pub tail_s: f64,
+    /// Stroke (relative displacement) limit of the bearings, m (default: 0.3). Exceeding it ends an
+    /// RL episode; `simulate` reports it as `stroke_exceeded`.
+    pub stroke_limit_m: f64,
+    /// Standard deviation of white noise on the measured absolute deck acceleration, m/s^2 (default: 0).
+    pub accel_noise_m_s2: f64,
+    /// Standard deviation of white noise on the measured relative displacement, m (default: 0).
+    pub disp_noise_m: f64,
+    /// Standard deviation of white noise on the measured relative velocity, m/s (default: 0).
+    pub vel_noise_m_s: f64,
+}
+
+impl Default for BridgeParams {
+    fn default() -> Self {
+        BridgeParams {
+            weight_n: 5000.0 * LBF,
+            period_s: 2.0,
+            damping_ratio: 0.001,
+            fmax: 0.22,
+            df: 0.16,
+            friction_rate_s_per_m: 6.0 / INCH,
+            wen_y_m: 0.01 * INCH,
+            wen_gamma: 0.9,
+            wen_beta: 0.1,
+            incline_deg: -0.55,
+            force_limit_n: 5500.0 * LBF,
+            delay_s: 0.048,
+            actuator_lag_s: 0.0,
+            physics_dt_s: 1.0e-4,
+            control_dt_s: 0.01,
+            tail_s: 10.0,
+            stroke_limit_m: 0.3,
+            accel_noise_m_s2: 0.0,
+            disp_noise_m: 0.0,
+            vel_noise_m_s: 0.0,
+        }
+    }
+}
+
+/// A parameter that failed validation: which field, its value and why.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamError {
+    pub field: String,
+    pub value: f64,
+    pub reason: String,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "invalid parameter `{}` = {}: {}", self.field, self.value, self.reason)
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+fn bad(field: &str, value: f64, reason: impl Into<String>) -> ParamError {
+    ParamError { field: field.to_string(), value, reason: reason.into() }
+}
+
+/// Longest accepted delay or lag, s: beyond this the problem is no longer the bridge's.
+pub const MAX_DELAY_S: f64 = 10.0;
+
+impl BridgeParams {
+    /// Every field as (name, value), in declaration order. Used for validation and reporting.
+    pub fn fields(&self) -> [(&'static str, f64); 20] {
+        [
+            ("weight_n", self.weight_n),
+            ("period_s", self.period_s),
+            ("damping_ratio", self.damping_ratio),
+            ("fmax", self.fmax),
+            ("df", self.df),
+            ("friction_rate_s_per_m", self.friction_rate_s_per_m),
+            ("wen_y_m", self.wen_y_m),
+            ("wen_gamma", self.wen_gamma),
+            ("wen_beta", self.wen_beta),
+            ("incline_deg", self.incline_deg),
+            ("force_limit_n", self.force_limit_n),
+            ("delay_s", self.delay_s),
+            ("actuator_lag_s", self.actuator_lag_s),
+            ("physics_dt_s", self.physics_dt_s),
+            ("control_dt_s", self.control_dt_s),
+            ("tail_s", self.tail_s),
+            ("stroke_limit_m", self.stroke_limit_m),
+            ("accel_noise_m_s2", self.accel_noise_m_s2),
+            ("disp_noise_m", self.disp_noise_m),
+            ("vel_noise_m_s", self.vel_noise_m_s),
+        ]
+    }
+
+    /// Check every field; the first problem found is returned, naming the field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        for (name, v) in self.fields() {
+            if !v.is_finite() {
+                return Err(bad(name, v, "must be a finite number"));
+            }
+        }
+        let positive = [
+            ("weight_n", self.weight_n),
+            ("period_s", self.period_s),
+            ("wen_y_m", self.wen_y_m),
+            ("physics_dt_s", self.physics_dt_s),
+            ("control_dt_s", self.control_dt_s),
+            ("stroke_limit_m", self.stroke_limit_m),
+        ];
+        for (name, v) in positive {
+            if v <= 0.0 {
+                return Err(bad(name, v, "must be > 0"));
+            }
+        }
+        let non_negative = [
+            ("damping_ratio", self.damping_ratio),
+            ("fmax", self.fmax),
+            ("df", self.df),
+            ("friction_rate_s_per_m", self.friction_rate_s_per_m),
+            ("force_limit_n", self.force_limit_n),
+            ("delay_s", self.delay_s),
+            ("actuator_lag_s", self.actuator_lag_s),
+            ("tail_s", self.tail_s),
+            ("accel_noise_m_s2", self.accel_noise_m_s2),
+            ("disp_noise_m", self.disp_noise_m),
+            ("vel_noise_m_s", self.vel_noise_m_s),
+        ];
+        for (name, v) in non_negative {
+            if v < 0.0 {
+                return Err(bad(name, v, "must be >= 0"));
+            }
+        }
+        if self.df > self.fmax {
+            return Err(bad("df", self.df, format!("must not exceed fmax = {} (friction would be negative at rest)", self.fmax)));
+        }
+        if self.wen_gamma + self.wen_beta <= 0.0 {
+            return Err(bad("wen_beta", self.wen_beta, format!("wen_gamma + wen_beta must be > 0 (got {})", self.wen_gamma + self.wen_beta)));
+        }
+        if self.wen_gamma < self.wen_beta.abs() {
+            return Err(bad("wen_gamma", self.wen_gamma, format!("must be >= |wen_beta| = {} for a bounded hysteretic variable", self.wen_beta.abs())));
+        }
+        if self.incline_deg.abs() >= 45.0 {
+            return Err(bad("incline_deg", self.incline_deg, "must be within (-45, 45) degrees"));
+        }
+        if self.physics_dt_s > 0.01 {
+            return Err(bad("physics_dt_s", self.physics_dt_s, "must be <= 0.01 s (the stick-slip dynamics need a fine step)"));
+        }
+        let ratio = self.control_dt_s / self.physics_dt_s;
+        if ratio < 1.0 - 1e-9 || (ratio - ratio.round()).abs() > 1e-6 * ratio.max(1.0) {
+            return Err(bad("control_dt_s", self.control_dt_s, format!("must be an integer multiple of physics_dt_s = {}", self.physics_dt_s)));
+        }
+        if self.delay_s > MAX_DELAY_S {
+            return Err(bad("delay_s", self.delay_s, format!("must be <= {MAX_DELAY_S} s")));
+        }
+        if self.actuator_lag_s > MAX_DELAY_S {
+            return Err(bad("actuator_lag_s", self.actuator_lag_s, format!("must be <= {MAX_DELAY_S} s")));
+        }
+        if self.tail_s > 3600.0 {
+            return Err(bad("tail_s", self.tail_s, "must be <= 3600 s"));
+        }
+        Ok(())
+    }
+
+    /// Deck mass, kg.
+    pub fn mass_kg(&self) -> f64 {
+        self.weight_n / G
+    }
+
+    /// Physics substeps per control period.
+    pub fn substeps_per_control(&self) -> usize {
+        (self.control_dt_s / self.physics_dt_s).round() as usize
+    }
+
+    /// The delay in whole physics steps (rounded to nearest).
+    pub fn delay_steps(&self) -> usize {
+        (self.delay_s / self.physics_dt_s).round() as usize
+    }
+
+    /// The delay actually simulated, s (after rounding to the physics step).
+    pub fn effective_delay_s(&self) -> f64 {
+        self.delay_steps() as f64 * self.physics_dt_s
+    }
+
+    /// Set one field by name (used by `--set NAME=VALUE` and `reset(options=...)`).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
+        let slot = match name {
+            "weight_n" => &mut self.weight_n,
+            "period_s" => &mut self.period_s,
+            "damping_ratio" => &mut self.damping_ratio,
+            "fmax" => &mut self.fmax,
+            "df" => &mut self.df,
+            "friction_rate_s_per_m" => &mut self.friction_rate_s_per_m,
+            "wen_y_m" => &mut self.wen_y_m,
+            "wen_gamma" => &mut self.wen_gamma,
+            "wen_beta" => &mut self.wen_beta,
+            "incline_deg" => &mut self.incline_deg,
+            "force_limit_n" => &mut self.force_limit_n,
+            "delay_s" => &mut self.delay_s,
+            "actuator_lag_s" => &mut self.actuator_lag_s,
+            "physics_dt_s" => &mut self.physics_dt_s,
+            "control_dt_s" => &mut self.control_dt_s,
+            "tail_s" => &mut self.tail_s,
+            "stroke_limit_m" => &mut self.stroke_limit_m,
+            "accel_noise_m_s2" => &mut self.accel_noise_m_s2,
+            "disp_noise_m" => &mut self.disp_noise_m,
+            "vel_noise_m_s" => &mut self.vel_noise_m_s,
+            _ => {
+                let known: Vec<&str> = self.fields().iter().map(|(n, _)| *n).collect();
+                return Err(bad(name, value, format!("unknown parameter; known: {}", known.join(", "))));
+            }
+        };
+        *slot = value;
+        Ok(())
+    }
+
+    /// Parse from JSON, rejecting unknown fields, then validate.
+    pub fn from_json(text: &str) -> Result<Self, String> {
+        let p: BridgeParams = serde_json::from_str(text).map_err(|e| format!("bridge parameters: {e}"))?;
+        p.validate().map_err(|e| e.to_string())?;
+        Ok(p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid_and_match_paper_units() {
+        let p = BridgeParams::default();
+        p.validate().unwrap();
+        assert!((p.weight_n - 22241.1).abs() < 0.1);
+        assert!((p.force_limit_n - 24465.2).abs() < 0.1);
+        assert!((p.wen_y_m - 0.000254).abs() < 1e-12);
+        assert_eq!(p.substeps_per_control(), 100);
+        assert_eq!(p.delay_steps(), 480);
+    }
+
+    #[test]
+    fn validation_names_the_field() {
+        let mut p = BridgeParams::default();
+        p.weight_n = -1.0;
+        assert_eq!(p.validate().unwrap_err().field, "weight_n");
+        let mut p = BridgeParams::default();
+        p.delay_s = -0.01;
+        assert_eq!(p.validate().unwrap_err().field, "delay_s");
+        let mut p = BridgeParams::default();
+        p.fmax = f64::NAN;
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.field, "fmax");
+        assert!(e.to_string().contains("finite"));
+        let mut p = BridgeParams::default();
+        p.df = 0.3;
+        assert_eq!(p.validate().unwrap_err().field, "df");
+        let mut p = BridgeParams::default();
+        p.control_dt_s = 0.01005;
+        assert_eq!(p.validate().unwrap_err().field, "control_dt_s");
+    }
+
+    #[test]
+    fn json_round_trip_and_unknown_field() {
+        let p = BridgeParams::default();
+        let s = serde_json::to_string(&p).unwrap();
+        assert_eq!(BridgeParams::from_json(&s).unwrap(), p);
+        let e = BridgeParams::from_json(r#"{"wieght_n": 1.0}"#).unwrap_err();
+        assert!(e.contains("wieght_n"), "{e}");
+        let e = BridgeParams::from_json(r#"{"delay_s": -2}"#).unwrap_err();
+        assert!(e.contains("delay_s"), "{e}");
+    }
+
+    #[test]
+    fn set_by_name() {
+        let mut p = BridgeParams::default();
+        p.set("fmax", 0.12).unwrap();
+        assert_eq!(p.fmax, 0.12);
+        assert!(p.set("nope", 1.0).unwrap_err().to_string().contains("unknown parameter"));
+        for (name, v) in BridgeParams::default().fields() {
+            let mut q = BridgeParams::default();
+            q.set(name, v + 1.0).unwrap();
+            assert_ne!(q, BridgeParams::default(), "set({name}) did not change anything");
+        }
+    }
+}

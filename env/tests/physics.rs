@@ -1,0 +1,245 @@
+//! Physics checked against things nobody can tune: closed-form linear response, an exact equivalence
+//! that only holds if the delay-0 algebraic loop is solved, energy balance, convergence in the step,
+//! the delay line at physics resolution.
+
+use isobridge_env::*;
+
+fn linear_params() -> BridgeParams {
+    BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, delay_s: 0.0, tail_s: 0.0, stroke_limit_m: 10.0, ..BridgeParams::default() }
+}
+
+fn run(p: &BridgeParams, m: &GroundMotion, c: Controller) -> (EpisodeMetrics, History) {
+    let (metrics, h) = simulate(p, m, c, 0, true).unwrap();
+    (metrics, h.unwrap())
+}
+
+/// Closed-form response of a damped SDOF from rest to a constant table acceleration `a0` (m/s^2).
+fn step_response(t: f64, a0: f64, omega: f64, zeta: f64) -> f64 {
+    let wd = omega * (1.0 - zeta * zeta).sqrt();
+    let env = (-zeta * omega * t).exp();
+    -(a0 / (omega * omega)) * (1.0 - env * ((wd * t).cos() + zeta / (1.0 - zeta * zeta).sqrt() * (wd * t).sin()))
+}
+
+#[test]
+fn linear_sdof_matches_closed_form_step() {
+    let mut p = linear_params();
+    p.damping_ratio = 0.05;
+    let a0 = 1.5;
+    // A constant record is represented exactly by linear interpolation: the only error is RK4's.
+    let m = GroundMotion::new("step", 0.01, vec![a0; 1000]).unwrap();
+    let (_, h) = run(&p, &m, Controller::Passive);
+    let omega = std::f64::consts::PI;
+    let mut worst: f64 = 0.0;
+    for (t, x) in h.time.iter().zip(&h.rel_disp) {
+        if *t < 9.99 {
+            worst = worst.max((x - step_response(*t, a0, omega, 0.05)).abs());
+        }
+    }
+    let scale = 2.0 * a0 / (omega * omega);
+    assert!(worst < 1e-9 * scale, "max error {worst} m vs scale {scale} m");
+}
+
+#[test]
+fn linear_sdof_matches_closed_form_harmonic() {
+    // Steady-state amplitude of x under x0'' = A sin(W t), after transients die out (zeta = 0.2).
+    let mut p = linear_params();
+    p.damping_ratio = 0.2;
+    let (amp, w) = (1.0, 2.0 * std::f64::consts::PI * 0.8);
+    let dt = 0.001;
+    let n = 40_000;
+    let rec: Vec<f64> = (0..n).map(|i| amp * (w * i as f64 * dt).sin()).collect();
+    let m = GroundMotion::new("sine", dt, rec).unwrap();
+    let (_, h) = run(&p, &m, Controller::Passive);
+    let omega = std::f64::consts::PI;
+    let r = w / omega;
+    let expect = amp / (omega * omega) / ((1.0 - r * r).powi(2) + (2.0 * 0.2 * r).powi(2)).sqrt();
+    let late = h.time.iter().zip(&h.rel_disp).filter(|(t, _)| **t > 25.0 && **t < 39.0).map(|(_, x)| x.abs()).fold(0.0, f64::max);
+    // Sampled at 100 Hz the peak is caught within (1 - cos(pi 0.8/100)) ~ 3e-4.
+    assert!((late / expect - 1.0).abs() < 1e-3, "amplitude {late} vs closed form {expect}");
+}
+
+#[test]
+fn zero_delay_law_is_exact_equivalent_mass() {
+    // With delay 0, u = -alpha z'' gives (m + alpha) z'' = -k x - c v - F_f exactly, i.e. a passive
+    // bridge of weight W (1 + r), friction mu / (1 + r), period T sqrt(1 + r), damping zeta / sqrt(1 + r)
+    // (r = alpha / m). Only an exactly solved algebraic loop reproduces it to round-off.
+    let p = BridgeParams { incline_deg: 0.0, delay_s: 0.0, tail_s: 2.0, ..BridgeParams::default() };
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 3).unwrap();
+    let c = Controller::paper(100.62, 1.0, p.weight_n).unwrap();
+    let r = c.gain_kg() / p.mass_kg();
+    let q = BridgeParams {
+        weight_n: p.weight_n * (1.0 + r),
+        fmax: p.fmax / (1.0 + r),
+        df: p.df / (1.0 + r),
+        period_s: p.period_s * (1.0 + r).sqrt(),
+        damping_ratio: p.damping_ratio / (1.0 + r).sqrt(),
+        ..p.clone()
+    };
+    let (hm, hh) = run(&p, &m, c);
+    let (pm, ph) = run(&q, &m, Controller::Passive);
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-12);
+    assert!(rel(hm.peak_abs_accel, pm.peak_abs_accel) < 1e-9, "{} vs {}", hm.peak_abs_accel, pm.peak_abs_accel);
+    assert!(rel(hm.peak_rel_disp, pm.peak_rel_disp) < 1e-9);
+    for (a, b) in hh.rel_disp.iter().zip(&ph.rel_disp) {
+        assert!((a - b).abs() < 1e-9 * hm.peak_rel_disp);
+    }
+    // The control force is -alpha z''.
+    for (u, a) in hh.control_force.iter().zip(&hh.abs_accel) {
+        assert!((u + c.gain_kg() * a).abs() < 1e-6 * p.weight_n);
+    }
+}
+
+#[test]
+fn tiny_delay_is_continuous_with_zero_delay() {
+    // One and two physics steps of delay take the special and general delay paths; both must stay
+    // close to the undelayed loop (the law is stable for alpha/m < 1).
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 5).unwrap();
+    let base = BridgeParams { delay_s: 0.0, tail_s: 1.0, ..BridgeParams::default() };
+    let c = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+    let (m0, _) = run(&base, &m, c);
+    for steps in [1.0, 2.0] {
+        let p = BridgeParams { delay_s: steps * base.physics_dt_s, ..base.clone() };
+        let (md, _) = run(&p, &m, c);
+        assert!((md.peak_rel_disp / m0.peak_rel_disp - 1.0).abs() < 0.02, "{steps} steps: {} vs {}", md.peak_rel_disp, m0.peak_rel_disp);
+        assert!(md.peak_abs_accel < 1.5 * m0.peak_abs_accel);
+    }
+}
+
+#[test]
+fn delay_line_delays_commands_by_exact_physics_steps() {
+    // Control at physics resolution so the history shows every step. A unit action issued at step k
+    // reaches the deck exactly round(delay/dt) steps later.
+    let dt = 1e-4;
+    for delay in [0.0, 1e-4, 0.0483, 0.05] {
+        let p = BridgeParams { physics_dt_s: dt, control_dt_s: dt, delay_s: delay, tail_s: 0.0, ..linear_params() };
+        let m = GroundMotion::new("quiet", dt, vec![0.0; 1000]).unwrap();
+        let cfg = EpisodeConfig { record_history: true, stop_at_stroke: false, ..EpisodeConfig::default() };
+        let mut ep = Episode::new(p.clone(), m, Controller::Passive, cfg, 0).unwrap();
+        let k = 10;
+        for i in 0..1000 {
+            ep.step(if i >= k { 0.5 } else { 0.0 }).unwrap();
+        }
+        let h = ep.history().unwrap();
+        let n = p.delay_steps();
+        // History entry i is the left limit at the end of step i: the command of step i - n.
+        for (i, u) in h.control_force.iter().enumerate() {
+            let expect = if i >= k + n { 0.5 * p.force_limit_n } else { 0.0 };
+            assert_eq!(*u, expect, "delay {delay}: step {i}");
+        }
+    }
+}
+
+#[test]
+fn force_limit_and_lag() {
+    let dt = 1e-4;
+    let lag = 0.02;
+    let p = BridgeParams { physics_dt_s: dt, control_dt_s: 0.001, delay_s: 0.0, actuator_lag_s: lag, tail_s: 0.0, ..linear_params() };
+    let m = GroundMotion::new("quiet", 0.01, vec![0.0; 100]).unwrap();
+    let cfg = EpisodeConfig { record_history: true, ..EpisodeConfig::default() };
+    let mut ep = Episode::new(p.clone(), m, Controller::Passive, cfg, 0).unwrap();
+    // Actions beyond [-1, 1] are clipped to the limit; the lag approaches it as 1 - exp(-t/T).
+    while !ep.is_done() {
+        ep.step(3.0).unwrap();
+    }
+    let h = ep.history().unwrap();
+    for (t, u) in h.time.iter().zip(&h.control_force) {
+        let expect = p.force_limit_n * (1.0 - (-t / lag).exp());
+        assert!((u - expect).abs() < 1e-6 * p.force_limit_n, "t={t}: {u} vs {expect}");
+    }
+    assert!(ep.metrics().saturated_fraction > 0.99);
+}
+
+#[test]
+fn energy_balances() {
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 11).unwrap();
+    for (delay, q22, lag) in [(0.0, 0.0, 0.0), (0.0, 100.62, 0.0), (0.048, 100.62, 0.0), (0.048, 217.88, 0.0), (0.048, 100.62, 0.01)] {
+        let p = BridgeParams { delay_s: delay, actuator_lag_s: lag, ..BridgeParams::default() };
+        let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
+        assert!(r.energy.input > 0.0);
+        assert!(r.energy.friction > 0.0 && r.energy.damping > 0.0);
+        assert!(r.energy_balance_error < 0.01, "delay {delay} q22 {q22}: balance error {}", r.energy_balance_error);
+    }
+}
+
+#[test]
+fn converges_as_the_step_halves() {
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 2).unwrap().scaled_to_pga(0.8).unwrap();
+    for (delay, q22) in [(0.0, 0.0), (0.0, 100.62), (0.048, 100.62)] {
+        let p = BridgeParams { delay_s: delay, ..BridgeParams::default() };
+        let half = BridgeParams { physics_dt_s: p.physics_dt_s / 2.0, ..p.clone() };
+        let c = Controller::paper(q22, 1.0, p.weight_n).unwrap();
+        let (a, _) = simulate(&p, &m, c, 0, false).unwrap();
+        let (b, _) = simulate(&half, &m, c, 0, false).unwrap();
+        for (name, x, y) in [
+            ("peak_abs_accel", a.peak_abs_accel, b.peak_abs_accel),
+            ("rms_abs_accel", a.rms_abs_accel, b.rms_abs_accel),
+            ("peak_rel_disp", a.peak_rel_disp, b.peak_rel_disp),
+            ("peak_force", a.peak_force, b.peak_force),
+        ] {
+            if y > 0.0 {
+                assert!((x / y - 1.0).abs() < 0.005, "delay {delay} q22 {q22} {name}: {x} vs {y}");
+            }
+        }
+        assert!((a.residual_disp - b.residual_disp).abs() < 0.005 * a.peak_rel_disp);
+    }
+}
+
+#[test]
+fn rest_stays_at_rest_and_friction_holds_the_deck() {
+    // No motion: nothing moves. A small table acceleration below the friction level: the deck sticks
+    // (only the Wen pre-sliding displacement, below Y).
+    let p = BridgeParams { incline_deg: 0.0, ..BridgeParams::default() };
+    let quiet = GroundMotion::new("quiet", 0.01, vec![0.0; 200]).unwrap();
+    let (r, _) = simulate(&p, &quiet, Controller::Passive, 0, false).unwrap();
+    assert_eq!((r.peak_rel_disp, r.peak_abs_accel), (0.0, 0.0));
+    let weak: Vec<f64> = (0..500).map(|i| 0.02 * 9.81 * (i as f64 * 0.05).sin()).collect();
+    let weak = GroundMotion::new("weak", 0.01, weak).unwrap();
+    let (r, _) = simulate(&p, &weak, Controller::Passive, 0, false).unwrap();
+    assert!(r.peak_rel_disp < p.wen_y_m, "{} m", r.peak_rel_disp);
+}
+
+#[test]
+fn divergence_is_flagged_not_nan() {
+    // A step far too coarse for the Wen stiffness at high speed: must stop with a flag and finite state.
+    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, delay_s: 0.0, fmax: 0.05, df: 0.04, ..BridgeParams::default() };
+    let rec: Vec<f64> = (0..2000).map(|i| 9.0 * (i as f64 * 0.01 * 2.0).sin()).collect();
+    let m = GroundMotion::new("violent", 0.01, rec).unwrap();
+    let mut ep = Episode::new(p, m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();
+    let mut obs = vec![0.0f32; ep.config().obs.size()];
+    let mut last = StepResult::default();
+    while !ep.is_done() {
+        last = ep.step(0.0).unwrap();
+        ep.observe(&mut obs).unwrap();
+        assert!(obs.iter().all(|x| x.is_finite()));
+    }
+    assert!(last.terminated && (last.diverged || last.stroke_exceeded));
+    assert!(ep.step(0.0).is_err());
+}
+
+#[test]
+fn non_finite_action_is_an_error() {
+    let m = GroundMotion::new("quiet", 0.01, vec![0.0; 10]).unwrap();
+    let mut ep = Episode::new(BridgeParams::default(), m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();
+    assert!(ep.step(f64::NAN).unwrap_err().contains("not a finite"));
+    assert!(ep.step(f64::INFINITY).is_err());
+    assert!(ep.step(0.0).is_ok());
+}
+
+#[test]
+fn same_seed_same_noise() {
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 1).unwrap();
+    let p = BridgeParams { accel_noise_m_s2: 0.1, disp_noise_m: 0.001, vel_noise_m_s: 0.01, tail_s: 0.0, ..BridgeParams::default() };
+    let obs_run = |seed: u64| {
+        let mut ep = Episode::new(p.clone(), m.clone(), Controller::Passive, EpisodeConfig::default(), seed).unwrap();
+        let mut all = Vec::new();
+        let mut obs = vec![0.0f32; ep.config().obs.size()];
+        for _ in 0..200 {
+            ep.step(0.1).unwrap();
+            ep.observe(&mut obs).unwrap();
+            all.extend_from_slice(&obs);
+        }
+        all
+    };
+    assert_eq!(obs_run(4), obs_run(4));
+    assert_ne!(obs_run(4), obs_run(5));
+}

@@ -1,0 +1,43 @@
+# Set-up is idempotent and quick when nothing changed: the venv, the dependencies and the release
+# build of the extension are each redone only when their inputs change.
+VENV    := .venv
+PY      := $(VENV)/bin/python
+STAMPS  := .stamps
+RUST_SRC := $(shell find env/src python/src -name '*.rs') Cargo.toml env/Cargo.toml python/Cargo.toml
+export VIRTUAL_ENV := $(abspath $(VENV))
+export PATH := $(abspath $(VENV))/bin:$(PATH)
+
+.PHONY: setup run test test-rust test-python stubtest clean
+
+setup: $(STAMPS)/ext
+
+$(PY):
+	python3 -m venv $(VENV)
+
+$(STAMPS)/tools: | $(PY)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q "maturin>=1.5,<2"
+	@mkdir -p $(STAMPS) && touch $@
+
+# maturin develop builds the extension in release mode and installs the package (editable: the
+# Python sources are used in place) with its dependencies and the test extras.
+$(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
+	$(VENV)/bin/maturin develop --release -q -E test
+	@touch $@
+
+run: setup
+	$(VENV)/bin/isobridge compare --suite farfield
+
+test: setup test-rust test-python stubtest
+
+test-rust:
+	cargo test --release -p isobridge-env
+
+test-python: setup
+	$(PY) -m pytest -q
+
+stubtest: setup
+	$(PY) -m mypy.stubtest isobridge._core --ignore-missing-stub
+
+clean:
+	rm -rf $(STAMPS) target

@@ -1,0 +1,38 @@
+"""isobridge: a sliding-isolated bridge with hybrid control, as a fast gymnasium environment.
+
+Importing the package registers ``isobridge/SlidingBridge-v0``.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from .controllers import PAPER_Q22, Passive, PaperLaw, paper_gain_kg
+from .motions import Motion, artificial, fema, fema_ids, fema_suite, read_at2, read_table, resolve, synthetic
+from .params import default_params, make_params
+from .simulate import simulate
+
+__version__ = "0.1.0"
+
+ENV_ID = "isobridge/SlidingBridge-v0"
+
+if ENV_ID not in registry:
+    register(id=ENV_ID, entry_point="isobridge.env:SlidingBridgeEnv")
+
+__all__ = [
+    "ENV_ID",
+    "Motion",
+    "PAPER_Q22",
+    "PaperLaw",
+    "Passive",
+    "artificial",
+    "default_params",
+    "fema",
+    "fema_ids",
+    "fema_suite",
+    "make_params",
+    "paper_gain_kg",
+    "read_at2",
+    "read_table",
+    "resolve",
+    "simulate",
+    "synthetic",
+]

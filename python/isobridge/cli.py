@@ -1,0 +1,188 @@
+"""The ``isobridge`` command line.
+
+- ``isobridge params [--json]``: every physical parameter's default (SI);
+- ``isobridge simulate --record R [--pga G | --scale F] [--controller passive|paper] [--q22 Q] [--r R]
+  [--set NAME=VALUE ...] [--seed S] [--json]``: one episode, its metrics;
+- ``isobridge compare [--suite farfield] [--pga G] [--q22 Q] [--workers N]``: passive vs the paper's
+  law (no delay, and with the measured delay) over a suite, as a table.
+
+Bad arguments or files: exit status 2 and one line on stderr, no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, Sequence
+
+from .motions import resolve, suite as load_suite
+from .params import default_params, make_params
+from .simulate import CONTROLLERS, simulate
+
+
+class CliError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CliError(message)
+
+
+def _set_pairs(items: Sequence[str]) -> dict[str, float]:
+    out: dict[str, float] = {}
+    known = default_params()
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name:
+            raise CliError(f"--set expects NAME=VALUE, got {item!r}")
+        if name not in known:
+            raise CliError(f"--set {name}: unknown parameter; known: {', '.join(known)}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            raise CliError(f"--set {name}={value}: {value!r} is not a number") from None
+    return out
+
+
+def _finite(name: str):
+    def parse(s: str) -> float:
+        try:
+            v = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number, got {s!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{name} must be finite, got {s!r}")
+        return v
+
+    return parse
+
+
+def _seed(s: str) -> int:
+    if not s.isdigit() or int(s) >= 2**64:
+        raise argparse.ArgumentTypeError(f"seed must be a whole number in [0, 2**64), got {s!r}")
+    return int(s)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="isobridge", description="Sliding-isolated bridge with hybrid control (Rust core).")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    pp = sub.add_parser("params", help="print the default parameters (SI)")
+    pp.add_argument("--json", action="store_true", help="print JSON (default: a table)")
+
+    ps = sub.add_parser("simulate", help="simulate one record with an in-loop controller")
+    ps.add_argument("--record", required=True, help="AT2/CSV path, 'artificial[:seed]' or 'fema:<farfield|nearfield>:<id>:<a|b>'")
+    g = ps.add_mutually_exclusive_group()
+    g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
+    g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
+    ps.add_argument("--controller", choices=CONTROLLERS, default="passive")
+    ps.add_argument("--q22", type=_finite("--q22"), default=100.62, help="Q(2,2) of eq. (14), paper units (default 100.62)")
+    ps.add_argument("--r", type=_finite("--r"), default=1.0, help="R of eq. (14) (default 1)")
+    ps.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    ps.add_argument("--seed", type=_seed, default=0, help="seed of the sensor noise (default 0)")
+    ps.add_argument("--json", action="store_true", help="print JSON (default: a table)")
+
+    pc = sub.add_parser("compare", help="passive vs the paper's law over a suite")
+    pc.add_argument("--suite", default="farfield", help="farfield (default), nearfield or artificial")
+    pc.add_argument("--pga", type=_finite("--pga"), default=None, help="scale every record to this PGA, g (default: as recorded)")
+    pc.add_argument("--q22", type=_finite("--q22"), default=100.62)
+    pc.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    pc.add_argument("--workers", type=int, default=2, help="threads (the Rust core releases the GIL)")
+    pc.add_argument("--json", action="store_true", help="print JSON rows instead of the table")
+    return p
+
+
+def cmd_params(args: argparse.Namespace) -> None:
+    p = default_params()
+    if args.json:
+        print(json.dumps(p, indent=2))
+    else:
+        width = max(len(k) for k in p)
+        for k, v in p.items():
+            print(f"{k:<{width}}  {v:.6g}")
+
+
+def cmd_simulate(args: argparse.Namespace) -> None:
+    params = make_params(_set_pairs(args.set))
+    out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            if k != "params":
+                print(f"{k:<24} {v:.6g}" if isinstance(v, float) else f"{k:<24} {v}")
+
+
+def _mean_std(xs: Sequence[float]) -> str:
+    n = len(xs)
+    m = sum(xs) / n
+    s = math.sqrt(sum((x - m) ** 2 for x in xs) / (n - 1)) if n > 1 else 0.0
+    return f"{m:.3f} ± {s:.3f}"
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    params = make_params(_set_pairs(args.set))
+    motions = load_suite(args.suite)
+    if args.pga is not None:
+        motions = [m.scaled_to_pga(args.pga) for m in motions]
+    systems: list[tuple[str, str, dict[str, float]]] = [
+        ("passive", "passive", params),
+        ("paper, no delay", "paper", dict(params, delay_s=0.0)),
+        (f"paper, {params['delay_s'] * 1000:.0f} ms delay", "paper", params),
+    ]
+    jobs = [(name, ctrl, p, m) for m in motions for name, ctrl, p in systems]
+
+    def run(job: tuple[str, str, dict[str, float], Any]) -> dict[str, Any]:
+        name, ctrl, p, m = job
+        r = simulate(m, ctrl, q22=args.q22, params=p)
+        return {"system": name, "record": m.name.split(" ")[0], **{k: r[k] for k in (
+            "pga_g", "peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m",
+            "peak_force_over_weight", "saturated_fraction", "diverged", "stroke_exceeded")}}
+
+    with ThreadPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        rows = list(pool.map(run, jobs))
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return
+    passive = {r["record"]: r for r in rows if r["system"] == "passive"}
+    scaled = f"scaled to {args.pga} g" if args.pga is not None else "as recorded"
+    print(f"# Passive vs the paper's law (Q22 = {args.q22}), {args.suite} suite: {len(motions)} records {scaled}")
+    print(f"# fmax {params['fmax']}, df {params['df']}, a {params['friction_rate_s_per_m']:.1f} s/m; mean ± std over records\n")
+    cols = ["system", "peak accel (g)", "RMS accel (g)", "peak disp (mm)", "|residual| (mm)", "peak force / W",
+            "peak accel / passive", "saturated", "stroke exceeded"]
+    print("| " + " | ".join(cols) + " |")
+    print("|" + "---|" * len(cols))
+    for name, _, _ in systems:
+        rs = [r for r in rows if r["system"] == name]
+        print("| " + " | ".join([
+            name,
+            _mean_std([r["peak_abs_accel_g"] for r in rs]),
+            _mean_std([r["rms_abs_accel_g"] for r in rs]),
+            _mean_std([1000 * r["peak_rel_disp_m"] for r in rs]),
+            _mean_std([1000 * abs(r["residual_disp_m"]) for r in rs]),
+            _mean_std([r["peak_force_over_weight"] for r in rs]),
+            _mean_std([r["peak_abs_accel_g"] / passive[r["record"]]["peak_abs_accel_g"] for r in rs]),
+            f"{sum(r['saturated_fraction'] for r in rs) / len(rs):.1%}",
+            f"{sum(r['stroke_exceeded'] for r in rs)}/{len(rs)}",
+        ]) + " |")
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    try:
+        args = build_parser().parse_args(argv)
+        {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare}[args.command](args)
+    except (CliError, ValueError, OSError, RuntimeError) as e:
+        msg = " ".join(str(e).split())
+        print(f"isobridge: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

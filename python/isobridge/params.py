@@ -1,0 +1,44 @@
+"""Bridge parameters: defaults (the paper's test bridge) and validated overrides, SI units.
+
+Parameters are plain dicts; the Rust core validates them and names the offending field.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Mapping
+
+from . import _core
+
+G = 9.80665
+INCH = 0.0254
+LBF = 4.4482216152605
+
+
+def default_params() -> dict[str, float]:
+    """Every physical and numerical parameter with its default value, SI."""
+    return json.loads(_core.default_params_json())
+
+
+def make_params(base: Mapping[str, Any] | None = None, **overrides: float) -> dict[str, float]:
+    """Defaults updated by ``base`` then ``overrides``; validated (ValueError names the field)."""
+    p = default_params()
+    for src in (base or {}), overrides:
+        for k, v in src.items():
+            if k not in p:
+                raise ValueError(f"unknown parameter `{k}`; known: {', '.join(p)}")
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"parameter `{k}` must be a number, got {v!r}")
+            if not math.isfinite(v):
+                raise ValueError(f"invalid parameter `{k}` = {v}: must be a finite number")
+            p[k] = float(v)
+    return json.loads(_core.validate_params_json(params_json(p)))
+
+
+def params_json(p: Mapping[str, float]) -> str:
+    """JSON for the Rust core (validated there)."""
+    for k, v in p.items():
+        if isinstance(v, float) and not math.isfinite(v):
+            raise ValueError(f"invalid parameter `{k}` = {v}: must be a finite number")
+    return json.dumps(dict(p))

@@ -1,0 +1,87 @@
+"""Run one whole episode with an in-loop controller and report the metrics (SI, plus g / inches)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Mapping
+
+import numpy as np
+
+from . import _core
+from .controllers import paper_gain_kg
+from .motions import Motion, resolve
+from .params import G, INCH, make_params, params_json
+
+CONTROLLERS = ("passive", "paper")
+
+
+def simulate(
+    motion: Motion | str,
+    controller: str = "passive",
+    *,
+    q22: float = 100.62,
+    r: float = 1.0,
+    params: Mapping[str, float] | None = None,
+    pga_g: float | None = None,
+    scale: float | None = None,
+    seed: int = 0,
+    history: bool = False,
+) -> dict[str, Any]:
+    """Simulate ``motion`` (plus the free-vibration tail) with ``controller`` in the physics loop.
+
+    ``controller`` is ``"passive"`` or ``"paper"`` (eq. 14 with ``q22``, ``r`` in the paper's units).
+    ``pga_g`` or ``scale`` rescales the record first. Returns a flat dict of metrics; with
+    ``history=True`` also ``"history"``: arrays sampled at the control rate.
+    """
+    if controller not in CONTROLLERS:
+        raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
+    if pga_g is not None and scale is not None:
+        raise ValueError("give either pga_g or scale, not both")
+    m = resolve(motion)
+    if pga_g is not None:
+        m = m.scaled_to_pga(pga_g)
+    elif scale is not None:
+        m = m.scaled(scale)
+    p = make_params(params)
+    gain = paper_gain_kg(q22, r, p["weight_n"]) if controller == "paper" else 0.0
+    if not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed {seed} must be in [0, 2**64)")
+    metrics_json, hist = _core.simulate(params_json(p), m.name, m.dt, m.accel, gain, int(seed), history)
+    out = summarize(json.loads(metrics_json), p)
+    out.update(record=m.name, controller=controller, gain_kg=gain, seed=int(seed), params=p)
+    if controller == "paper":
+        out.update(q22=float(q22), r=float(r))
+    if history:
+        out["history"] = {k: np.asarray(v) for k, v in hist.items()}
+    return out
+
+
+def summarize(raw: Mapping[str, Any], p: Mapping[str, float]) -> dict[str, Any]:
+    """Flatten the Rust metrics into the documented keys (SI, with g and inch conveniences)."""
+    e = raw["energy"]
+    return {
+        "peak_abs_accel_g": raw["peak_abs_accel"] / G,
+        "rms_abs_accel_g": raw["rms_abs_accel"] / G,
+        "peak_abs_accel_m_s2": raw["peak_abs_accel"],
+        "rms_abs_accel_m_s2": raw["rms_abs_accel"],
+        "peak_rel_disp_m": raw["peak_rel_disp"],
+        "peak_rel_disp_in": raw["peak_rel_disp"] / INCH,
+        "residual_disp_m": raw["residual_disp"],
+        "residual_disp_in": raw["residual_disp"] / INCH,
+        "peak_rel_vel_m_s": raw["peak_rel_vel"],
+        "peak_force_n": raw["peak_force"],
+        "peak_force_over_weight": raw["peak_force_over_weight"],
+        "saturated_fraction": raw["saturated_fraction"],
+        "pga_g": raw["pga"] / G,
+        "energy_input_j": e["input"],
+        "energy_friction_j": e["friction"],
+        "energy_damping_j": e["damping"],
+        "energy_control_j": e["control"],
+        "energy_stored_j": raw["energy_stored"],
+        "energy_balance_error": raw["energy_balance_error"],
+        "duration_s": raw["duration"],
+        "stroke_exceeded": bool(raw["stroke_exceeded"]),
+        "diverged": bool(raw["diverged"]),
+        "steps": int(raw["steps"]),
+        "delay_s": round(p["delay_s"] / p["physics_dt_s"]) * p["physics_dt_s"],
+    }

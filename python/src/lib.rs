@@ -1,0 +1,238 @@
+//! `isobridge._core`: pyo3 bindings for `isobridge-env`. This crate only converts types; the physics,
+//! readers and episode logic live in the Rust core. Parameters and configs cross as JSON (serde on the
+//! Rust side, so unknown or bad fields are named in the error).
+
+use numpy::{PyArray1, PyReadonlyArray1, PyReadwriteArray1};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use isobridge_env as core;
+use isobridge_env::{BridgeParams, Controller, EpisodeConfig, GroundMotion, SyntheticSpec};
+
+fn value_err(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn params_from(json: &str) -> PyResult<BridgeParams> {
+    BridgeParams::from_json(json).map_err(value_err)
+}
+
+fn motion_from(name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>) -> PyResult<GroundMotion> {
+    let a = accel.as_slice().map_err(value_err)?.to_vec();
+    GroundMotion::new(name, dt, a).map_err(value_err)
+}
+
+fn config_from(json: &str) -> PyResult<EpisodeConfig> {
+    let c: EpisodeConfig = serde_json::from_str(json).map_err(|e| value_err(format!("episode config: {e}")))?;
+    c.validate().map_err(value_err)?;
+    Ok(c)
+}
+
+fn controller_from(gain_kg: f64) -> PyResult<Controller> {
+    let c = if gain_kg == 0.0 { Controller::Passive } else { Controller::AccelFeedback { gain_kg } };
+    c.validate().map_err(value_err)?;
+    Ok(c)
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> PyResult<String> {
+    serde_json::to_string(v).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+}
+
+fn motion_tuple<'py>(py: Python<'py>, m: GroundMotion) -> (Bound<'py, PyArray1<f64>>, f64, String) {
+    (PyArray1::from_vec(py, m.accel), m.dt, m.name)
+}
+
+fn history_dict<'py>(py: Python<'py>, h: &core::History) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (k, v) in [
+        ("time", &h.time),
+        ("ground_accel", &h.ground_accel),
+        ("abs_accel", &h.abs_accel),
+        ("rel_disp", &h.rel_disp),
+        ("rel_vel", &h.rel_vel),
+        ("control_force", &h.control_force),
+        ("wen_y", &h.wen_y),
+    ] {
+        d.set_item(k, PyArray1::from_slice(py, v))?;
+    }
+    Ok(d)
+}
+
+/// Default bridge parameters as a JSON object (SI units).
+#[pyfunction]
+fn default_params_json() -> PyResult<String> {
+    to_json(&BridgeParams::default())
+}
+
+/// Validate parameters given as JSON; returns the complete, normalized JSON.
+#[pyfunction]
+fn validate_params_json(params_json: &str) -> PyResult<String> {
+    to_json(&params_from(params_json)?)
+}
+
+/// Default episode config (observation scaling, reward weights) as JSON.
+#[pyfunction]
+fn default_config_json() -> PyResult<String> {
+    to_json(&EpisodeConfig::default())
+}
+
+/// Gain of the paper's law, eq. (14), in kg, for Q(2,2) and R in the paper's units (lb, in, s).
+#[pyfunction]
+fn paper_gain_kg(q22: f64, r: f64, weight_n: f64) -> PyResult<f64> {
+    core::paper_gain_kg(q22, r, weight_n).map_err(value_err)
+}
+
+/// Read a PEER AT2 file: (accel m/s^2, dt s, name). Errors name the file and line.
+#[pyfunction]
+fn read_at2<'py>(py: Python<'py>, path: &str) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
+    let m = core::ground::read_at2(std::path::Path::new(path)).map_err(value_err)?;
+    Ok(motion_tuple(py, m))
+}
+
+/// Read a CSV / text record: `time,accel` lines, or one column with `dt`. `unit_m_s2` converts the
+/// file's acceleration unit (9.80665 for g).
+#[pyfunction]
+#[pyo3(signature = (path, dt=None, unit_m_s2=9.80665))]
+fn read_table<'py>(py: Python<'py>, path: &str, dt: Option<f64>, unit_m_s2: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
+    let m = core::ground::read_table(std::path::Path::new(path), dt, unit_m_s2).map_err(value_err)?;
+    Ok(motion_tuple(py, m))
+}
+
+/// Default synthetic spec (the paper's artificial motion) as JSON.
+#[pyfunction]
+fn default_synthetic_json() -> PyResult<String> {
+    to_json(&SyntheticSpec::default())
+}
+
+/// Generate a seeded Clough-Penzien motion from a JSON spec: (accel m/s^2, dt s, name).
+#[pyfunction]
+fn synthetic<'py>(py: Python<'py>, spec_json: &str, seed: u64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
+    let spec: SyntheticSpec = serde_json::from_str(spec_json).map_err(|e| value_err(format!("synthetic spec: {e}")))?;
+    let m = py.detach(|| core::synthetic::generate(&spec, seed)).map_err(value_err)?;
+    Ok(motion_tuple(py, m))
+}
+
+/// Run a whole episode with the in-loop controller (gain on the absolute acceleration, kg; 0 =
+/// passive). Returns (metrics JSON, history dict or None).
+#[pyfunction]
+#[pyo3(signature = (params_json, name, dt, accel, gain_kg, seed=0, history=false))]
+fn simulate<'py>(
+    py: Python<'py>,
+    params_json: &str,
+    name: &str,
+    dt: f64,
+    accel: PyReadonlyArray1<'py, f64>,
+    gain_kg: f64,
+    seed: u64,
+    history: bool,
+) -> PyResult<(String, Option<Bound<'py, PyDict>>)> {
+    let p = params_from(params_json)?;
+    let m = motion_from(name, dt, accel)?;
+    let c = controller_from(gain_kg)?;
+    let (metrics, h) = py.detach(|| core::simulate(&p, &m, c, seed, history)).map_err(value_err)?;
+    let h = match h {
+        Some(h) => Some(history_dict(py, &h)?),
+        None => None,
+    };
+    Ok((to_json(&metrics)?, h))
+}
+
+/// One running episode, stepped one control period at a time.
+#[pyclass(module = "isobridge._core")]
+struct Episode {
+    inner: core::Episode,
+}
+
+#[pymethods]
+impl Episode {
+    #[new]
+    #[pyo3(signature = (params_json, name, dt, accel, gain_kg, config_json, seed))]
+    fn new(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<Self> {
+        let inner = core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(gain_kg)?, config_from(config_json)?, seed).map_err(value_err)?;
+        Ok(Episode { inner })
+    }
+
+    /// Advance one control period; returns (reward, terminated, truncated, diverged, stroke_exceeded).
+    fn step(&mut self, py: Python<'_>, action: f64) -> PyResult<(f64, bool, bool, bool, bool)> {
+        let ep = &mut self.inner;
+        let r = py.detach(|| ep.step(action)).map_err(value_err)?;
+        Ok((r.reward, r.terminated, r.truncated, r.diverged, r.stroke_exceeded))
+    }
+
+    /// Write the observation into a float32 array of length `obs_size`, in place.
+    fn observe(&self, mut out: PyReadwriteArray1<'_, f32>) -> PyResult<()> {
+        let s = out.as_slice_mut().map_err(value_err)?;
+        self.inner.observe(s).map_err(value_err)
+    }
+
+    #[getter]
+    fn obs_size(&self) -> usize {
+        self.inner.config().obs.size()
+    }
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+    #[getter]
+    fn step_index(&self) -> usize {
+        self.inner.step_index()
+    }
+    #[getter]
+    fn n_steps(&self) -> usize {
+        self.inner.n_steps()
+    }
+    #[getter]
+    fn done(&self) -> bool {
+        self.inner.is_done()
+    }
+
+    /// Sensor readings (with noise) and the true state at the current instant, SI.
+    fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let s = self.inner.sensors();
+        let st = self.inner.state();
+        let out = self.inner.true_outputs();
+        d.set_item("measured_abs_accel", s.abs_accel)?;
+        d.set_item("measured_rel_disp", s.rel_disp)?;
+        d.set_item("measured_rel_vel", s.rel_vel)?;
+        d.set_item("ground_accel", s.ground_accel)?;
+        d.set_item("abs_accel", out.abs_accel)?;
+        d.set_item("rel_disp", st.rel_disp)?;
+        d.set_item("rel_vel", st.rel_vel)?;
+        d.set_item("wen_y", st.wen_y)?;
+        d.set_item("control_force", out.control_force)?;
+        d.set_item("friction_force", out.friction_force)?;
+        d.set_item("time", self.inner.time())?;
+        Ok(d)
+    }
+
+    /// Episode metrics so far, as JSON.
+    fn metrics_json(&self) -> PyResult<String> {
+        to_json(&self.inner.metrics())
+    }
+
+    /// Time histories (only when the config asked for them), else None.
+    fn history<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        match self.inner.history() {
+            Some(h) => Ok(Some(history_dict(py, h)?)),
+            None => Ok(None),
+        }
+    }
+}
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(default_params_json, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_params_json, m)?)?;
+    m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(paper_gain_kg, m)?)?;
+    m.add_function(wrap_pyfunction!(read_at2, m)?)?;
+    m.add_function(wrap_pyfunction!(read_table, m)?)?;
+    m.add_function(wrap_pyfunction!(default_synthetic_json, m)?)?;
+    m.add_function(wrap_pyfunction!(synthetic, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_class::<Episode>()?;
+    m.add("OBS_MEASURED", core::episode::OBS_MEASURED)?;
+    Ok(())
+}

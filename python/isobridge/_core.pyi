@@ -1,5 +1,7 @@
 """Type stubs for the Rust extension (checked with mypy.stubtest)."""
 
+from typing import final
+
 import numpy as np
 import numpy.typing as npt
 
@@ -23,6 +25,7 @@ def simulate(
     history: bool = False,
 ) -> tuple[str, dict[str, npt.NDArray[np.float64]] | None]: ...
 
+@final
 class Episode:
     def __new__(
         cls,

@@ -1,0 +1,85 @@
+"""The command-line contract that scripts rely on."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+PARAM_KEYS = ["weight_n", "period_s", "damping_ratio", "fmax", "df", "friction_rate_s_per_m", "wen_y_m", "wen_gamma",
+              "wen_beta", "incline_deg", "force_limit_n", "delay_s", "physics_dt_s", "control_dt_s"]
+SIM_KEYS = ["peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m", "peak_force_n",
+            "peak_force_over_weight", "saturated_fraction", "diverged", "pga_g", "params"]
+
+
+def cli(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "isobridge.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_params_json():
+    r = cli("params", "--json")
+    assert r.returncode == 0, r.stderr
+    p = json.loads(r.stdout)
+    for k in PARAM_KEYS:
+        assert isinstance(p[k], float), k
+    assert p["weight_n"] == pytest.approx(22241.1, abs=0.1)
+    assert p["period_s"] == 2.0 and p["delay_s"] == 0.048
+    assert p["friction_rate_s_per_m"] == pytest.approx(6 / 0.0254)
+    assert p["force_limit_n"] == pytest.approx(24465.2, abs=0.1)
+
+
+def test_simulate_json(pacoima):
+    r = cli("simulate", "--record", str(pacoima), "--pga", "0.54", "--controller", "paper", "--q22", "100.62",
+            "--set", "delay_s=0", "--seed", "3", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for k in SIM_KEYS:
+        assert k in out, k
+    assert out["pga_g"] == pytest.approx(0.54)
+    assert out["params"]["delay_s"] == 0.0
+    assert out["diverged"] is False
+    assert 0 < out["peak_force_over_weight"] < 0.12
+
+
+def test_simulate_fema_and_artificial_and_scale():
+    r = cli("simulate", "--record", "fema:farfield:1:a", "--scale", "0.5", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["pga_g"] == pytest.approx(0.5 * 0.4158, abs=1e-3)
+    r = cli("simulate", "--record", "artificial", "--json")
+    assert json.loads(r.stdout)["pga_g"] == pytest.approx(0.416)
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["simulate", "--record", "missing.AT2"], "no such file"),
+    (["simulate", "--record", "artificial", "--set", "delay_s=-1"], "delay_s"),
+    (["simulate", "--record", "artificial", "--set", "mass=3"], "unknown parameter"),
+    (["simulate", "--record", "artificial", "--set", "fmax=abc"], "not a number"),
+    (["simulate", "--record", "artificial", "--pga", "nan"], "--pga"),
+    (["simulate", "--record", "artificial", "--pga", "0.3", "--scale", "2"], "not allowed"),
+    (["simulate", "--record", "artificial", "--controller", "magic"], "invalid choice"),
+    (["simulate", "--record", "artificial", "--controller", "paper", "--r", "0"], "R = 0"),
+    (["simulate", "--record", "fema:farfield:0:a"], "no FEMA P695"),
+    (["simulate"], "required"),
+])
+def test_bad_input_one_line_no_traceback(args, needle):
+    r = cli(*args)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+
+
+def test_bad_at2_file_names_line(tmp_path):
+    f = tmp_path / "x.AT2"
+    f.write_text("a\nb\nACCELERATION IN UNITS OF G\nNPTS= 2, DT= 0.01 SEC\n0.1 zz\n")
+    r = cli("simulate", "--record", str(f))
+    assert r.returncode == 2 and "line 5" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_compare_prints_table():
+    r = cli("compare", "--suite", "artificial", "--set", "tail_s=1")
+    assert r.returncode == 0, r.stderr
+    lines = [l for l in r.stdout.splitlines() if l.startswith("| ")]
+    assert len(lines) == 4 and "passive" in lines[1] and "48 ms" in lines[3]

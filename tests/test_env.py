@@ -1,0 +1,195 @@
+"""The gymnasium environment: API conformance, determinism, options, errors, rendering."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import isobridge
+from isobridge import PaperLaw
+from isobridge.env import SlidingBridgeEnv
+
+
+def make(**kw):
+    kw.setdefault("suite", "artificial")
+    return gym.make(isobridge.ENV_ID, **kw)
+
+
+def test_registered_and_check_env_passes():
+    assert isobridge.ENV_ID in gym.registry
+    check_env(make().unwrapped)
+    check_env(make(render_mode="rgb_array").unwrapped)
+
+
+def test_default_suite_is_fema_farfield():
+    env = gym.make(isobridge.ENV_ID)
+    assert env.unwrapped.suite_name == "farfield"
+    assert len(env.unwrapped.motions) == 44
+    obs, info = env.reset(seed=0)
+    assert info["record"].startswith("fema:farfield:")
+    assert 0.2 <= info["pga_g"] <= 0.6
+
+
+def rollout(env, seed, actions=None, n=300):
+    obs, info = env.reset(seed=seed)
+    traj = [obs]
+    rewards = []
+    rng = np.random.default_rng(123)
+    for k in range(n):
+        a = actions[k] if actions is not None else rng.uniform(-1, 1, size=1).astype(np.float32)
+        obs, r, term, trunc, info = env.step(a)
+        traj.append(obs)
+        rewards.append(r)
+        if term or trunc:
+            break
+    return np.array(traj), np.array(rewards), info
+
+
+def test_same_seed_same_episode_bit_for_bit():
+    p = {"accel_noise_m_s2": 0.05, "disp_noise_m": 1e-4}
+    a = rollout(make(params=p), 7)
+    b = rollout(make(params=p), 7)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    c = rollout(make(params=p), 8)
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_reset_draws_randomization_in_ranges():
+    env = make()
+    seen = []
+    for s in range(20):
+        _, info = env.reset(seed=s)
+        assert 0.17 <= info["fmax"] <= 0.22
+        assert 0.16 <= info["df"] <= min(0.19, info["fmax"])
+        assert 0.040 <= info["delay_s"] <= 0.056
+        assert 0.2 <= info["pga_g"] <= 0.6 + 1e-12
+        seen.append((info["record"], info["fmax"], info["delay_s"]))
+    assert len(set(seen)) == 20
+
+
+def test_reset_options_fix_everything():
+    env = make()
+    _, info = env.reset(seed=3, options={"record": 2, "pga_g": 0.4, "fmax": 0.2, "df": 0.18, "delay_s": 0.048, "tail_s": 1.0})
+    assert info["record"] == env.unwrapped.motions[2].name
+    assert info["pga_g"] == pytest.approx(0.4)
+    assert (info["fmax"], info["df"], info["delay_s"]) == (0.2, 0.18, 0.048)
+    with pytest.raises(ValueError, match="unknown reset option `nope`"):
+        env.reset(options={"nope": 1})
+    with pytest.raises(ValueError, match="delay_s"):
+        env.reset(options={"delay_s": -1})
+    with pytest.raises(ValueError, match="index out of range"):
+        env.reset(options={"record": 99})
+
+
+def test_observation_is_markov_in_the_delay_line():
+    env = make(delay_range_s=(0.048, 0.048))
+    assert env.observation_space.shape == (6 + 5,)
+    env.reset(seed=0, options={"pga_g": 0.3})
+    cmds = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]
+    for c in cmds:
+        obs, *_ = env.step(np.array([c], np.float32))
+    # Most recent first, the last five commands.
+    np.testing.assert_allclose(obs[6:], cmds[::-1][:5], rtol=0, atol=1e-7)
+    assert obs[5] == pytest.approx(0.48)
+
+
+def test_truncation_at_record_plus_tail_and_metrics_in_info():
+    env = make(params={"tail_s": 2.0})
+    obs, info = env.reset(seed=0)
+    n = 0
+    while True:
+        obs, r, term, trunc, info = env.step(np.zeros(1, np.float32))
+        n += 1
+        assert np.isfinite(obs).all() and np.isfinite(r)
+        if term or trunc:
+            break
+    assert trunc and not term
+    assert n == round((20.0 + 2.0) / 0.01)
+    m = info["episode_metrics"]
+    assert m["energy_balance_error"] < 0.01
+    assert m["peak_abs_accel_g"] > 0
+
+
+def test_stroke_termination_is_penalized_and_finite():
+    env = make(params={"stroke_limit_m": 0.005}, pga_g=0.6)
+    env.reset(seed=1)
+    while True:
+        obs, r, term, trunc, info = env.step(np.ones(1, np.float32))
+        if term or trunc:
+            break
+    assert term and info["stroke_exceeded"]
+    assert r < -100  # the remaining-steps penalty
+    assert np.isfinite(obs).all()
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises(bad):
+    env = make()
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="not a finite number"):
+        env.step(np.array([bad], np.float32))
+
+
+def test_out_of_range_action_is_clipped():
+    env = make(delay_range_s=(0.0, 0.0))
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([5.0], np.float32))
+    assert info["control_force_n"] == pytest.approx(isobridge.default_params()["force_limit_n"])
+
+
+def test_bad_constructor_arguments_name_the_problem():
+    with pytest.raises(ValueError, match="weight_n"):
+        make(params={"weight_n": -1.0})
+    with pytest.raises(ValueError, match="pga_g"):
+        make(pga_g=(0.5, 0.1))
+    with pytest.raises(ValueError, match="unknown reward weight"):
+        make(reward_weights={"speed": 1.0})
+    with pytest.raises(ValueError, match="suite"):
+        make(suite="moon")
+
+
+def test_reward_is_minus_paper_cost():
+    # Delay 0, passive action 0: reward = -(w_a (a/g)^2 + w_d (x/stroke)^2) averaged over the period.
+    env = make(reward_weights={"accel": 1.0, "disp": 0.0, "force": 0.0}, delay_range_s=(0.0, 0.0))
+    env.reset(seed=0, options={"pga_g": 0.4})
+    rs, peaks = [], []
+    for _ in range(500):
+        _, r, *_rest, info = env.step(np.zeros(1, np.float32))
+        rs.append(-r)
+        peaks.append(abs(info["abs_accel_m_s2"]) / 9.80665)
+    assert min(rs) >= 0
+    assert max(rs) <= max(peaks) ** 2 * 1.5 + 1e-6
+
+
+def test_paper_law_policy_uses_the_paper_gain():
+    pol = PaperLaw(100.62)
+    assert pol.gain_kg == pytest.approx(1360.7, abs=0.5)
+    obs = np.zeros((3, 11), np.float32)
+    obs[:, 0] = [0.1, -0.2, 0.0]
+    a, _ = pol.predict(obs)
+    lim = isobridge.default_params()["force_limit_n"]
+    np.testing.assert_allclose(a[:, 0], -1360.7 * 9.80665 * obs[:, 0] / lim, rtol=1e-3)
+
+
+def test_render_draws_time_histories():
+    env = make(render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(50):
+        env.step(np.zeros(1, np.float32))
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert img.std() > 0
+
+
+def test_inloop_paper_law_in_env_matches_simulate():
+    env = make(inloop_q22=100.62, delay_range_s=(0.048, 0.048), fmax_range=None, df_range=None, params={"tail_s": 1.0})
+    env.reset(seed=0, options={"record": 0, "pga_g": 0.416})
+    while True:
+        *_, term, trunc, info = env.step(np.zeros(1, np.float32))
+        if term or trunc:
+            break
+    ref = isobridge.simulate(env.unwrapped.motions[0], "paper", pga_g=0.416, params={"tail_s": 1.0, "delay_s": 0.048})
+    assert info["episode_metrics"]["peak_abs_accel_g"] == ref["peak_abs_accel_g"]
+    assert info["episode_metrics"]["peak_rel_disp_m"] == ref["peak_rel_disp_m"]

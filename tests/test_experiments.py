@@ -10,6 +10,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
 def run_script(rel: str, out: Path) -> None:
     r = subprocess.run([sys.executable, str(ROOT / rel), "--quick", "--out", str(out)], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -17,7 +22,7 @@ def run_script(rel: str, out: Path) -> None:
 
 def test_friction_calibration_prefers_6_s_per_in(tmp_path):
     run_script("experiments/calibration/calibrate_friction.py", tmp_path)
-    rows = list(csv.DictReader(open(tmp_path / "friction_calibration.csv")))
+    rows = read_rows(tmp_path / "friction_calibration.csv")
     assert {"a", "a_s_per_m", "incline_deg", "fmax", "df", "hybrid_accel_g", "hybrid_disp_in", "passive_accel_g", "rms_rel_error"} <= set(rows[0])
     best = rows[0]
     assert best["a"] == "6 s/in" and float(best["incline_deg"]) < 0
@@ -29,7 +34,7 @@ def test_friction_calibration_prefers_6_s_per_in(tmp_path):
 
 def test_convergence_default_step_within_half_percent(tmp_path):
     run_script("experiments/convergence/convergence.py", tmp_path)
-    rows = list(csv.DictReader(open(tmp_path / "convergence.csv")))
+    rows = read_rows(tmp_path / "convergence.csv")
     halved_from_default = [r for r in rows if float(r["physics_dt_s"]) == 5e-5]
     assert len(halved_from_default) == 3
     for r in halved_from_default:

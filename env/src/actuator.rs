@@ -27,9 +27,9 @@ impl DelayLine {
     /// The value pushed `lag` pushes ago (0 = the newest). `lag` must be <= `max_lag`.
     #[inline]
     pub fn get(&self, lag: usize) -> f64 {
-        let n = self.buf.len();
-        debug_assert!(lag < n);
-        self.buf[(self.head + n - lag) % n]
+        debug_assert!(lag < self.buf.len());
+        let i = if lag <= self.head { self.head - lag } else { self.head + self.buf.len() - lag };
+        self.buf[i]
     }
 }
 

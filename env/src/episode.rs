@@ -200,6 +200,8 @@ pub struct Episode {
     motion: GroundMotion,
     gain: f64,
     dt: f64,
+    /// physics_dt / record dt: record samples per physics step.
+    samples_per_step: f64,
     n_sub: usize,
     n_delay: usize,
     n_steps: usize,
@@ -255,6 +257,7 @@ impl Episode {
             model: Model::new(&params),
             gain: controller.gain_kg(),
             dt,
+            samples_per_step: dt / motion.dt,
             n_sub,
             n_delay,
             n_steps,
@@ -320,9 +323,10 @@ impl Episode {
         self.history.as_ref()
     }
 
+    /// Table acceleration at physics step `j` plus `frac` of a step.
     #[inline]
     fn ground(&self, j: u64, frac: f64) -> f64 {
-        self.motion.at((j as f64 + frac) * self.dt)
+        self.motion.at_sample((j as f64 + frac) * self.samples_per_step)
     }
 
     /// Advance one control period with the normalized `action` (clipped to [-1, 1]) times the force

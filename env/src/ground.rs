@@ -96,13 +96,18 @@ impl GroundMotion {
     /// sample (the record ramps to rest over one `dt`), m/s^2.
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
-        if t < 0.0 {
+        self.at_sample(t / self.dt)
+    }
+
+    /// Acceleration at fractional sample position `s = t / dt` (see [`GroundMotion::at`]).
+    #[inline]
+    pub fn at_sample(&self, s: f64) -> f64 {
+        if !(s >= 0.0) {
             return 0.0;
         }
-        let s = t / self.dt;
-        let i = s.floor();
-        let frac = s - i;
-        let i = i as usize;
+        // s >= 0, so truncation is floor (and a cast is far cheaper than a portable floor()).
+        let i = s as usize;
+        let frac = s - i as f64;
         let n = self.accel.len();
         if i >= n {
             return 0.0;

@@ -21,6 +21,8 @@ use crate::params::BridgeParams;
 pub struct Model {
     /// Deck mass, kg.
     pub mass: f64,
+    /// 1 / mass, 1/kg.
+    pub inv_mass: f64,
     /// Recentering spring stiffness, N/m.
     pub stiffness: f64,
     /// Viscous damping coefficient, N s/m.
@@ -50,6 +52,7 @@ impl Model {
         let theta = p.incline_deg.to_radians();
         Model {
             mass,
+            inv_mass: 1.0 / mass,
             stiffness: mass * omega * omega,
             damping: 2.0 * p.damping_ratio * omega * mass,
             normal_force: p.weight_n * theta.cos(),
@@ -66,9 +69,17 @@ impl Model {
     }
 
     /// Coefficient of friction at relative velocity `v` (m/s), equation (15).
+    ///
+    /// For `a|v| > 40`, `df exp(-a|v|) <= fmax e^-40 < fmax 2^-54`, less than half an ulp of `fmax`
+    /// (as `df <= fmax`), so the rounded result is `fmax` exactly: the exponential is skipped, bit for bit.
     #[inline(always)]
     pub fn mu(&self, v: f64) -> f64 {
-        self.fmax - self.df * (-self.rate * v.abs()).exp()
+        let x = self.rate * v.abs();
+        if x > 40.0 {
+            self.fmax
+        } else {
+            self.fmax - self.df * (-x).exp()
+        }
     }
 }
 
@@ -175,15 +186,15 @@ fn rates(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64) -> (Rates, Outputs)
     let (u, lag_input, saturated) = if m.inv_lag > 0.0 {
         // The force is a state; the command (with feedback on the current acceleration) only drives it.
         let u = s.actuator_force;
-        let demand = cmd - gain * (rest + u) / m.mass;
+        let demand = cmd - gain * (rest + u) * m.inv_mass;
         (u, demand.clamp(-lim, lim), saturates(demand, lim))
     } else {
         // u = clamp(cmd - gain z''), z'' = (rest + u)/m: unique root (the map is monotone in u).
-        let free = (m.mass * cmd - gain * rest) / (m.mass + gain);
+        let free = if gain == 0.0 { cmd } else { (m.mass * cmd - gain * rest) / (m.mass + gain) };
         let u = free.clamp(-lim, lim);
         (u, u, saturates(free, lim))
     };
-    let abs_accel = (rest + u) / m.mass;
+    let abs_accel = (rest + u) * m.inv_mass;
     let r = Rates {
         x: v,
         v: abs_accel - ag,

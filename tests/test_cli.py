@@ -78,6 +78,18 @@ def test_bad_at2_file_names_line(tmp_path):
     assert r.returncode == 2 and "line 5" in r.stderr and "Traceback" not in r.stderr
 
 
+def test_one_column_csv_needs_dt(tmp_path):
+    f = tmp_path / "one.txt"
+    f.write_text("\n".join(str(0.1 * (i % 7 - 3)) for i in range(500)))
+    r = cli("simulate", "--record", str(f), "--json")
+    assert r.returncode == 2 and "time step" in r.stderr
+    r = cli("simulate", "--record", str(f), "--dt", "0.01", "--json")
+    assert r.returncode == 0, r.stderr
+    assert json.loads(r.stdout)["pga_g"] == pytest.approx(0.3)
+    r = cli("simulate", "--record", "artificial", "--dt", "0.01")
+    assert r.returncode == 2 and "one-column" in r.stderr
+
+
 def test_compare_prints_table():
     r = cli("compare", "--suite", "artificial", "--set", "tail_s=1")
     assert r.returncode == 0, r.stderr

@@ -2,7 +2,7 @@
 
 - ``isobridge params [--json]``: every physical parameter's default (SI);
 - ``isobridge simulate --record R [--pga G | --scale F] [--controller passive|paper] [--q22 Q] [--r R]
-  [--set NAME=VALUE ...] [--seed S] [--json]``: one episode, its metrics;
+  [--set NAME=VALUE ...] [--seed S] [--dt DT] [--json]``: one episode, its metrics;
 - ``isobridge compare [--suite farfield] [--pga G] [--q22 Q] [--workers N]``: passive vs the paper's
   law (no delay, and with the measured delay) over a suite, as a table.
 
@@ -79,6 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     g = ps.add_mutually_exclusive_group()
     g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
+    ps.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
     ps.add_argument("--controller", choices=CONTROLLERS, default="passive")
     ps.add_argument("--q22", type=_finite("--q22"), default=100.62, help="Q(2,2) of eq. (14), paper units (default 100.62)")
     ps.add_argument("--r", type=_finite("--r"), default=1.0, help="R of eq. (14) (default 1)")
@@ -108,7 +109,7 @@ def cmd_params(args: argparse.Namespace) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> None:
     params = make_params(_set_pairs(args.set))
-    out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed)
+    out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed, dt=args.dt)
     if args.json:
         print(json.dumps(out, indent=2))
     else:

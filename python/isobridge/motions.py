@@ -152,12 +152,18 @@ def fema_suite(suite: str = "farfield") -> list[Motion]:
     return [fema(suite, r, c) for r, c in fema_ids(suite)]
 
 
-def resolve(spec: str | Motion) -> Motion:
-    """Turn a record spec (see the module docstring) into a Motion."""
+def resolve(spec: str | Motion, dt: float | None = None) -> Motion:
+    """Turn a record spec (see the module docstring) into a Motion. ``dt`` is the time step of a
+    one-column CSV/text file (and an error for any other kind of record)."""
     if isinstance(spec, Motion):
+        if dt is not None:
+            raise ValueError("dt applies only to one-column CSV/text files")
         return spec
     if not isinstance(spec, str) or not spec:
         raise ValueError(f"record spec must be a non-empty string, got {spec!r}")
+    is_table = os.path.exists(spec) and not spec.lower().endswith(".at2")
+    if dt is not None and not is_table:
+        raise ValueError(f"record {spec!r}: dt applies only to one-column CSV/text files")
     if spec == "artificial" or spec.startswith("artificial:"):
         seed = spec.partition(":")[2] or "0"
         if not seed.isdigit():
@@ -172,7 +178,7 @@ def resolve(spec: str | Motion) -> Motion:
         raise ValueError(f"record {spec!r}: no such file (or use 'artificial' or 'fema:<suite>:<id>:<a|b>')")
     if spec.lower().endswith(".at2"):
         return read_at2(spec)
-    return read_table(spec)
+    return read_table(spec, dt=dt)
 
 
 def suite(name: str) -> list[Motion]:

@@ -26,18 +26,20 @@ def simulate(
     scale: float | None = None,
     seed: int = 0,
     history: bool = False,
+    dt: float | None = None,
 ) -> dict[str, Any]:
     """Simulate ``motion`` (plus the free-vibration tail) with ``controller`` in the physics loop.
 
     ``controller`` is ``"passive"`` or ``"paper"`` (eq. 14 with ``q22``, ``r`` in the paper's units).
     ``pga_g`` or ``scale`` rescales the record first. Returns a flat dict of metrics; with
-    ``history=True`` also ``"history"``: arrays sampled at the control rate.
+    ``history=True`` also ``"history"``: arrays sampled at the control rate. ``dt`` is the time step of
+    a one-column CSV/text record.
     """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     if pga_g is not None and scale is not None:
         raise ValueError("give either pga_g or scale, not both")
-    m = resolve(motion)
+    m = resolve(motion, dt=dt)
     if pga_g is not None:
         m = m.scaled_to_pga(pga_g)
     elif scale is not None:

@@ -231,38 +231,6 @@ impl BridgeParams {
         self.delay_steps() as f64 * self.physics_dt_s
     }
 
-    /// Set one field by name (used by `--set NAME=VALUE` and `reset(options=...)`).
-    pub fn set(&mut self, name: &str, value: f64) -> Result<(), ParamError> {
-        let slot = match name {
-            "weight_n" => &mut self.weight_n,
-            "period_s" => &mut self.period_s,
-            "damping_ratio" => &mut self.damping_ratio,
-            "fmax" => &mut self.fmax,
-            "df" => &mut self.df,
-            "friction_rate_s_per_m" => &mut self.friction_rate_s_per_m,
-            "wen_y_m" => &mut self.wen_y_m,
-            "wen_gamma" => &mut self.wen_gamma,
-            "wen_beta" => &mut self.wen_beta,
-            "incline_deg" => &mut self.incline_deg,
-            "force_limit_n" => &mut self.force_limit_n,
-            "delay_s" => &mut self.delay_s,
-            "actuator_lag_s" => &mut self.actuator_lag_s,
-            "physics_dt_s" => &mut self.physics_dt_s,
-            "control_dt_s" => &mut self.control_dt_s,
-            "tail_s" => &mut self.tail_s,
-            "stroke_limit_m" => &mut self.stroke_limit_m,
-            "accel_noise_m_s2" => &mut self.accel_noise_m_s2,
-            "disp_noise_m" => &mut self.disp_noise_m,
-            "vel_noise_m_s" => &mut self.vel_noise_m_s,
-            _ => {
-                let known: Vec<&str> = self.fields().iter().map(|(n, _)| *n).collect();
-                return Err(bad(name, value, format!("unknown parameter; known: {}", known.join(", "))));
-            }
-        };
-        *slot = value;
-        Ok(())
-    }
-
     /// Parse from JSON, rejecting unknown fields, then validate.
     pub fn from_json(text: &str) -> Result<Self, String> {
         let p: BridgeParams = serde_json::from_str(text).map_err(|e| format!("bridge parameters: {e}"))?;
@@ -319,15 +287,15 @@ mod tests {
     }
 
     #[test]
-    fn set_by_name() {
-        let mut p = BridgeParams::default();
-        p.set("fmax", 0.12).unwrap();
-        assert_eq!(p.fmax, 0.12);
-        assert!(p.set("nope", 1.0).unwrap_err().to_string().contains("unknown parameter"));
-        for (name, v) in BridgeParams::default().fields() {
-            let mut q = BridgeParams::default();
-            q.set(name, v + 1.0).unwrap();
-            assert_ne!(q, BridgeParams::default(), "set({name}) did not change anything");
-        }
+    fn fields_lists_every_field() {
+        // validate() checks finiteness through fields(): it must name every serialized field, in order.
+        let v = serde_json::to_value(BridgeParams::default()).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        let names: Vec<&str> = BridgeParams::default().fields().iter().map(|(n, _)| *n).collect();
+        let mut sorted = names.clone();
+        sorted.sort();
+        let mut ks = keys.clone();
+        ks.sort();
+        assert_eq!(sorted, ks);
     }
 }

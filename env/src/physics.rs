@@ -118,6 +118,7 @@ impl State {
             && self.actuator_force.is_finite()
             && self.energy.input.is_finite()
             && self.energy.friction.is_finite()
+            && self.energy.damping.is_finite()
             && self.energy.control.is_finite()
     }
 

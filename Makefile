@@ -7,7 +7,7 @@ RUST_SRC := $(shell find env/src python/src -name '*.rs') Cargo.toml env/Cargo.t
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup run test test-rust test-python stubtest clean
+.PHONY: setup run test test-rust test-python stubtest lint clean
 
 setup: $(STAMPS)/ext
 
@@ -28,7 +28,12 @@ $(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
 run: setup
 	$(VENV)/bin/isobridge compare --suite farfield
 
-test: setup test-rust test-python stubtest
+test: setup lint test-rust test-python stubtest
+
+# Lints and docs are part of the test: warnings fail it.
+lint:
+	cargo clippy -q --release -p isobridge-env -p isobridge-python --all-targets -- -D warnings
+	RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps -p isobridge-env
 
 test-rust:
 	cargo test --release -p isobridge-env

@@ -102,7 +102,7 @@ impl GroundMotion {
     /// Acceleration at fractional sample position `s = t / dt` (see [`GroundMotion::at`]).
     #[inline]
     pub fn at_sample(&self, s: f64) -> f64 {
-        if !(s >= 0.0) {
+        if s.is_nan() || s < 0.0 {
             return 0.0;
         }
         // s >= 0, so truncation is floor (and a cast is far cheaper than a portable floor()).
@@ -258,7 +258,7 @@ pub fn parse_table(text: &str, source: &str, dt: Option<f64>, accel_unit_m_s2: f
                 return Err(err(source, times.first().map_or(0, |t| t.1), "need at least two samples to infer the time step"));
             }
             let d = times[1].0 - times[0].0;
-            if !(d > 0.0) {
+            if d.is_nan() || d <= 0.0 {
                 return Err(err(source, times[1].1, format!("time must increase (step {d})")));
             }
             for w in times.windows(2) {

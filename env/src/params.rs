@@ -256,23 +256,17 @@ mod tests {
 
     #[test]
     fn validation_names_the_field() {
-        let mut p = BridgeParams::default();
-        p.weight_n = -1.0;
-        assert_eq!(p.validate().unwrap_err().field, "weight_n");
-        let mut p = BridgeParams::default();
-        p.delay_s = -0.01;
-        assert_eq!(p.validate().unwrap_err().field, "delay_s");
-        let mut p = BridgeParams::default();
-        p.fmax = f64::NAN;
-        let e = p.validate().unwrap_err();
+        let d = BridgeParams::default;
+        let field = |p: BridgeParams| p.validate().unwrap_err().field;
+        assert_eq!(field(BridgeParams { weight_n: -1.0, ..d() }), "weight_n");
+        assert_eq!(field(BridgeParams { delay_s: -0.01, ..d() }), "delay_s");
+        let e = BridgeParams { fmax: f64::NAN, ..d() }.validate().unwrap_err();
         assert_eq!(e.field, "fmax");
         assert!(e.to_string().contains("finite"));
-        let mut p = BridgeParams::default();
-        p.df = 0.3;
-        assert_eq!(p.validate().unwrap_err().field, "df");
-        let mut p = BridgeParams::default();
-        p.control_dt_s = 0.01005;
-        assert_eq!(p.validate().unwrap_err().field, "control_dt_s");
+        assert_eq!(field(BridgeParams { df: 0.3, ..d() }), "df");
+        assert_eq!(field(BridgeParams { control_dt_s: 0.01005, ..d() }), "control_dt_s");
+        assert_eq!(field(BridgeParams { physics_dt_s: 0.0, ..d() }), "physics_dt_s");
+        assert_eq!(field(BridgeParams { incline_deg: 60.0, ..d() }), "incline_deg");
     }
 
     #[test]

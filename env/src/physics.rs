@@ -152,7 +152,7 @@ pub struct Drive {
     /// Delayed actuator command at t, t + dt/2, t + dt, N (before the limit).
     pub command: [f64; 3],
     /// Gain `alpha` of `command += -alpha z''(t)` evaluated at the same instant, kg (0 = none). With
-    /// no actuator lag this is an algebraic loop, solved exactly in [`rates`].
+    /// no actuator lag this is an algebraic loop, solved exactly in every RK stage.
     pub instant_gain: f64,
 }
 

@@ -117,6 +117,7 @@ fn synthetic<'py>(py: Python<'py>, spec_json: &str, seed: u64) -> PyResult<(Boun
 /// passive). Returns (metrics JSON, history dict or None).
 #[pyfunction]
 #[pyo3(signature = (params_json, name, dt, accel, gain_kg, seed=0, history=false))]
+#[allow(clippy::too_many_arguments)] // mirrors the Python signature
 fn simulate<'py>(
     py: Python<'py>,
     params_json: &str,

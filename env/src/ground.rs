@@ -159,7 +159,7 @@ fn parse_at2_header(line: &str) -> Option<(usize, f64)> {
 
 /// Parse the text of a PEER AT2 file (accelerations in g). `source` names it in errors.
 pub fn parse_at2(text: &str, source: &str) -> Result<GroundMotion, MotionError> {
-    let lines: Vec<&str> = text.lines().collect();
+    let lines: Vec<&str> = text.trim_start_matches('\u{feff}').lines().collect();
     // The header is four lines; the fourth carries NPTS and DT. Accept it anywhere in the first ten.
     let (hline, (npts, dt)) = lines
         .iter()
@@ -214,7 +214,8 @@ pub fn parse_table(text: &str, source: &str, dt: Option<f64>, accel_unit_m_s2: f
     let mut accel = Vec::new();
     let mut columns: Option<usize> = None;
     let mut seen_data = false;
-    for (i, raw) in text.lines().enumerate() {
+    // A UTF-8 byte-order mark would otherwise turn a first data line into a "header".
+    for (i, raw) in text.trim_start_matches('\u{feff}').lines().enumerate() {
         let line = raw.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
             continue;
@@ -335,6 +336,14 @@ mod tests {
         assert!(e.message.contains("time step"));
         let e = parse_table("0,1\n0.01,2,3\n", "c.csv", None, 1.0).unwrap_err();
         assert_eq!(e.line, 2);
+    }
+
+    #[test]
+    fn byte_order_mark_and_crlf() {
+        let m = parse_table("\u{feff}0.1\r\n0.2\r\n", "bom.txt", Some(0.01), 1.0).unwrap();
+        assert_eq!(m.accel, vec![0.1, 0.2]);
+        let m = parse_at2("\u{feff}A\r\nB\r\nC UNITS OF G\r\nNPTS= 2, DT= 0.01 SEC\r\n 0.1 0.2\r\n", "b.AT2").unwrap();
+        assert_eq!(m.accel.len(), 2);
     }
 
     #[test]

@@ -39,6 +39,11 @@ impl Default for ObsConfig {
 /// Number of measured entries at the start of the observation, before the pending commands.
 pub const OBS_MEASURED: usize = 6;
 
+/// Sensor ranges of the measured entries, in their scaled units (accel g, disp/stroke, vel/scale,
+/// table g, force/limit, delay/scale); readings are clipped to `[-high, high]` (`[0, high]` for the
+/// delay). Pending commands are within [-1, 1] by construction.
+pub const OBS_HIGH: [f32; OBS_MEASURED] = [10.0, 2.0, 10.0, 10.0, 1.0, 100.0];
+
 impl ObsConfig {
     pub fn size(&self) -> usize {
         OBS_MEASURED + self.n_pending
@@ -473,6 +478,9 @@ impl Episode {
         out[3] = (s.ground_accel / G) as f32;
         out[4] = if self.model.force_limit > 0.0 { (s.control_force / self.model.force_limit) as f32 } else { 0.0 };
         out[5] = (self.params.effective_delay_s() / c.delay_scale_s) as f32;
+        for (o, hi) in out.iter_mut().zip(OBS_HIGH) {
+            *o = o.clamp(-hi, hi);
+        }
         for k in 0..c.n_pending {
             out[OBS_MEASURED + k] = self.actions.get(k) as f32;
         }

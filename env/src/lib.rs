@@ -13,6 +13,7 @@
 //!   reward and metrics.
 
 pub mod actuator;
+pub mod batch;
 pub mod controller;
 pub mod episode;
 pub mod ground;
@@ -21,6 +22,7 @@ pub mod physics;
 pub mod synthetic;
 pub mod units;
 
+pub use batch::{Batch, StepBuffers};
 pub use controller::{paper_gain_kg, Controller};
 pub use episode::{simulate, Episode, EpisodeConfig, EpisodeMetrics, History, ObsConfig, RewardWeights, StepResult};
 pub use ground::{GroundMotion, MotionError};

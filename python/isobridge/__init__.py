@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 ENV_ID = "isobridge/SlidingBridge-v0"
 
 if ENV_ID not in registry:
-    register(id=ENV_ID, entry_point="isobridge.env:SlidingBridgeEnv")
+    register(id=ENV_ID, entry_point="isobridge.env:SlidingBridgeEnv", vector_entry_point="isobridge.vector:SlidingBridgeVectorEnv")
 
 __all__ = [
     "ENV_ID",

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Mapping, Sequence
+from typing import Any, Mapping, NamedTuple, Sequence
 
 import gymnasium as gym
 import numpy as np
@@ -18,8 +18,17 @@ from .simulate import summarize
 
 Range = tuple[float, float]
 
-#: Upper ends of the measured observations (accel g, disp/stroke, vel/0.5 m/s, table g, force, delay/0.1 s).
-OBS_HIGH = (10.0, 2.0, 10.0, 10.0, 1.0, 100.0)
+#: Upper ends of the measured observations (accel g, disp/stroke, vel/0.5 m/s, table g, force, delay/0.1 s);
+#: the Rust core clips readings to them.
+OBS_HIGH = tuple(_core.OBS_HIGH)
+
+
+class EpisodeSpec(NamedTuple):
+    """Everything that defines one episode, drawn at reset."""
+
+    params: dict[str, float]
+    motion: Motion
+    noise_seed: int
 
 
 def _range(name: str, v: float | Sequence[float] | None, lo_ok: float = 0.0) -> Range | None:
@@ -195,11 +204,13 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         return float(self.np_random.uniform(rng[0], rng[1]))
 
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
-        super().reset(seed=seed)
+    def draw_episode(self, options: Mapping[str, Any] | None = None) -> EpisodeSpec:
+        """Draw the next episode from ``self.np_random`` (see Starting State); options fix any part.
+
+        Everything is drawn, in a fixed order, whether or not an option overrides it: the same seed
+        then gives the same episode for the randomized quantities that were not fixed.
+        """
         opts = dict(options or {})
-        # Draw everything, in a fixed order, whether or not an option overrides it: the same seed then
-        # gives the same episode for the randomized quantities that were not fixed.
         motion = self._pick_motion(opts.pop("record", None))
         pga = self._uniform(self.pga_range)
         scale = self._uniform(self.scale_range)
@@ -221,24 +232,38 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         for name, v in (("fmax", fmax), ("df", df), ("delay_s", delay)):
             if v is not None:
                 p[name] = v
-        for k in ("fmax", "df", "delay_s"):
-            if k in opts:
-                p[k] = float(opts.pop(k))
         for k in list(opts):
             if k not in p:
                 raise ValueError(f"unknown reset option `{k}`; known: record, pga_g, scale, and the parameters {', '.join(p)}")
             p[k] = float(opts.pop(k))
         if p["df"] > p["fmax"]:
             p["df"] = p["fmax"]
-        p = make_params(p)
-        self._episode = _core.Episode(params_json(p), motion.name, motion.dt, motion.accel, self.inloop_gain, self._config_json, noise_seed)
-        self._params = p
-        self._episode_info = {"record": motion.name, "pga_g": motion.pga_g, "fmax": p["fmax"], "df": p["df"], "delay_s": p["delay_s"]}
+        return EpisodeSpec(make_params(p), motion, noise_seed)
+
+    def episode_args(self, spec: EpisodeSpec) -> tuple[Any, ...]:
+        """Arguments of ``_core.Episode`` / ``_core.Batch.set`` for ``spec``."""
+        m = spec.motion
+        return (params_json(spec.params), m.name, m.dt, m.accel, self.inloop_gain, self._config_json, spec.noise_seed)
+
+    @staticmethod
+    def episode_info(spec: EpisodeSpec) -> dict[str, Any]:
+        p = spec.params
+        return {"record": spec.motion.name, "pga_g": spec.motion.pga_g, "fmax": p["fmax"], "df": p["df"], "delay_s": p["delay_s"]}
+
+    def reset_rng(self, seed: int | None) -> None:
+        """Seed ``np_random`` exactly as ``reset(seed=seed)`` does (used by the vector env's rows)."""
+        super().reset(seed=seed)
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        spec = self.draw_episode(options)
+        self._episode = _core.Episode(*self.episode_args(spec))
+        self._params = spec.params
+        self._episode_info = self.episode_info(spec)
         return self._observe(), self._info()
 
     def _observe(self) -> np.ndarray:
         self._episode.observe(self._obs)
-        np.clip(self._obs, self.observation_space.low, self.observation_space.high, out=self._obs)
         return self._obs.copy()
 
     def _info(self) -> dict[str, Any]:

@@ -2,7 +2,7 @@
 //! readers and episode logic live in the Rust core. Parameters and configs cross as JSON (serde on the
 //! Rust side, so unknown or bad fields are named in the error).
 
-use numpy::{PyArray1, PyReadonlyArray1, PyReadwriteArray1};
+use numpy::{PyArray1, PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -139,6 +139,21 @@ fn simulate<'py>(
     Ok((to_json(&metrics)?, h))
 }
 
+#[allow(clippy::too_many_arguments)] // mirrors the Python constructor
+fn build_episode(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<core::Episode> {
+    core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(gain_kg)?, config_from(config_json)?, seed).map_err(value_err)
+}
+
+/// Number of columns of `Batch.signals`: time, abs_accel, rel_disp, rel_vel, ground_accel,
+/// control_force, friction_force, wen_y (SI).
+const N_SIGNALS: usize = 8;
+
+fn write_signals(ep: &core::Episode, out: &mut [f64]) {
+    let st = ep.state();
+    let o = ep.true_outputs();
+    out.copy_from_slice(&[ep.time(), o.abs_accel, st.rel_disp, st.rel_vel, ep.sensors().ground_accel, o.control_force, o.friction_force, st.wen_y]);
+}
+
 /// One running episode, stepped one control period at a time.
 #[pyclass(module = "isobridge._core")]
 struct Episode {
@@ -150,8 +165,7 @@ impl Episode {
     #[new]
     #[pyo3(signature = (params_json, name, dt, accel, gain_kg, config_json, seed))]
     fn new(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<Self> {
-        let inner = core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(gain_kg)?, config_from(config_json)?, seed).map_err(value_err)?;
-        Ok(Episode { inner })
+        Ok(Episode { inner: build_episode(params_json, name, dt, accel, gain_kg, config_json, seed)? })
     }
 
     /// Advance one control period; returns (reward, terminated, truncated, diverged, stroke_exceeded).
@@ -222,6 +236,101 @@ impl Episode {
     }
 }
 
+/// N episodes stepped together, in parallel over all cores, writing into caller-owned arrays.
+#[pyclass(module = "isobridge._core")]
+struct Batch {
+    inner: core::Batch,
+}
+
+fn slice_mut<'a, T: numpy::Element>(a: &'a mut PyReadwriteArray1<'_, T>, what: &str) -> PyResult<&'a mut [T]> {
+    a.as_slice_mut().map_err(|e| value_err(format!("{what}: {e}")))
+}
+
+#[pymethods]
+impl Batch {
+    #[new]
+    fn new(n: usize, obs_size: usize) -> Self {
+        Batch { inner: core::Batch::new(n, obs_size) }
+    }
+
+    #[getter]
+    fn num_rows(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Reset row `i` to a new episode (same arguments as `Episode`).
+    #[pyo3(signature = (i, params_json, name, dt, accel, gain_kg, config_json, seed))]
+    #[allow(clippy::too_many_arguments)]
+    fn set(&mut self, i: usize, params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<()> {
+        let ep = build_episode(params_json, name, dt, accel, gain_kg, config_json, seed)?;
+        self.inner.set(i, ep).map_err(value_err)
+    }
+
+    /// Write every row's observation into `obs` (rows x obs_size, float32, C-contiguous).
+    fn observe(&self, mut obs: PyReadwriteArray2<'_, f32>) -> PyResult<()> {
+        let o = obs.as_slice_mut().map_err(value_err)?;
+        self.inner.observe(o).map_err(value_err)
+    }
+
+    /// Step all rows not in `skip`; results go into the given arrays in place. The GIL is released.
+    #[pyo3(signature = (actions, skip, obs, rewards, terminated, truncated, diverged, stroke_exceeded))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: PyReadonlyArray1<'_, f64>,
+        skip: PyReadonlyArray1<'_, bool>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut rewards: PyReadwriteArray1<'_, f64>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+        mut diverged: PyReadwriteArray1<'_, bool>,
+        mut stroke_exceeded: PyReadwriteArray1<'_, bool>,
+    ) -> PyResult<()> {
+        let a = actions.as_slice().map_err(|e| value_err(format!("actions: {e}")))?;
+        let sk = skip.as_slice().map_err(|e| value_err(format!("skip: {e}")))?;
+        let bufs = core::StepBuffers {
+            obs: obs.as_slice_mut().map_err(|e| value_err(format!("obs: {e}")))?,
+            rewards: slice_mut(&mut rewards, "rewards")?,
+            terminated: slice_mut(&mut terminated, "terminated")?,
+            truncated: slice_mut(&mut truncated, "truncated")?,
+            diverged: slice_mut(&mut diverged, "diverged")?,
+            stroke_exceeded: slice_mut(&mut stroke_exceeded, "stroke_exceeded")?,
+        };
+        let inner = &mut self.inner;
+        py.detach(|| inner.step(a, sk, bufs)).map_err(value_err)
+    }
+
+    /// Physical signals of every row into `out` (rows x 8, float64): time, abs_accel, rel_disp,
+    /// rel_vel, ground_accel, control_force, friction_force, wen_y (SI).
+    fn signals(&self, mut out: PyReadwriteArray2<'_, f64>) -> PyResult<()> {
+        let o = out.as_slice_mut().map_err(value_err)?;
+        if o.len() != self.inner.len() * N_SIGNALS {
+            return Err(value_err(format!("signals buffer has {} entries, expected {}", o.len(), self.inner.len() * N_SIGNALS)));
+        }
+        for (i, chunk) in o.chunks_mut(N_SIGNALS).enumerate() {
+            let ep = self.inner.get(i).ok_or_else(|| value_err(format!("row {i} was never reset")))?;
+            write_signals(ep, chunk);
+        }
+        Ok(())
+    }
+
+    /// Episode metrics of row `i` so far, as JSON.
+    fn metrics_json(&self, i: usize) -> PyResult<String> {
+        let ep = self.inner.get(i).ok_or_else(|| value_err(format!("row {i} was never reset")))?;
+        to_json(&ep.metrics())
+    }
+
+    /// Time histories of row `i` (when its config asked for them), else None.
+    fn history<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let ep = self.inner.get(i).ok_or_else(|| value_err(format!("row {i} was never reset")))?;
+        match ep.history() {
+            Some(h) => Ok(Some(history_dict(py, h)?)),
+            None => Ok(None),
+        }
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_params_json, m)?)?;
@@ -234,6 +343,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(synthetic, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_class::<Episode>()?;
+    m.add_class::<Batch>()?;
+    m.add("N_SIGNALS", N_SIGNALS)?;
+    m.add("OBS_HIGH", core::episode::OBS_HIGH.to_vec())?;
     m.add("OBS_MEASURED", core::episode::OBS_MEASURED)?;
     Ok(())
 }

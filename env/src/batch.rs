@@ -1,0 +1,126 @@
+//! Many episodes stepped in one call, in parallel over all cores (rayon).
+//!
+//! Each row is an independent [`Episode`], the same type and the same substep function as the single
+//! environment, so row `i` is bit-identical to a single episode built the same way, whatever the
+//! number of rows or threads. Outputs are written into caller-owned, contiguous buffers (one row per
+//! episode); stepping allocates nothing.
+
+use rayon::prelude::*;
+
+use crate::episode::{Episode, StepResult};
+
+/// Rows per rayon task: enough work per task to amortize scheduling (a row step is ~10 us).
+const MIN_ROWS_PER_TASK: usize = 4;
+
+/// Outputs of one batch step, one entry (or `obs_size` entries) per row.
+pub struct StepBuffers<'a> {
+    pub obs: &'a mut [f32],
+    pub rewards: &'a mut [f64],
+    pub terminated: &'a mut [bool],
+    pub truncated: &'a mut [bool],
+    pub diverged: &'a mut [bool],
+    pub stroke_exceeded: &'a mut [bool],
+}
+
+/// `n` episode slots with a common observation size.
+pub struct Batch {
+    rows: Vec<Option<Episode>>,
+    obs_size: usize,
+}
+
+impl Batch {
+    pub fn new(n: usize, obs_size: usize) -> Batch {
+        Batch { rows: (0..n).map(|_| None).collect(), obs_size }
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    pub fn obs_size(&self) -> usize {
+        self.obs_size
+    }
+
+    /// Put a freshly reset episode in row `i`.
+    pub fn set(&mut self, i: usize, ep: Episode) -> Result<(), String> {
+        let n = self.rows.len();
+        let slot = self.rows.get_mut(i).ok_or_else(|| format!("row {i} out of range 0..{n}"))?;
+        let size = ep.config().obs.size();
+        if size != self.obs_size {
+            return Err(format!("row {i}: episode observation size {size} != batch observation size {}", self.obs_size));
+        }
+        *slot = Some(ep);
+        Ok(())
+    }
+
+    pub fn get(&self, i: usize) -> Option<&Episode> {
+        self.rows.get(i).and_then(|r| r.as_ref())
+    }
+
+    fn check_lengths(&self, what: &str, got: usize, per_row: usize) -> Result<(), String> {
+        let want = self.rows.len() * per_row;
+        if got != want {
+            return Err(format!("{what} has {got} entries, expected {want}"));
+        }
+        Ok(())
+    }
+
+    /// Write every row's current observation into `obs` (rows x obs_size).
+    pub fn observe(&self, obs: &mut [f32]) -> Result<(), String> {
+        self.check_lengths("observation buffer", obs.len(), self.obs_size)?;
+        for (i, (row, out)) in self.rows.iter().zip(obs.chunks_mut(self.obs_size)).enumerate() {
+            row.as_ref().ok_or_else(|| format!("row {i} was never reset"))?.observe(out)?;
+        }
+        Ok(())
+    }
+
+    /// Step every row whose `skip` is false with its action, in parallel; skipped rows keep their
+    /// observation (written anyway) and get reward 0 and no flags. All inputs are checked first, so
+    /// on error nothing has moved.
+    pub fn step(&mut self, actions: &[f64], skip: &[bool], out: StepBuffers<'_>) -> Result<(), String> {
+        let n = self.rows.len();
+        self.check_lengths("actions", actions.len(), 1)?;
+        self.check_lengths("skip mask", skip.len(), 1)?;
+        self.check_lengths("observation buffer", out.obs.len(), self.obs_size)?;
+        for (name, len) in [("rewards", out.rewards.len()), ("terminated", out.terminated.len()), ("truncated", out.truncated.len()), ("diverged", out.diverged.len()), ("stroke_exceeded", out.stroke_exceeded.len())] {
+            self.check_lengths(name, len, 1)?;
+        }
+        for i in 0..n {
+            let row = self.rows[i].as_ref().ok_or_else(|| format!("row {i} was never reset"))?;
+            if !skip[i] {
+                if !actions[i].is_finite() {
+                    return Err(format!("action of row {i} ({}) is not a finite number", actions[i]));
+                }
+                if row.is_done() {
+                    return Err(format!("row {i}: step() on a finished episode: reset it first"));
+                }
+            }
+        }
+        let d = self.obs_size;
+        self.rows
+            .par_iter_mut()
+            .zip(out.obs.par_chunks_mut(d))
+            .zip(out.rewards.par_iter_mut())
+            .zip(out.terminated.par_iter_mut())
+            .zip(out.truncated.par_iter_mut())
+            .zip(out.diverged.par_iter_mut())
+            .zip(out.stroke_exceeded.par_iter_mut())
+            .zip(actions.par_iter().zip(skip.par_iter()))
+            .with_min_len(MIN_ROWS_PER_TASK)
+            .try_for_each(|(((((((row, obs), rew), term), trunc), div), stroke), (a, sk))| -> Result<(), String> {
+                let ep = row.as_mut().ok_or("row was never reset")?;
+                let r = if *sk { StepResult::default() } else { ep.step(*a)? };
+                ep.observe(obs)?;
+                *rew = r.reward;
+                *term = r.terminated;
+                *trunc = r.truncated;
+                *div = r.diverged;
+                *stroke = r.stroke_exceeded;
+                Ok(())
+            })
+    }
+}

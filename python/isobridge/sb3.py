@@ -1,0 +1,91 @@
+"""A stable-baselines3 ``VecEnv`` over the Rust batch engine: PPO, SAC and TD3 train on it directly.
+
+    from stable_baselines3 import PPO
+    from isobridge.sb3 import make_vec_env
+    venv = make_vec_env(8, seed=0, suite="farfield")
+    PPO("MlpPolicy", venv).learn(10_000)
+
+Same-step reset as SB3 expects: when a row's episode ends, ``step_wait`` returns the first observation
+of the next episode, with the last one in ``infos[i]["terminal_observation"]`` and
+``infos[i]["TimeLimit.truncated"]`` set when the episode was cut by its end rather than terminated.
+Observations are fresh arrays every step (SB3 keeps references). ``seed`` and ``set_options`` take
+effect at the next ``reset``, per SB3's convention; ``get_attr``, ``set_attr`` and ``env_method``
+address the per-row :class:`~isobridge.env.SlidingBridgeEnv` that draws each row's episodes.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+
+try:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+except ImportError as e:  # pragma: no cover - optional dependency
+    raise ImportError("isobridge.sb3 needs stable-baselines3: pip install 'isobridge[sb3]'") from e
+
+from .vector import SlidingBridgeVectorEnv
+
+
+class IsobridgeVecEnv(VecEnv):
+    """``n_envs`` bridges for stable-baselines3; keyword arguments are those of ``SlidingBridge-v0``."""
+
+    def __init__(self, n_envs: int = 1, **env_kwargs: Any):
+        self.venv = SlidingBridgeVectorEnv(num_envs=n_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
+        super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
+        self._actions: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        obs, info = self.venv.reset_rows(list(range(self.num_envs)), list(self._seeds), list(self._options))
+        self._reset_seeds()
+        self._reset_options()
+        self.reset_infos = [{k: info[k][i] for k in ("record", "pga_g", "fmax", "df", "delay_s")} for i in range(self.num_envs)]
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        if self._actions is None:
+            raise RuntimeError("step_wait() without step_async()")
+        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        self._actions = None
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            d = infos[i]
+            d["terminal_observation"] = info["final_obs"][i].copy()
+            d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            d["episode_metrics"] = {k: v[i].item() for k, v in info["episode_metrics"].items()}
+        return obs, rewards.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        pass
+
+    def _rows(self, indices: VecEnvIndices) -> list[Any]:
+        return [self.venv.envs[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(env, attr_name) for env in self._rows(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for env in self._rows(indices):
+            setattr(env, attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        return [getattr(env, method_name)(*method_args, **method_kwargs) for env in self._rows(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+
+def make_vec_env(n_envs: int = 1, seed: int | None = None, **env_kwargs: Any) -> IsobridgeVecEnv:
+    """An :class:`IsobridgeVecEnv`; with ``seed``, row ``i`` is seeded ``seed + i`` at the first reset."""
+    venv = IsobridgeVecEnv(n_envs, **env_kwargs)
+    if seed is not None:
+        venv.seed(seed)
+    return venv
+
+
+__all__: Sequence[str] = ("IsobridgeVecEnv", "make_vec_env")

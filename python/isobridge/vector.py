@@ -1,0 +1,193 @@
+"""``SlidingBridgeVectorEnv``: N bridges stepped in one Rust call, in parallel over all cores.
+
+It is the ``vector_entry_point`` of ``isobridge/SlidingBridge-v0``, so
+``gymnasium.make_vec("isobridge/SlidingBridge-v0", num_envs=N)`` builds it. Each row is drawn exactly
+as the single env draws its episodes (one :class:`~isobridge.env.SlidingBridgeEnv` per row holds its
+seeded generator and configuration), and is stepped by the same Rust code. So after
+``reset(seed=s)`` row ``i`` is bit-identical to ``gym.make(...).reset(seed=s + i)`` under the same
+actions, whatever N or the number of threads (``RAYON_NUM_THREADS``).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from typing import Any, Sequence
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from . import _core
+from .env import SlidingBridgeEnv
+from .simulate import summarize
+
+SIGNAL_KEYS = ("time_s", "abs_accel_m_s2", "rel_disp_m", "rel_vel_m_s", "ground_accel_m_s2", "control_force_n",
+               "friction_force_n", "wen_y")
+
+
+class SlidingBridgeVectorEnv(VectorEnv):
+    """``num_envs`` copies of ``SlidingBridge-v0`` stepped together in Rust.
+
+    Arguments are those of :class:`~isobridge.env.SlidingBridgeEnv`, plus ``num_envs`` and
+    ``autoreset_mode`` (``NEXT_STEP``, the default, ``SAME_STEP`` or ``DISABLED``, as in gymnasium).
+    ``info`` is a dict of arrays: the physical signals of every row (SI), the row's episode draw
+    (``record``, ``pga_g``, ``fmax``, ``df``, ``delay_s``), ``diverged`` and ``stroke_exceeded``, and
+    for rows whose episode just ended ``episode_metrics`` with its mask ``_episode_metrics``. With
+    ``SAME_STEP`` also ``final_obs`` and ``final_info`` with their masks, as gymnasium's vector envs do.
+    Rendering is per environment: use ``gymnasium.make`` with ``render_mode="rgb_array"``.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+                 render_mode: str | None = None, **env_kwargs: Any):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise ValueError("the vector env does not render: use gymnasium.make(..., render_mode='rgb_array') for one env")
+        self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        self.metadata = dict(self.metadata, autoreset_mode=self.autoreset_mode)
+        self.render_mode = None
+        template = SlidingBridgeEnv(**env_kwargs)
+        # Rows share the (read-only) motions and configuration; each gets its own generator at reset.
+        self.envs = [template] + [copy.copy(template) for _ in range(num_envs - 1)]
+        self.num_envs = int(num_envs)
+        self.single_observation_space = template.observation_space
+        self.single_action_space = template.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        n, d = self.num_envs, self.single_observation_space.shape[0]
+        self._batch = _core.Batch(n, d)
+        self._obs = np.zeros((n, d), dtype=np.float32)
+        self._rewards = np.zeros(n)
+        self._terminated = np.zeros(n, dtype=bool)
+        self._truncated = np.zeros(n, dtype=bool)
+        self._diverged = np.zeros(n, dtype=bool)
+        self._stroke = np.zeros(n, dtype=bool)
+        self._skip = np.zeros(n, dtype=bool)
+        self._signals = np.zeros((n, _core.N_SIGNALS))
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._draw = {"record": np.empty(n, dtype=object), "pga_g": np.zeros(n), "fmax": np.zeros(n), "df": np.zeros(n),
+                      "delay_s": np.zeros(n)}
+        self._params: list[dict[str, float]] = [template.base_params] * n
+        self._ready = False
+
+    # -- resets ---------------------------------------------------------------------------------
+    def _reset_row(self, i: int, options: dict[str, Any] | None = None) -> None:
+        env = self.envs[i]
+        spec = env.draw_episode(options)
+        self._batch.set(i, *env.episode_args(spec))
+        self._params[i] = spec.params
+        for k, v in env.episode_info(spec).items():
+            self._draw[k][i] = v
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        n = self.num_envs
+        if seed is None or isinstance(seed, (int, np.integer)):
+            seeds = [None if seed is None else int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"reset: got {len(seeds)} seeds for {n} environments")
+        opts = dict(options or {})
+        mask = np.asarray(opts.pop("reset_mask", np.ones(n, dtype=bool)), dtype=bool)
+        if mask.shape != (n,):
+            raise ValueError(f"reset: reset_mask must have shape ({n},), got {mask.shape}")
+        rows = [int(i) for i in np.flatnonzero(mask)]
+        return self.reset_rows(rows, [seeds[i] for i in rows], [opts] * len(rows))
+
+    def reset_rows(self, rows: Sequence[int], seeds: Sequence[int | None], options: Sequence[dict[str, Any] | None]) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset the given rows, each with its own seed (None: continue its generator) and options."""
+        if not self._ready and sorted(rows) != list(range(self.num_envs)):
+            raise ValueError("reset: the first reset must reset every environment")
+        for i, s, o in zip(rows, seeds, options):
+            if s is not None:
+                self.envs[i].reset_rng(int(s))
+            self._reset_row(i, o)
+            self._autoreset[i] = False
+        self._ready = True
+        self._batch.observe(self._obs)
+        return self._obs.copy(), self._info()
+
+    # -- stepping -------------------------------------------------------------------------------
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(actions, dtype=np.float64)
+        if a.size != self.num_envs:
+            raise ValueError(f"actions must hold one value per environment ({self.num_envs}), got shape {a.shape}")
+        a = np.ascontiguousarray(a.reshape(self.num_envs))
+        bad = ~np.isfinite(a)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f"action of environment {i} ({a[i]}) is not a finite number")
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            np.copyto(self._skip, self._autoreset)
+            for i in np.flatnonzero(self._autoreset):
+                self._reset_row(int(i))
+        else:
+            self._skip[:] = False
+            if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
+                i = int(np.flatnonzero(self._autoreset)[0])
+                raise RuntimeError(f"environment {i} ended and autoreset is DISABLED: reset it (options={{'reset_mask': ...}})")
+        self._batch.step(a, self._skip, self._obs, self._rewards, self._terminated, self._truncated, self._diverged, self._stroke)
+        ended = self._terminated | self._truncated
+        info = self._info()
+        if ended.any():
+            info.update(self._ended_info(ended))
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
+            info["final_obs"] = np.where(ended[:, None], self._obs, 0.0).astype(np.float32)
+            info["_final_obs"] = ended.copy()
+            info["final_info"] = {k: v.copy() for k, v in info.items() if not k.startswith("final") and not k.startswith("_final")}
+            info["_final_info"] = ended.copy()
+            for i in np.flatnonzero(ended):
+                self._reset_row(int(i))
+            self._batch.observe(self._obs)
+            info.update(self._info(signals_only=True))
+            self._autoreset[:] = False
+        else:
+            self._autoreset = ended
+        return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), info
+
+    def _info(self, signals_only: bool = False) -> dict[str, Any]:
+        self._batch.signals(self._signals)
+        info: dict[str, Any] = {k: self._signals[:, j].copy() for j, k in enumerate(SIGNAL_KEYS)}
+        info.update({k: v.copy() for k, v in self._draw.items()})
+        if not signals_only:
+            info["diverged"] = self._diverged.copy()
+            info["stroke_exceeded"] = self._stroke.copy()
+        return info
+
+    def _ended_info(self, ended: np.ndarray) -> dict[str, Any]:
+        rows = {int(i): summarize(json.loads(self._batch.metrics_json(int(i))), self._params[int(i)]) for i in np.flatnonzero(ended)}
+        keys = next(iter(rows.values())).keys()
+        out: dict[str, np.ndarray] = {}
+        for k in keys:
+            if k == "params":
+                continue
+            sample = next(iter(rows.values()))[k]
+            arr = np.zeros(self.num_envs, dtype=bool if isinstance(sample, bool) else (np.int64 if isinstance(sample, int) else float))
+            for i, r in rows.items():
+                arr[i] = r[k]
+            out[k] = arr
+        return {"episode_metrics": out, "_episode_metrics": ended.copy()}
+
+    # -- introspection (used by the SB3 wrapper) -------------------------------------------------
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        return tuple(getattr(env, name) for env in self.envs)
+
+    def set_attr(self, name: str, values: Any | Sequence[Any]) -> None:
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr: {len(values)} values for {self.num_envs} environments")
+        for env, v in zip(self.envs, values):
+            setattr(env, name, v)
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        out = []
+        for env in self.envs:
+            f = getattr(env, name)
+            out.append(f(*args, **kwargs) if callable(f) else f)
+        return tuple(out)

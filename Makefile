@@ -42,7 +42,7 @@ test-python: setup
 	$(PY) -m pytest -q
 
 stubtest: setup
-	$(PY) -m mypy.stubtest isobridge._core --ignore-missing-stub
+	$(PY) -m mypy.stubtest isobridge._core
 
 clean:
 	rm -rf $(STAMPS) target

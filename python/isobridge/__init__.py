@@ -12,6 +12,14 @@ from .simulate import simulate
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name: str):  # lazy: pandas is only imported when evaluation is used
+    if name in ("evaluate", "summary"):
+        from . import evaluation
+
+        return getattr(evaluation, name)
+    raise AttributeError(f"module 'isobridge' has no attribute {name!r}")
+
 ENV_ID = "isobridge/SlidingBridge-v0"
 
 if ENV_ID not in registry:
@@ -25,6 +33,7 @@ __all__ = [
     "Passive",
     "artificial",
     "default_params",
+    "evaluate",
     "fema",
     "fema_ids",
     "fema_suite",
@@ -34,5 +43,6 @@ __all__ = [
     "read_table",
     "resolve",
     "simulate",
+    "summary",
     "synthetic",
 ]

@@ -5,6 +5,23 @@ from typing import final
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "default_params_json",
+    "validate_params_json",
+    "default_config_json",
+    "paper_gain_kg",
+    "read_at2",
+    "read_table",
+    "default_synthetic_json",
+    "synthetic",
+    "simulate",
+    "Episode",
+    "Batch",
+    "N_SIGNALS",
+    "OBS_HIGH",
+    "OBS_MEASURED",
+]
+
 OBS_MEASURED: int
 
 def default_params_json() -> str: ...
@@ -52,3 +69,38 @@ class Episode:
     def signals(self) -> dict[str, float]: ...
     def metrics_json(self) -> str: ...
     def history(self) -> dict[str, npt.NDArray[np.float64]] | None: ...
+
+N_SIGNALS: int
+OBS_HIGH: list[float]
+
+@final
+class Batch:
+    def __new__(cls, n: int, obs_size: int) -> Batch: ...
+    @property
+    def num_rows(self) -> int: ...
+    def set(
+        self,
+        i: int,
+        params_json: str,
+        name: str,
+        dt: float,
+        accel: npt.NDArray[np.float64],
+        gain_kg: float,
+        config_json: str,
+        seed: int,
+    ) -> None: ...
+    def observe(self, obs: npt.NDArray[np.float32]) -> None: ...
+    def step(
+        self,
+        actions: npt.NDArray[np.float64],
+        skip: npt.NDArray[np.bool_],
+        obs: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        truncated: npt.NDArray[np.bool_],
+        diverged: npt.NDArray[np.bool_],
+        stroke_exceeded: npt.NDArray[np.bool_],
+    ) -> None: ...
+    def signals(self, out: npt.NDArray[np.float64]) -> None: ...
+    def metrics_json(self, i: int) -> str: ...
+    def history(self, i: int) -> dict[str, npt.NDArray[np.float64]] | None: ...

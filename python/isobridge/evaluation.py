@@ -1,0 +1,155 @@
+"""Batch evaluation: a controller over a suite of motions x randomization seeds -> a tidy DataFrame.
+
+Episode ``(record r, seed s)`` is drawn exactly as ``SlidingBridge-v0`` draws after
+``reset(seed=s, options={"record": r})``: the PGA, friction and delay come from seed ``s``. So every
+controller evaluated with the same suite, seeds and env arguments meets the *same* episodes, and
+comparisons are paired. Episodes run on the Rust batch engine, in parallel, in waves of ``n_envs``.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from . import _core
+from .env import SlidingBridgeEnv
+from .simulate import summarize
+
+DRAW_COLUMNS = ("record", "pga_g", "fmax", "df", "delay_s")
+
+
+def _policy(controller: Any) -> tuple[str, Callable[[np.ndarray], np.ndarray] | None, float]:
+    """(name, obs -> action or None for zero command, in-loop Q22)."""
+    if isinstance(controller, str):
+        if controller == "passive":
+            return "passive", None, 0.0
+        if controller == "paper":
+            return "paper", None, 100.62
+        if controller.startswith("paper:"):
+            q = controller.partition(":")[2]
+            try:
+                return controller, None, float(q)
+            except ValueError:
+                raise ValueError(f"controller {controller!r}: expected paper:<Q22>") from None
+        raise ValueError(f"controller must be 'passive', 'paper', 'paper:<Q22>', a callable obs -> action or an object with predict(); got {controller!r}")
+    if hasattr(controller, "predict"):
+        name = type(controller).__name__
+        return name, lambda obs: np.asarray(controller.predict(obs, deterministic=True)[0]), 0.0
+    if callable(controller):
+        return getattr(controller, "__name__", type(controller).__name__), controller, 0.0
+    raise ValueError(f"controller {controller!r} is neither a name, a callable nor a model with predict()")
+
+
+def evaluate(
+    controller: Any,
+    suite: str | Sequence[Any] = "farfield",
+    seeds: Sequence[int] = (0,),
+    env_kwargs: Mapping[str, Any] | None = None,
+    options: Mapping[str, Any] | None = None,
+    n_envs: int = 256,
+    progress: bool = True,
+    name: str | None = None,
+) -> pd.DataFrame:
+    """Run ``controller`` on every record of ``suite`` under every seed; one row per episode.
+
+    ``controller``: ``"passive"``, ``"paper"`` / ``"paper:<Q22>"`` (the paper's law in the physics loop),
+    a callable ``obs (N, d) -> action (N, 1)``, or an SB3 model (its deterministic ``predict``).
+    ``env_kwargs`` are ``SlidingBridge-v0`` arguments (ranges, params, ...); ``options`` fix parts of
+    every episode as in ``reset(options=...)``. Columns: ``controller, record_index, seed`` and the
+    draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``.
+    """
+    ctrl_name, policy, q22 = _policy(controller)
+    kwargs = dict(env_kwargs or {})
+    if "inloop_q22" in kwargs and q22:
+        raise ValueError("give the in-loop Q22 either through the controller name or env_kwargs['inloop_q22'], not both")
+    if q22:
+        kwargs["inloop_q22"] = q22
+    template = SlidingBridgeEnv(suite=suite, **kwargs)
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds is empty")
+    jobs = [(r, s) for r in range(len(template.motions)) for s in seeds]
+    if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
+        raise ValueError(f"n_envs must be a whole number >= 1, got {n_envs!r}")
+    width = min(n_envs, len(jobs))
+    d = template.observation_space.shape[0]
+    batch = _core.Batch(width, d)
+    obs = np.zeros((width, d), dtype=np.float32)
+    rew = np.zeros(width)
+    term, trunc, div, stroke = (np.zeros(width, dtype=bool) for _ in range(4))
+    rows: list[dict[str, Any]] = []
+    bar = _progress(len(jobs), progress, ctrl_name)
+    try:
+        for start in range(0, len(jobs), width):
+            wave = jobs[start:start + width]
+            n = len(wave)
+            params = []
+            draws = []
+            for i, (r, s) in enumerate(wave):
+                template.reset_rng(s)
+                spec = template.draw_episode({**(options or {}), "record": r})
+                batch.set(i, *template.episode_args(spec))
+                params.append(spec.params)
+                draws.append(template.episode_info(spec))
+            for i in range(n, width):  # a short last wave: park the spare rows on a copy of row 0
+                batch.set(i, *template.episode_args(spec))
+            done = np.zeros(width, dtype=bool)
+            done[n:] = True
+            batch.observe(obs)
+            actions = np.zeros(width)
+            while not done.all():
+                if policy is not None:
+                    a = np.asarray(policy(obs), dtype=np.float64).reshape(-1)
+                    if a.size != width:
+                        raise ValueError(f"controller returned {a.size} actions for {width} observations")
+                    actions[:] = np.where(done, 0.0, a)
+                    if not np.isfinite(actions).all():
+                        raise ValueError("controller returned a non-finite action")
+                batch.step(actions, done, obs, rew, term, trunc, div, stroke)
+                ended = (term | trunc) & ~done
+                for i in np.flatnonzero(ended):
+                    r, s = wave[i]
+                    m = summarize(json.loads(batch.metrics_json(int(i))), params[i])
+                    rows.append({"controller": name or ctrl_name, "record_index": r, "seed": s, **draws[i], **m})
+                    bar.update(1)
+                done |= ended
+    finally:
+        bar.close()
+    return pd.DataFrame(rows).sort_values(["record_index", "seed"], kind="stable").reset_index(drop=True)
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, enabled: bool, desc: str) -> Any:
+    if not enabled or total < 2:
+        return _NoBar()
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, desc=f"evaluate {desc}", unit="episode", mininterval=0.5)
+
+
+def summary(df: pd.DataFrame, baseline: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Mean, std, min, median and max of the main metrics per controller, and with ``baseline``
+    (e.g. the passive system on the same episodes) the per-episode ratio of peak acceleration."""
+    metrics = ["peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m", "peak_force_over_weight", "saturated_fraction"]
+    df = df.copy()
+    if baseline is not None:
+        key = ["record_index", "seed"]
+        b = baseline.set_index(key)["peak_abs_accel_g"]
+        df["peak_accel_ratio"] = df.peak_abs_accel_g.to_numpy() / b.loc[list(map(tuple, df[key].to_numpy()))].to_numpy()
+        metrics.append("peak_accel_ratio")
+    out = df.groupby("controller")[metrics].agg(["mean", "std", "min", "median", "max"])
+    out.insert(0, ("episodes", "n"), df.groupby("controller").size())
+    return out
+
+
+__all__ = ["evaluate", "summary", "DRAW_COLUMNS"]

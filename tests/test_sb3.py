@@ -1,0 +1,72 @@
+"""The stable-baselines3 VecEnv: SB3's algorithms train on it; its contract with SB3 holds."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+from stable_baselines3 import PPO, SAC, TD3  # noqa: E402
+from stable_baselines3.common.vec_env import VecMonitor, VecNormalize  # noqa: E402
+
+import isobridge  # noqa: E402
+from isobridge.sb3 import make_vec_env  # noqa: E402
+
+SHORT = [isobridge.synthetic(s, duration_s=1.0, rise_s=0.2, strong_end_s=0.6) for s in range(2)]
+KW = dict(suite=SHORT, params={"tail_s": 0.2})
+
+
+def test_same_step_reset_terminal_observation_and_truncation():
+    venv = make_vec_env(2, seed=0, **KW)
+    obs = venv.reset()
+    first = obs.copy()
+    obs[:] = 99  # our buffers must not alias what SB3 holds
+    seen = False
+    for _ in range(130):
+        venv.step_async(np.zeros((2, 1), np.float32))
+        obs, rew, dones, infos = venv.step_wait()
+        assert rew.dtype == np.float32 and dones.dtype == bool
+        for i in np.flatnonzero(dones):
+            seen = True
+            assert infos[i]["TimeLimit.truncated"] is True
+            assert infos[i]["terminal_observation"].shape == obs[i].shape
+            assert not np.array_equal(infos[i]["terminal_observation"], obs[i])
+            assert infos[i]["episode_metrics"]["peak_abs_accel_g"] > 0
+    assert seen
+    assert not np.array_equal(first, 99)
+
+
+def test_seed_gives_reproducible_resets():
+    a = make_vec_env(3, **KW)
+    a.seed(42)
+    b = make_vec_env(3, **KW)
+    b.seed(42)
+    assert np.array_equal(a.reset(), b.reset())
+    assert a.reset_infos[0]["pga_g"] == b.reset_infos[0]["pga_g"]
+
+
+def test_attr_methods():
+    venv = make_vec_env(2, **KW)
+    assert venv.get_attr("suite_name") == ["custom", "custom"]
+    venv.set_attr("pga_range", (0.3, 0.3), indices=[1])
+    venv.seed(0)
+    venv.reset()
+    assert venv.reset_infos[1]["pga_g"] == pytest.approx(0.3)
+    assert venv.env_method("episode_info", venv.venv.envs[0].draw_episode(), indices=0)[0]["record"]
+    assert venv.env_is_wrapped(object) == [False, False]
+
+
+@pytest.mark.parametrize("algo", [PPO, SAC, TD3])
+def test_sb3_algorithms_train_save_and_load(algo, tmp_path):
+    venv = VecMonitor(make_vec_env(2, seed=0, **KW))
+    if algo is PPO:
+        model = algo("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, device="cpu", seed=0)
+        model.learn(256)
+    else:
+        model = algo("MlpPolicy", VecNormalize(venv), learning_starts=50, device="cpu", seed=0)
+        model.learn(120)
+    model.save(tmp_path / "m.zip")
+    loaded = algo.load(tmp_path / "m.zip", device="cpu")
+    obs = venv.reset()
+    a, _ = loaded.predict(obs, deterministic=True)
+    assert a.shape == (2, 1) and np.isfinite(a).all()

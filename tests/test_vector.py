@@ -1,0 +1,136 @@
+"""The vector env: bit-identical rows, independence from N and threads, autoreset modes, errors."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import isobridge
+from isobridge.vector import SlidingBridgeVectorEnv
+
+# Short motions so episodes end (and autoreset) within a test: 1.5 s records + 0.3 s tail = 180 steps.
+SHORT = [isobridge.synthetic(s, duration_s=1.5, rise_s=0.3, strong_end_s=1.0) for s in range(3)]
+KW = dict(suite=SHORT, params={"tail_s": 0.3})
+
+
+def actions_for(n_steps, n_envs, seed=0):
+    return np.random.default_rng(seed).uniform(-1, 1, (n_steps, n_envs, 1)).astype(np.float32)
+
+
+def test_make_vec_uses_the_rust_vector_env():
+    v = gym.make_vec(isobridge.ENV_ID, num_envs=3, **KW)
+    assert isinstance(v.unwrapped, SlidingBridgeVectorEnv)
+    assert v.observation_space.shape == (3, v.single_observation_space.shape[0])
+    assert v.action_space.shape == (3, 1)
+    assert v.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+
+
+def test_rows_equal_single_envs_through_autoreset():
+    n, steps = 3, 450  # crosses two episode ends per row
+    v = gym.make_vec(isobridge.ENV_ID, num_envs=n, **KW)
+    singles = [gym.make(isobridge.ENV_ID, **KW) for _ in range(n)]
+    obs, _ = v.reset(seed=100)
+    sobs = [e.reset(seed=100 + i)[0] for i, e in enumerate(singles)]
+    assert all(np.array_equal(obs[i], sobs[i]) for i in range(n))
+    pending = [False] * n
+    ends = 0
+    for a in actions_for(steps, n):
+        obs, rew, term, trunc, info = v.step(a)
+        for i, e in enumerate(singles):
+            if pending[i]:  # NEXT_STEP: this step was the reset
+                o, _ = e.reset()
+                r, te, tr = 0.0, False, False
+                pending[i] = False
+            else:
+                o, r, te, tr, _ = e.step(a[i])
+                pending[i] = te or tr
+                ends += te or tr
+            assert np.array_equal(obs[i], o) and rew[i] == r and term[i] == te and trunc[i] == tr
+    assert ends >= 2 * n
+
+
+def trajectory_hash(n: int, rows: int) -> str:
+    v = SlidingBridgeVectorEnv(num_envs=n, **KW)
+    obs, _ = v.reset(seed=5)
+    h = hashlib.sha256()
+    # One action draw for up to 16 rows, sliced, so rows get the same actions whatever n is.
+    for a in actions_for(400, 16, seed=1)[:, :n]:
+        obs, rew, *_ = v.step(a)
+        h.update(obs[:rows].tobytes())
+        h.update(rew[:rows].tobytes())
+    return h.hexdigest()
+
+
+def test_rows_do_not_depend_on_n():
+    assert trajectory_hash(2, 2) == trajectory_hash(7, 2)
+
+
+def test_rows_do_not_depend_on_thread_count():
+    code = "import sys; sys.path.insert(0, %r); import test_vector as t; print(t.trajectory_hash(16, 16))" % os.path.dirname(__file__)
+    out = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, RAYON_NUM_THREADS=threads)
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+        assert r.returncode == 0, r.stderr
+        out.append(r.stdout.strip())
+    assert out[0] == out[1]
+
+
+def test_same_step_autoreset():
+    n = 2
+    v = SlidingBridgeVectorEnv(num_envs=n, autoreset_mode="SameStep", **KW)
+    single = gym.make(isobridge.ENV_ID, **KW)
+    obs, _ = v.reset(seed=3)
+    single.reset(seed=3)
+    for k, a in enumerate(actions_for(400, n)):
+        obs, rew, term, trunc, info = v.step(a)
+        o, r, te, tr, _ = single.step(a[0])
+        if te or tr:
+            assert info["_final_obs"][0] and np.array_equal(info["final_obs"][0], o)
+            assert info["_episode_metrics"][0] and info["episode_metrics"]["peak_abs_accel_g"][0] > 0
+            o, _ = single.reset()
+        assert np.array_equal(obs[0], o) and rew[0] == r
+
+
+def test_info_is_dict_of_arrays_in_si():
+    v = SlidingBridgeVectorEnv(num_envs=4, **KW)
+    _, info = v.reset(seed=0)
+    for k in ("abs_accel_m_s2", "rel_disp_m", "control_force_n", "pga_g", "fmax", "delay_s", "record"):
+        assert info[k].shape == (4,)
+    _, _, _, _, info = v.step(np.zeros((4, 1), np.float32))
+    assert info["diverged"].dtype == bool and info["time_s"][0] == pytest.approx(0.01)
+
+
+def test_bad_actions_and_calls():
+    v = SlidingBridgeVectorEnv(num_envs=3, **KW)
+    with pytest.raises(RuntimeError, match="reset"):
+        v.step(np.zeros((3, 1)))
+    v.reset(seed=0)
+    with pytest.raises(ValueError, match="environment 1"):
+        v.step(np.array([[0.0], [np.nan], [0.0]]))
+    with pytest.raises(ValueError, match="one value per environment"):
+        v.step(np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="num_envs"):
+        SlidingBridgeVectorEnv(num_envs=0, **KW)
+    with pytest.raises(ValueError, match="reset_mask"):
+        v.reset(options={"reset_mask": np.ones(2, bool)})
+
+
+def test_disabled_autoreset_with_reset_mask():
+    v = SlidingBridgeVectorEnv(num_envs=2, autoreset_mode=AutoresetMode.DISABLED, **KW)
+    v.reset(seed=0)
+    while True:
+        _, _, term, trunc, _ = v.step(np.zeros((2, 1)))
+        if (term | trunc).any():
+            break
+    with pytest.raises(RuntimeError, match="DISABLED"):
+        v.step(np.zeros((2, 1)))
+    v.reset(options={"reset_mask": term | trunc})
+    v.step(np.zeros((2, 1)))

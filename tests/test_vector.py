@@ -33,7 +33,7 @@ def test_make_vec_uses_the_rust_vector_env():
 
 
 def test_rows_equal_single_envs_through_autoreset():
-    n, steps = 3, 450  # crosses two episode ends per row
+    n, steps = 5, 450  # rows 0-3 form one vector-lane group, row 4 runs alone; two episode ends per row
     v = gym.make_vec(isobridge.ENV_ID, num_envs=n, **KW)
     singles = [gym.make(isobridge.ENV_ID, **KW) for _ in range(n)]
     obs, _ = v.reset(seed=100)

@@ -7,10 +7,29 @@
 
 use rayon::prelude::*;
 
-use crate::episode::{Episode, StepResult};
+use crate::episode::{step_lanes, Episode, StepResult};
 
-/// Rows per rayon task: enough work per task to amortize scheduling (a row step is ~10 us).
-const MIN_ROWS_PER_TASK: usize = 4;
+/// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register).
+pub const LANES: usize = 4;
+
+/// Step four compatible episodes together, with AVX2 code where the processor has it. The
+/// arithmetic is the same IEEE operations either way (no FMA), so the results are too.
+fn step_four(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { step_four_avx2(eps, actions) };
+        }
+    }
+    step_lanes::<LANES>(eps, actions)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn step_four_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+    step_lanes::<LANES>(eps, actions)
+}
 
 /// Outputs of one batch step, one entry (or `obs_size` entries) per row.
 pub struct StepBuffers<'a> {
@@ -101,25 +120,46 @@ impl Batch {
             }
         }
         let d = self.obs_size;
+        // Groups of LANES rows run on vector lanes; a group with a skipped row or rows of different
+        // steps falls back to one lane per row. Either way each row computes the same bits.
         self.rows
-            .par_iter_mut()
-            .zip(out.obs.par_chunks_mut(d))
-            .zip(out.rewards.par_iter_mut())
-            .zip(out.terminated.par_iter_mut())
-            .zip(out.truncated.par_iter_mut())
-            .zip(out.diverged.par_iter_mut())
-            .zip(out.stroke_exceeded.par_iter_mut())
-            .zip(actions.par_iter().zip(skip.par_iter()))
-            .with_min_len(MIN_ROWS_PER_TASK)
-            .try_for_each(|(((((((row, obs), rew), term), trunc), div), stroke), (a, sk))| -> Result<(), String> {
-                let ep = row.as_mut().ok_or("row was never reset")?;
-                let r = if *sk { StepResult::default() } else { ep.step(*a)? };
-                ep.observe(obs)?;
-                *rew = r.reward;
-                *term = r.terminated;
-                *trunc = r.truncated;
-                *div = r.diverged;
-                *stroke = r.stroke_exceeded;
+            .par_chunks_mut(LANES)
+            .zip(out.obs.par_chunks_mut(d * LANES))
+            .zip(out.rewards.par_chunks_mut(LANES))
+            .zip(out.terminated.par_chunks_mut(LANES))
+            .zip(out.truncated.par_chunks_mut(LANES))
+            .zip(out.diverged.par_chunks_mut(LANES))
+            .zip(out.stroke_exceeded.par_chunks_mut(LANES))
+            .zip(actions.par_chunks(LANES).zip(skip.par_chunks(LANES)))
+            .try_for_each(|(((((((rows, obs), rew), term), trunc), div), stroke), (acts, sk))| -> Result<(), String> {
+                let n = rows.len();
+                let mut results = [StepResult::default(); LANES];
+                let grouped = n == LANES && !sk.iter().any(|s| *s) && {
+                    let first = rows[0].as_ref().ok_or("row was never reset")?;
+                    rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first)))
+                };
+                if grouped {
+                    let mut it = rows.iter_mut();
+                    let eps: [&mut Episode; LANES] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
+                    results = step_four(eps, std::array::from_fn(|k| acts[k]));
+                } else {
+                    for k in 0..n {
+                        if !sk[k] {
+                            let ep = rows[k].as_mut().ok_or("row was never reset")?;
+                            results[k] = ep.step(acts[k])?;
+                        }
+                    }
+                }
+                for k in 0..n {
+                    let ep = rows[k].as_ref().ok_or("row was never reset")?;
+                    ep.observe(&mut obs[k * d..(k + 1) * d])?;
+                    let r = &results[k];
+                    rew[k] = r.reward;
+                    term[k] = r.terminated;
+                    trunc[k] = r.truncated;
+                    div[k] = r.diverged;
+                    stroke[k] = r.stroke_exceeded;
+                }
                 Ok(())
             })
     }

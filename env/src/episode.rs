@@ -14,7 +14,8 @@ use crate::actuator::DelayLine;
 use crate::controller::Controller;
 use crate::ground::GroundMotion;
 use crate::params::BridgeParams;
-use crate::physics::{self, Drive, Energy, Model, Outputs, State};
+use crate::lanes::Lanes;
+use crate::physics::{self, DriveLanes, Energy, Model, ModelLanes, Outputs, State, StateLanes};
 use crate::units::G;
 
 /// How observations are scaled. Every entry ends up O(1).
@@ -338,74 +339,55 @@ impl Episode {
     /// limit as the command, plus the in-loop controller. Errors on a non-finite action or a finished
     /// episode.
     pub fn step(&mut self, action: f64) -> Result<StepResult, String> {
+        self.check_step(action)?;
+        Ok(step_lanes::<1>([self], [action])[0])
+    }
+
+    /// Why `step(action)` would be refused, if it would.
+    pub fn check_step(&self, action: f64) -> Result<(), String> {
         if !action.is_finite() {
             return Err(format!("action {action} is not a finite number"));
         }
         if self.done {
             return Err("step() called on a finished episode: reset first".into());
         }
-        let action = action.clamp(-1.0, 1.0);
-        self.action = action;
-        self.actions.push(action);
-        let ext = action * self.model.force_limit;
-        let before = self.state;
-        let (w, g, stroke, weight) = (self.config.reward, G, self.params.stroke_limit_m, self.params.weight_n);
-        let mut cost = 0.0;
-        let instant_gain = if self.n_delay == 0 { self.gain } else { 0.0 };
-        let mut last_drive = Drive::default();
-        for _ in 0..self.n_sub {
-            let j = self.substep;
-            self.ext_line.push(ext);
-            let ext_delayed = self.ext_line.get(self.n_delay);
-            let ground_accel = [self.ground(j, 0.0), self.ground(j, 0.5), self.ground(j, 1.0)];
-            let mut drive = Drive { ground_accel, command: [ext_delayed; 3], instant_gain };
-            let mut pushed = false;
-            if self.gain > 0.0 && self.n_delay > 0 {
-                // u(t) = -gain z''(t - tau): z'' at boundaries j - n_delay and j - n_delay + 1, lerp'd.
-                let a0 = self.acc_line.get(self.n_delay - 1);
-                let a1 = if self.n_delay >= 2 {
-                    self.acc_line.get(self.n_delay - 2)
-                } else {
-                    // z''(t_j) is needed before this step: evaluate it now.
-                    let cmd0 = ext_delayed - self.gain * a0;
-                    let now = physics::outputs(&self.model, &self.state, ground_accel[0], cmd0, 0.0).abs_accel;
-                    self.acc_line.push(now);
-                    pushed = true;
-                    now
-                };
-                drive.command = [ext_delayed - self.gain * a0, ext_delayed - self.gain * 0.5 * (a0 + a1), ext_delayed - self.gain * a1];
-            }
-            let x = self.state.rel_disp;
-            let v = self.state.rel_vel;
-            let out = physics::substep(&self.model, &mut self.state, &drive, self.dt);
-            if !pushed {
-                self.acc_line.push(out.abs_accel);
-            }
-            last_drive = drive;
-            // Samples at t_j.
-            let a = &mut self.acc;
-            let za = out.abs_accel.abs();
-            a.peak_accel = a.peak_accel.max(za);
-            if (j as f64) < self.record_steps {
-                a.sum_sq_accel += out.abs_accel * out.abs_accel;
-                a.n_rms += 1;
-            }
-            a.peak_disp = a.peak_disp.max(x.abs());
-            a.peak_vel = a.peak_vel.max(v.abs());
-            a.peak_force = a.peak_force.max(out.control_force.abs());
-            a.n_saturated += out.saturated as u64;
-            a.n_samples += 1;
-            if j >= self.residual_from {
-                a.residual_sum += x;
-                a.n_residual += 1;
-            }
-            let an = out.abs_accel / g;
-            let xn = x / stroke;
-            let un = out.control_force / weight;
-            cost += w.accel * an * an + w.disp * xn * xn + w.force * un * un;
-            self.substep += 1;
+        Ok(())
+    }
+
+    /// Whether this episode can share a lane group with `other` (same physics and control steps).
+    pub fn lanes_compatible(&self, other: &Episode) -> bool {
+        self.dt == other.dt && self.n_sub == other.n_sub
+    }
+
+    /// Samples at the start of physics step `j` (state before it, outputs from it) into the metrics
+    /// and the cost; returns the cost sample.
+    #[inline(always)]
+    fn sample(&mut self, j: u64, x: f64, v: f64, accel: f64, force: f64, saturated: bool) -> f64 {
+        let a = &mut self.acc;
+        a.peak_accel = a.peak_accel.max(accel.abs());
+        if (j as f64) < self.record_steps {
+            a.sum_sq_accel += accel * accel;
+            a.n_rms += 1;
         }
-        self.left_cmd = last_drive.command[2];
+        a.peak_disp = a.peak_disp.max(x.abs());
+        a.peak_vel = a.peak_vel.max(v.abs());
+        a.peak_force = a.peak_force.max(force.abs());
+        a.n_saturated += saturated as u64;
+        a.n_samples += 1;
+        if j >= self.residual_from {
+            a.residual_sum += x;
+            a.n_residual += 1;
+        }
+        let w = &self.config.reward;
+        let an = accel / G;
+        let xn = x / self.params.stroke_limit_m;
+        let un = force / self.params.weight_n;
+        w.accel * an * an + w.disp * xn * xn + w.force * un * un
+    }
+
+    /// After the substeps: divergence and stroke checks, sensors, flags, history.
+    fn finish_step(&mut self, before: State, cost: f64) -> StepResult {
+        let (w, stroke) = (self.config.reward, self.params.stroke_limit_m);
         self.step_index += 1;
         let ok = self.state.is_finite() && self.state.wen_y.abs() < 1.5 && self.state.rel_disp.abs() < 1.0e3 && cost.is_finite();
         let mut result = StepResult { reward: -cost / self.n_sub as f64, ..StepResult::default() };
@@ -441,7 +423,7 @@ impl Episode {
             h.control_force.push(self.true_out.control_force);
             h.wen_y.push(s.wen_y);
         }
-        Ok(result)
+        result
     }
 
     /// Sensor reading at the current instant: the left limit, before a new command takes effect.
@@ -525,6 +507,98 @@ impl Episode {
             steps: self.step_index,
         }
     }
+}
+
+/// Advance L episodes one control period together: their physics runs on `Lanes<L>` (vectorized
+/// across episodes), everything per-episode (record, delay lines, metrics) per lane. Lane `i` computes
+/// exactly what `eps[i].step(actions[i])` alone would. The caller guarantees every episode passes
+/// `check_step` and all are `lanes_compatible`.
+#[inline(always)]
+pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L]) -> [StepResult; L] {
+    let dt = eps[0].dt;
+    let n_sub = eps[0].n_sub;
+    let mut ext = [0.0; L];
+    let mut before = [State::default(); L];
+    let mut inst = [0.0; L];
+    for i in 0..L {
+        let e = &mut *eps[i];
+        let a = actions[i].clamp(-1.0, 1.0);
+        e.action = a;
+        e.actions.push(a);
+        ext[i] = a * e.model.force_limit;
+        before[i] = e.state;
+        inst[i] = if e.n_delay == 0 { e.gain } else { 0.0 };
+    }
+    let model = ModelLanes::gather(std::array::from_fn(|i| &eps[i].model));
+    let mut st = StateLanes::gather(std::array::from_fn(|i| &eps[i].state));
+    let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1);
+    let any_now = needs_now.iter().any(|b| *b);
+    let mut cost = [0.0; L];
+    let mut d = DriveLanes::default();
+    d.set_instant_gain(&model, Lanes(inst));
+    // The end of one substep is the start of the next: (j + 1.0) and ((j + 1) + 0.0) are the same
+    // float for j < 2^53, so the table acceleration there is reused bit for bit.
+    let mut ag_start: [f64; L] = std::array::from_fn(|i| eps[i].ground(eps[i].substep, 0.0));
+    for _ in 0..n_sub {
+        let mut cmd0 = [0.0; L];
+        let mut a0s = [0.0; L];
+        for i in 0..L {
+            let e = &mut *eps[i];
+            let j = e.substep;
+            e.ext_line.push(ext[i]);
+            let ext_d = e.ext_line.get(e.n_delay);
+            let ga = [ag_start[i], e.ground(j, 0.5), e.ground(j, 1.0)];
+            ag_start[i] = ga[2];
+            let mut cmd = [ext_d; 3];
+            if e.gain > 0.0 && e.n_delay > 0 {
+                // u(t) = -gain z''(t - tau): z'' at boundaries j - n_delay and j - n_delay + 1, lerp'd.
+                let a0 = e.acc_line.get(e.n_delay - 1);
+                a0s[i] = a0;
+                cmd0[i] = ext_d - e.gain * a0;
+                if e.n_delay >= 2 {
+                    let a1 = e.acc_line.get(e.n_delay - 2);
+                    cmd = [ext_d - e.gain * a0, ext_d - e.gain * 0.5 * (a0 + a1), ext_d - e.gain * a1];
+                }
+            }
+            for k in 0..3 {
+                d.ground_accel[k].0[i] = ga[k];
+                d.command[k].0[i] = cmd[k];
+            }
+        }
+        if any_now {
+            // One step of delay: z''(t_j) is needed before this step, so evaluate it now.
+            let now = physics::outputs_lanes(&model, &st, d.ground_accel[0], Lanes(cmd0), Lanes::splat(0.0)).abs_accel;
+            for i in 0..L {
+                if needs_now[i] {
+                    let e = &mut *eps[i];
+                    let ext_d = e.ext_line.get(e.n_delay);
+                    let (a0, a1) = (a0s[i], now.0[i]);
+                    e.acc_line.push(a1);
+                    let c = [ext_d - e.gain * a0, ext_d - e.gain * 0.5 * (a0 + a1), ext_d - e.gain * a1];
+                    for k in 0..3 {
+                        d.command[k].0[i] = c[k];
+                    }
+                }
+            }
+        }
+        let (x, v) = (st.x, st.v);
+        let out = physics::substep_lanes(&model, &mut st, &d, dt);
+        for i in 0..L {
+            let e = &mut *eps[i];
+            if !needs_now[i] {
+                e.acc_line.push(out.abs_accel.0[i]);
+            }
+            let j = e.substep;
+            cost[i] += e.sample(j, x.0[i], v.0[i], out.abs_accel.0[i], out.control_force.0[i], out.saturated[i]);
+            e.substep += 1;
+        }
+    }
+    std::array::from_fn(|i| {
+        let e = &mut *eps[i];
+        e.state = st.lane(i);
+        e.left_cmd = d.command[2].0[i];
+        e.finish_step(before[i], cost[i])
+    })
 }
 
 /// Run a whole episode with an in-loop controller and no external command; never stops at the stroke.

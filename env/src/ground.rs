@@ -102,16 +102,14 @@ impl GroundMotion {
     /// Acceleration at fractional sample position `s = t / dt` (see [`GroundMotion::at`]).
     #[inline]
     pub fn at_sample(&self, s: f64) -> f64 {
-        if s.is_nan() || s < 0.0 {
-            return 0.0;
-        }
-        // s >= 0, so truncation is floor (and a cast is far cheaper than a portable floor()).
-        let i = s as usize;
-        let frac = s - i as f64;
         let n = self.accel.len();
-        if i >= n {
+        // Also false for NaN. Before 0 and from one step after the last sample on, the table is at rest.
+        if !(s >= 0.0 && s < n as f64) {
             return 0.0;
         }
+        // SAFETY: 0 <= s < n <= usize::MAX, so the truncation is in range (and equals floor).
+        let i: usize = unsafe { s.to_int_unchecked() };
+        let frac = s - i as f64;
         let a0 = self.accel[i];
         let a1 = if i + 1 < n { self.accel[i + 1] } else { 0.0 };
         a0 + frac * (a1 - a0)

@@ -17,6 +17,7 @@ pub mod batch;
 pub mod controller;
 pub mod episode;
 pub mod ground;
+pub mod lanes;
 pub mod params;
 pub mod physics;
 pub mod synthetic;

@@ -14,6 +14,7 @@
 //! The state also carries the work integrals (input, friction, damping, control), integrated by the same
 //! RK4 stages as the motion, so the energy balance checks the integrator itself.
 
+use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
 
 /// Constants derived from [`BridgeParams`] for the hot loop. Plain `Copy` data.
@@ -69,17 +70,8 @@ impl Model {
     }
 
     /// Coefficient of friction at relative velocity `v` (m/s), equation (15).
-    ///
-    /// For `a|v| > 40`, `df exp(-a|v|) <= fmax e^-40 < fmax 2^-54`, less than half an ulp of `fmax`
-    /// (as `df <= fmax`), so the rounded result is `fmax` exactly: the exponential is skipped, bit for bit.
-    #[inline(always)]
     pub fn mu(&self, v: f64) -> f64 {
-        let x = self.rate * v.abs();
-        if x > 40.0 {
-            self.fmax
-        } else {
-            self.fmax - self.df * (-x).exp()
-        }
+        mu(&ModelLanes::<1>::gather([self]), Lanes([v])).0[0]
     }
 }
 
@@ -156,102 +148,245 @@ pub struct Drive {
     pub instant_gain: f64,
 }
 
+// ---- The equations, on L environments at once ----------------------------------------------------
+// Everything below is written once, over `Lanes<L>`: the single env runs it with L = 1, the batch
+// engine with L = 4, and every lane computes exactly what one lane would (see `lanes`).
+
+/// [`Model`] for L environments.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelLanes<const L: usize> {
+    pub mass: Lanes<L>,
+    pub inv_mass: Lanes<L>,
+    pub stiffness: Lanes<L>,
+    pub damping: Lanes<L>,
+    pub normal_force: Lanes<L>,
+    pub incline_force: Lanes<L>,
+    pub fmax: Lanes<L>,
+    pub df: Lanes<L>,
+    pub rate: Lanes<L>,
+    pub inv_wen_y: Lanes<L>,
+    pub gamma: Lanes<L>,
+    pub beta: Lanes<L>,
+    pub force_limit: Lanes<L>,
+    pub inv_lag: Lanes<L>,
+    pub lagged: Mask<L>,
+}
+
+impl<const L: usize> ModelLanes<L> {
+    pub fn gather(models: [&Model; L]) -> Self {
+        let f = |get: fn(&Model) -> f64| Lanes(models.map(get));
+        ModelLanes {
+            mass: f(|m| m.mass),
+            inv_mass: f(|m| m.inv_mass),
+            stiffness: f(|m| m.stiffness),
+            damping: f(|m| m.damping),
+            normal_force: f(|m| m.normal_force),
+            incline_force: f(|m| m.incline_force),
+            fmax: f(|m| m.fmax),
+            df: f(|m| m.df),
+            rate: f(|m| m.rate),
+            inv_wen_y: f(|m| m.inv_wen_y),
+            gamma: f(|m| m.gamma),
+            beta: f(|m| m.beta),
+            force_limit: f(|m| m.force_limit),
+            inv_lag: f(|m| m.inv_lag),
+            lagged: models.map(|m| m.inv_lag > 0.0),
+        }
+    }
+}
+
+/// [`State`] for L environments.
 #[derive(Clone, Copy, Debug, Default)]
-struct Rates {
-    x: f64,
-    v: f64,
-    y: f64,
-    f: f64,
-    e_in: f64,
-    e_fric: f64,
-    e_damp: f64,
-    e_ctrl: f64,
+pub struct StateLanes<const L: usize> {
+    pub x: Lanes<L>,
+    pub v: Lanes<L>,
+    pub y: Lanes<L>,
+    pub f: Lanes<L>,
+    pub e_in: Lanes<L>,
+    pub e_fric: Lanes<L>,
+    pub e_damp: Lanes<L>,
+    pub e_ctrl: Lanes<L>,
+}
+
+impl<const L: usize> StateLanes<L> {
+    pub fn gather(states: [&State; L]) -> Self {
+        let f = |get: fn(&State) -> f64| Lanes(states.map(get));
+        StateLanes {
+            x: f(|s| s.rel_disp),
+            v: f(|s| s.rel_vel),
+            y: f(|s| s.wen_y),
+            f: f(|s| s.actuator_force),
+            e_in: f(|s| s.energy.input),
+            e_fric: f(|s| s.energy.friction),
+            e_damp: f(|s| s.energy.damping),
+            e_ctrl: f(|s| s.energy.control),
+        }
+    }
+
+    pub fn lane(&self, i: usize) -> State {
+        State {
+            rel_disp: self.x.0[i],
+            rel_vel: self.v.0[i],
+            wen_y: self.y.0[i],
+            actuator_force: self.f.0[i],
+            energy: Energy { input: self.e_in.0[i], friction: self.e_fric.0[i], damping: self.e_damp.0[i], control: self.e_ctrl.0[i] },
+        }
+    }
+
+    #[inline(always)]
+    fn advance(&self, r: &StateLanes<L>, h: Lanes<L>) -> StateLanes<L> {
+        StateLanes {
+            x: self.x + h * r.x,
+            v: self.v + h * r.v,
+            y: self.y + h * r.y,
+            f: self.f + h * r.f,
+            e_in: self.e_in + h * r.e_in,
+            e_fric: self.e_fric + h * r.e_fric,
+            e_damp: self.e_damp + h * r.e_damp,
+            e_ctrl: self.e_ctrl + h * r.e_ctrl,
+        }
+    }
+}
+
+/// [`Outputs`] for L environments.
+#[derive(Clone, Copy, Debug)]
+pub struct OutputsLanes<const L: usize> {
+    pub abs_accel: Lanes<L>,
+    pub control_force: Lanes<L>,
+    pub friction_force: Lanes<L>,
+    pub saturated: Mask<L>,
+}
+
+/// [`Drive`] for L environments.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DriveLanes<const L: usize> {
+    pub ground_accel: [Lanes<L>; 3],
+    pub command: [Lanes<L>; 3],
+    pub instant_gain: Lanes<L>,
+    /// `1 / (mass + instant_gain)`, 1/kg (set by [`DriveLanes::set_instant_gain`]).
+    pub inv_mass_plus_gain: Lanes<L>,
+}
+
+impl<const L: usize> DriveLanes<L> {
+    /// Set the instantaneous feedback gain and the reciprocal the algebraic loop needs.
+    pub fn set_instant_gain(&mut self, m: &ModelLanes<L>, gain: Lanes<L>) {
+        self.instant_gain = gain;
+        self.inv_mass_plus_gain = Lanes::splat(1.0) / (m.mass + gain);
+    }
+}
+
+/// Coefficient of friction, equation (15). For `a|v| > 40` the term `df exp(-a|v|)` is below half an
+/// ulp of `fmax` (as `df <= fmax`), so `fmax` is the exactly rounded value.
+#[inline(always)]
+pub fn mu<const L: usize>(m: &ModelLanes<L>, v: Lanes<L>) -> Lanes<L> {
+    let x = m.rate * v.abs();
+    let fast = x.gt(Lanes::splat(40.0));
+    if fast.iter().all(|f| *f) {
+        return m.fmax; // what the select below picks in every lane
+    }
+    let slow = m.fmax - m.df * (-x).exp_nonpositive();
+    Lanes::select(fast, m.fmax, slow)
 }
 
 /// A demand at or beyond the limit (a zero demand never saturates, even with a zero limit).
 #[inline(always)]
-fn saturates(demand: f64, lim: f64) -> bool {
-    demand != 0.0 && demand.abs() >= lim
+fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
+    let mut r = [false; L];
+    for i in 0..L {
+        // `&`, not `&&`: no branch, so the comparison vectorizes.
+        r[i] = (demand.0[i] != 0.0) & (demand.0[i].abs() >= lim.0[i]);
+    }
+    r
 }
 
 /// State derivative and instantaneous outputs at state `s` with table acceleration `ag`, command
 /// `cmd` (N) and instantaneous acceleration-feedback gain `gain` (kg).
 #[inline(always)]
-fn rates(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64) -> (Rates, Outputs) {
-    let v = s.rel_vel;
-    let y = s.wen_y;
-    let friction = m.mu(v) * m.normal_force * y;
+fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, gain: Lanes<L>, inv_mg: Lanes<L>) -> (StateLanes<L>, OutputsLanes<L>) {
+    let v = s.v;
+    let y = s.y;
+    let friction = mu(m, v) * m.normal_force * y;
     // Every force on the deck but the actuator's.
-    let rest = -m.damping * v - m.stiffness * s.rel_disp - friction - m.incline_force;
+    let rest = -(m.damping * v) - m.stiffness * s.x - friction - m.incline_force;
     let lim = m.force_limit;
-    let (u, lag_input, saturated) = if m.inv_lag > 0.0 {
-        // The force is a state; the command (with feedback on the current acceleration) only drives it.
-        let u = s.actuator_force;
-        let demand = cmd - gain * (rest + u) * m.inv_mass;
-        (u, demand.clamp(-lim, lim), saturates(demand, lim))
-    } else {
-        // u = clamp(cmd - gain z''), z'' = (rest + u)/m: unique root (the map is monotone in u).
-        let free = if gain == 0.0 { cmd } else { (m.mass * cmd - gain * rest) / (m.mass + gain) };
-        let u = free.clamp(-lim, lim);
-        (u, u, saturates(free, lim))
-    };
+    // With a lag the force is a state and the command (with feedback on the current acceleration)
+    // only drives it. Without, u = clamp(cmd - gain z''), z'' = (rest + u)/m: the unique root.
+    let demand = cmd - gain * (rest + s.f) * m.inv_mass;
+    let free = Lanes::select(gain.eq(Lanes::splat(0.0)), cmd, (m.mass * cmd - gain * rest) * inv_mg);
+    let u_direct = free.clamp_sym(lim);
+    let u = Lanes::select(m.lagged, s.f, u_direct);
+    let lag_input = Lanes::select(m.lagged, demand.clamp_sym(lim), u_direct);
+    let (sat_lag, sat_direct) = (saturates(demand, lim), saturates(free, lim));
+    let mut saturated = [false; L];
+    for i in 0..L {
+        saturated[i] = if m.lagged[i] { sat_lag[i] } else { sat_direct[i] };
+    }
     let abs_accel = (rest + u) * m.inv_mass;
-    let r = Rates {
+    let r = StateLanes {
         x: v,
         v: abs_accel - ag,
         y: m.inv_wen_y * (v - m.gamma * v.abs() * y * y.abs() - m.beta * v * y * y),
         f: m.inv_lag * (lag_input - u),
-        e_in: -m.mass * ag * v,
+        e_in: -(m.mass * ag * v),
         e_fric: friction * v,
         e_damp: m.damping * v * v,
         e_ctrl: u * v,
     };
-    (r, Outputs { abs_accel, control_force: u, friction_force: friction, saturated })
+    (r, OutputsLanes { abs_accel, control_force: u, friction_force: friction, saturated })
 }
 
+/// Outputs at `s` without advancing (a sensor reading).
 #[inline(always)]
-fn advance(s: &State, r: &Rates, h: f64) -> State {
-    State {
-        rel_disp: s.rel_disp + h * r.x,
-        rel_vel: s.rel_vel + h * r.v,
-        wen_y: s.wen_y + h * r.y,
-        actuator_force: s.actuator_force + h * r.f,
-        energy: Energy {
-            input: s.energy.input + h * r.e_in,
-            friction: s.energy.friction + h * r.e_fric,
-            damping: s.energy.damping + h * r.e_damp,
-            control: s.energy.control + h * r.e_ctrl,
-        },
-    }
-}
-
-/// Outputs at state `s` under `ag`, `cmd`, `gain` without advancing (a sensor reading).
-#[inline]
-pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64) -> Outputs {
-    rates(m, s, ag, cmd, gain).1
+pub fn outputs_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, gain: Lanes<L>) -> OutputsLanes<L> {
+    let inv_mg = Lanes::splat(1.0) / (m.mass + gain);
+    rates(m, s, ag, cmd, gain, inv_mg).1
 }
 
 /// Advance `s` by one step `dt` with the classical fourth-order Runge-Kutta scheme.
 ///
-/// Returns the outputs at the start of the step (the right limit at t), which is where samples are
-/// taken. Allocation-free; this is the only place the equations of motion are integrated.
-#[inline]
-pub fn substep(m: &Model, s: &mut State, d: &Drive, dt: f64) -> Outputs {
-    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d.instant_gain);
-    let (k2, _) = rates(m, &advance(s, &k1, 0.5 * dt), d.ground_accel[1], d.command[1], d.instant_gain);
-    let (k3, _) = rates(m, &advance(s, &k2, 0.5 * dt), d.ground_accel[1], d.command[1], d.instant_gain);
-    let (k4, _) = rates(m, &advance(s, &k3, dt), d.ground_accel[2], d.command[2], d.instant_gain);
-    let w = dt / 6.0;
-    let sum = Rates {
-        x: k1.x + 2.0 * (k2.x + k3.x) + k4.x,
-        v: k1.v + 2.0 * (k2.v + k3.v) + k4.v,
-        y: k1.y + 2.0 * (k2.y + k3.y) + k4.y,
-        f: k1.f + 2.0 * (k2.f + k3.f) + k4.f,
-        e_in: k1.e_in + 2.0 * (k2.e_in + k3.e_in) + k4.e_in,
-        e_fric: k1.e_fric + 2.0 * (k2.e_fric + k3.e_fric) + k4.e_fric,
-        e_damp: k1.e_damp + 2.0 * (k2.e_damp + k3.e_damp) + k4.e_damp,
-        e_ctrl: k1.e_ctrl + 2.0 * (k2.e_ctrl + k3.e_ctrl) + k4.e_ctrl,
+/// Returns the outputs at the start of the step (the right limit at t), where samples are taken.
+/// Allocation-free; this is the only place the equations of motion are integrated.
+#[inline(always)]
+pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> OutputsLanes<L> {
+    let half = Lanes::splat(0.5 * dt);
+    let (g, ig) = (d.instant_gain, d.inv_mass_plus_gain);
+    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], g, ig);
+    let (k2, _) = rates(m, &s.advance(&k1, half), d.ground_accel[1], d.command[1], g, ig);
+    let (k3, _) = rates(m, &s.advance(&k2, half), d.ground_accel[1], d.command[1], g, ig);
+    let (k4, _) = rates(m, &s.advance(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], g, ig);
+    let two = Lanes::splat(2.0);
+    let sum = StateLanes {
+        x: k1.x + two * (k2.x + k3.x) + k4.x,
+        v: k1.v + two * (k2.v + k3.v) + k4.v,
+        y: k1.y + two * (k2.y + k3.y) + k4.y,
+        f: k1.f + two * (k2.f + k3.f) + k4.f,
+        e_in: k1.e_in + two * (k2.e_in + k3.e_in) + k4.e_in,
+        e_fric: k1.e_fric + two * (k2.e_fric + k3.e_fric) + k4.e_fric,
+        e_damp: k1.e_damp + two * (k2.e_damp + k3.e_damp) + k4.e_damp,
+        e_ctrl: k1.e_ctrl + two * (k2.e_ctrl + k3.e_ctrl) + k4.e_ctrl,
     };
-    *s = advance(s, &sum, w);
+    *s = s.advance(&sum, Lanes::splat(dt / 6.0));
     out
+}
+
+// ---- One environment ------------------------------------------------------------------------------
+
+fn one(o: &OutputsLanes<1>) -> Outputs {
+    Outputs { abs_accel: o.abs_accel.0[0], control_force: o.control_force.0[0], friction_force: o.friction_force.0[0], saturated: o.saturated[0] }
+}
+
+/// Outputs at state `s` under `ag`, `cmd`, `gain` without advancing (a sensor reading).
+pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64) -> Outputs {
+    one(&outputs_lanes(&ModelLanes::gather([m]), &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), Lanes([gain])))
+}
+
+/// [`substep_lanes`] for one environment.
+pub fn substep(m: &Model, s: &mut State, d: &Drive, dt: f64) -> Outputs {
+    let mut st = StateLanes::gather([&*s]);
+    let ml = ModelLanes::gather([m]);
+    let mut dl = DriveLanes { ground_accel: d.ground_accel.map(|a| Lanes([a])), command: d.command.map(|c| Lanes([c])), ..DriveLanes::default() };
+    dl.set_instant_gain(&ml, Lanes([d.instant_gain]));
+    let out = substep_lanes(&ml, &mut st, &dl, dt);
+    *s = st.lane(0);
+    one(&out)
 }

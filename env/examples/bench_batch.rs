@@ -1,0 +1,59 @@
+//! The raw Rust batch loop, no Python: env-steps/s of `Batch::step` over N rows.
+//!
+//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS RECORD.AT2 [RECORD.AT2 ...]
+//!
+//! Rows cycle through the records, each scaled to PGA 0.4 g, with default parameters and zero
+//! actions; a finished row is reset to a fresh episode (a clone made before timing), as an autoreset
+//! would. Threads: RAYON_NUM_THREADS. Prints one JSON object.
+
+use std::path::Path;
+use std::time::Instant;
+
+use isobridge_env::*;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() < 4 {
+        eprintln!("usage: bench_batch N SECONDS RECORD.AT2 [RECORD.AT2 ...]");
+        std::process::exit(2);
+    }
+    let n: usize = args[1].parse().expect("N must be a whole number");
+    let seconds: f64 = args[2].parse().expect("SECONDS must be a number");
+    let motions: Vec<GroundMotion> = args[3..]
+        .iter()
+        .map(|p| ground::read_at2(Path::new(p)).and_then(|m| m.scaled_to_pga(0.4)).unwrap_or_else(|e| panic!("{e}")))
+        .collect();
+    let params = BridgeParams::default();
+    let config = EpisodeConfig { obs: ObsConfig { n_pending: 6, ..ObsConfig::default() }, ..EpisodeConfig::default() };
+    let fresh: Vec<Episode> = (0..n)
+        .map(|i| Episode::new(params.clone(), motions[i % motions.len()].clone(), Controller::Passive, config, i as u64).expect("episode"))
+        .collect();
+    let d = config.obs.size();
+    let mut batch = Batch::new(n, d);
+    for (i, ep) in fresh.iter().enumerate() {
+        batch.set(i, ep.clone()).expect("set");
+    }
+    let (mut obs, mut rew) = (vec![0.0f32; n * d], vec![0.0; n]);
+    let (mut term, mut trunc, mut div, mut stroke) = (vec![false; n], vec![false; n], vec![false; n], vec![false; n]);
+    let actions = vec![0.0; n];
+    let mut skip = vec![false; n];
+    let mut steps = 0u64;
+    let start = Instant::now();
+    while start.elapsed().as_secs_f64() < seconds {
+        let bufs = StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, diverged: &mut div, stroke_exceeded: &mut stroke };
+        batch.step(&actions, &skip, bufs).expect("step");
+        for i in 0..n {
+            skip[i] = term[i] || trunc[i];
+            if skip[i] {
+                batch.set(i, fresh[i].clone()).expect("reset");
+            }
+        }
+        steps += 1;
+    }
+    let wall = start.elapsed().as_secs_f64();
+    println!(
+        "{{\"n\": {n}, \"threads\": {}, \"env_steps_per_s\": {:.1}, \"wall_s\": {wall:.3}, \"batch_steps\": {steps}}}",
+        rayon::current_num_threads(),
+        (steps as f64 * n as f64) / wall
+    );
+}

@@ -1,0 +1,306 @@
+"""Vectorized-rollout benchmark: everything measured in one run, on this machine, printed as JSON.
+
+- env-steps/s of ``gymnasium.make_vec("isobridge/SlidingBridge-v0", num_envs=N)`` at the default
+  configuration (FEMA P695 far-field, randomized PGA, friction and delay), N in {1, 16, 256, 1024, 4096};
+- against, at the same N and the same fixed configuration (records, PGA 0.4 g, default parameters):
+  (a) the pure-NumPy vectorized reference ``isobridge.reference.NumpyBridgeBatch``,
+  (b) gymnasium's ``SyncVectorEnv`` over the single env,
+  (c) the raw Rust batch loop with no Python in it (``env/examples/bench_batch.rs``);
+- scaling of the raw loop from 1 to 2 threads; memory per environment;
+- stable-baselines3 PPO training frames/s on our VecEnv vs a zero-cost VecEnv with the same spaces.
+
+Each rate is the median of ``--repeats`` timed runs (min and max reported too). Writes
+``experiments/results/benchmarks/bench_vector.{json,md}``; ``--update-readme`` also rewrites the
+README's benchmark section from the markdown. Usage:
+    python experiments/benchmarks/bench_vector.py [--quick] [--update-readme]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import re
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[2]
+GM = ROOT.parent / "shared" / "ground_motions"
+RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
+RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
+
+
+def rate(run: Callable[[], int], seconds: float, repeats: int) -> dict[str, float]:
+    """env-steps/s of ``run`` (which does some steps and returns how many env-steps it did)."""
+    run()  # warm-up
+    rates = []
+    for _ in range(repeats):
+        done, t0 = 0, time.perf_counter()
+        while True:
+            done += run()
+            el = time.perf_counter() - t0
+            if el >= seconds:
+                break
+        rates.append(done / el)
+    return {"median": statistics.median(rates), "min": min(rates), "max": max(rates)}
+
+
+def machine() -> dict[str, Any]:
+    cpu = "unknown"
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import gymnasium
+
+    return {"cpu": cpu, "logical_cores": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__,
+            "gymnasium": gymnasium.__version__, "os": platform.platform()}
+
+
+def rss_mb() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def fixed_kwargs(motions: list[Any]) -> dict[str, Any]:
+    return dict(suite=motions, pga_g=0.4, fmax_range=None, df_range=None, delay_range_s=None)
+
+
+def bench_make_vec(n: int, seconds: float, repeats: int, **kw: Any) -> dict[str, float]:
+    import gymnasium as gym
+
+    v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, **kw)
+    v.reset(seed=0)
+    a = np.zeros((n, 1), np.float32)
+
+    def run() -> int:
+        v.step(a)
+        return n
+
+    return rate(run, seconds, repeats)
+
+
+def bench_numpy(n: int, motions: list[Any], seconds: float, repeats: int) -> dict[str, float]:
+    from isobridge import make_params
+    from isobridge.reference import NumpyBridgeBatch
+
+    ms = [motions[i % len(motions)] for i in range(n)]
+    b = NumpyBridgeBatch([make_params()] * n, ms, 0.0, n_pending=6)
+    a = np.zeros(n)
+
+    def run() -> int:
+        b.step(a)
+        return n
+
+    return rate(run, seconds, repeats)
+
+
+def bench_sync(n: int, motions: list[Any], seconds: float, repeats: int) -> dict[str, float]:
+    import gymnasium as gym
+
+    v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, vectorization_mode="sync", **fixed_kwargs(motions))
+    v.reset(seed=0)
+    a = np.zeros((n, 1), np.float32)
+
+    def run() -> int:
+        v.step(a)
+        return n
+
+    return rate(run, seconds, repeats)
+
+
+def bench_rust(n: int, seconds: float, repeats: int, threads: int | None = None) -> dict[str, float]:
+    env = dict(os.environ)
+    if threads is not None:
+        env["RAYON_NUM_THREADS"] = str(threads)
+    rates = []
+    for _ in range(repeats):
+        r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), *[str(GM / f) for f in RECORDS]], capture_output=True, text=True, env=env, check=True)
+        rates.append(json.loads(r.stdout)["env_steps_per_s"])
+    return {"median": statistics.median(rates), "min": min(rates), "max": max(rates)}
+
+
+def memory_per_env(motions: list[Any]) -> dict[str, float]:
+    """Resident memory added per environment, from a vector env of 16 to one of 4096 (fresh process)."""
+    code = (
+        "import sys, json, numpy as np, gymnasium as gym, isobridge\n"
+        "sys.path.insert(0, %r)\n"
+        "import bench_vector as b\n"
+        "ms = [isobridge.read_at2(b.GM / f).scaled_to_pga(0.4) for f in b.RECORDS]\n"
+        "out = {}\n"
+        "for n in (16, 4096):\n"
+        "    before = b.rss_mb()\n"
+        "    v = gym.make_vec('isobridge/SlidingBridge-v0', num_envs=n, **b.fixed_kwargs(ms))\n"
+        "    v.reset(seed=0); v.step(np.zeros((n, 1), np.float32))\n"
+        "    out[n] = b.rss_mb() - before\n"
+        "    del v\n"
+        "print(json.dumps(out))\n" % str(Path(__file__).parent)
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    d = {int(k): v for k, v in json.loads(r.stdout).items()}
+    return {"kib_per_env": (d[4096] - d[16]) * 1024 / (4096 - 16), "mb_at_16": d[16], "mb_at_4096": d[4096]}
+
+
+def bench_ppo(timesteps: int, n_envs: int) -> dict[str, Any]:
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from isobridge.sb3 import make_vec_env
+
+    class ZeroCostVecEnv(VecEnv):
+        """Same spaces, no physics: zeros, episodes of 500 steps."""
+
+        def __init__(self, n: int, obs_space: Any, act_space: Any):
+            super().__init__(n, obs_space, act_space)
+            self.t = 0
+
+        def reset(self) -> np.ndarray:
+            return np.zeros((self.num_envs, *self.observation_space.shape), np.float32)
+
+        def step_async(self, actions: np.ndarray) -> None:
+            pass
+
+        def step_wait(self) -> Any:
+            self.t += 1
+            done = self.t % 500 == 0
+            obs = np.zeros((self.num_envs, *self.observation_space.shape), np.float32)
+            infos = [{"terminal_observation": obs[i], "TimeLimit.truncated": True} if done else {} for i in range(self.num_envs)]
+            return obs, np.zeros(self.num_envs, np.float32), np.full(self.num_envs, done), infos
+
+        def close(self) -> None:
+            pass
+
+        def get_attr(self, name: str, indices: Any = None) -> list[Any]:
+            return [None] * self.num_envs
+
+        def set_attr(self, name: str, value: Any, indices: Any = None) -> None:
+            pass
+
+        def env_method(self, name: str, *args: Any, indices: Any = None, **kw: Any) -> list[Any]:
+            return [None] * self.num_envs
+
+        def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
+            return [False] * self.num_envs
+
+    ours = make_vec_env(n_envs, seed=0)
+    zero = ZeroCostVecEnv(n_envs, ours.observation_space, ours.action_space)
+    out: dict[str, Any] = {"timesteps": timesteps, "n_envs": n_envs}
+    for name, venv in (("isobridge", ours), ("zero_cost", zero)):
+        model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, device="cpu", seed=0, verbose=0)
+        model.learn(n_envs * 256)  # warm-up: one rollout + update
+        t0 = time.perf_counter()
+        model.learn(timesteps, reset_num_timesteps=False)
+        out[f"{name}_fps"] = timesteps / (time.perf_counter() - t0)
+    out["env_cost_fraction"] = 1 - out["isobridge_fps"] / out["zero_cost_fps"]
+    return out
+
+
+def table(res: dict[str, Any]) -> str:
+    m = res["machine"]
+    lines = [
+        "Measured by `python experiments/benchmarks/bench_vector.py` on: "
+        f"{m['cpu']}, {m['logical_cores']} logical cores, Python {m['python']}, NumPy {m['numpy']}, gymnasium {m['gymnasium']}. "
+        "Env-steps/s (one step = 10 ms of simulated time = 100 RK4 substeps per env), median of "
+        f"{res['repeats']} runs [min-max].\n",
+        "| N | make_vec (default config) | make_vec (fixed config) | raw Rust loop | NumPy reference | SyncVectorEnv | make_vec / NumPy | Python overhead vs raw Rust |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    fmt = lambda r: f"{r['median']:,.0f} [{r['min']:,.0f}-{r['max']:,.0f}]" if r else "-"  # noqa: E731
+    for row in res["rows"]:
+        ratio = row["make_vec_fixed"]["median"] / row["numpy"]["median"]
+        over = 1 - row["make_vec_fixed"]["median"] / row["rust"]["median"]
+        lines.append(f"| {row['n']} | {fmt(row['make_vec'])} | {fmt(row['make_vec_fixed'])} | {fmt(row['rust'])} | {fmt(row['numpy'])} | "
+                     f"{fmt(row.get('sync'))} | {ratio:.1f}x | {over:.1%} |")
+    s = res["scaling"]
+    lines.append(f"\nRaw Rust loop at N = {s['n']}: {s['one_thread']['median']:,.0f} env-steps/s on 1 thread, "
+                 f"{s['two_threads']['median']:,.0f} on 2: **{s['speedup']:.2f}x**.")
+    mem = res["memory"]
+    lines.append(f"Memory: {mem['kib_per_env']:.1f} KiB per environment (resident, 16 -> 4096 envs).")
+    if res.get("ppo"):
+        p = res["ppo"]
+        lines.append(f"SB3 PPO (MlpPolicy, {p['n_envs']} envs, {p['timesteps']} steps): {p['isobridge_fps']:,.0f} frames/s on our VecEnv, "
+                     f"{p['zero_cost_fps']:,.0f} on a zero-cost VecEnv: the env costs PPO **{p['env_cost_fraction']:.1%}** of its frames/s.")
+    lines.append("\nTargets (issue 3): >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
+                 ">= 1.8x from 1 to 2 threads; env cost <= 5 % of PPO's frames/s.")
+    t = res["targets"]
+    lines.append("Met: " + ", ".join(f"{k} {'yes' if v['met'] else 'NO'} ({v['value']})" for k, v in t.items()) + ".")
+    return "\n".join(lines) + "\n"
+
+
+def targets(res: dict[str, Any]) -> dict[str, Any]:
+    by_n = {r["n"]: r for r in res["rows"]}
+    t: dict[str, Any] = {}
+    if 1024 in by_n:
+        x = by_n[1024]["make_vec_fixed"]["median"] / by_n[1024]["numpy"]["median"]
+        t["numpy_ratio_1024"] = {"value": f"{x:.1f}x", "met": x >= 30}
+    over = [1 - r["make_vec_fixed"]["median"] / r["rust"]["median"] for r in res["rows"] if r["n"] >= 256]
+    if over:
+        t["python_overhead"] = {"value": f"max {max(over):.1%}", "met": max(over) <= 0.10}
+    sp = res["scaling"]["speedup"]
+    t["thread_scaling"] = {"value": f"{sp:.2f}x", "met": sp >= 1.8}
+    if res.get("ppo"):
+        c = res["ppo"]["env_cost_fraction"]
+        t["ppo_env_cost"] = {"value": f"{c:.1%}", "met": c <= 0.05}
+    return t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small N, short timings, no PPO (for tests)")
+    ap.add_argument("--seconds", type=float, default=2.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
+    ap.add_argument("--update-readme", action="store_true")
+    args = ap.parse_args()
+    import isobridge
+
+    if not RUST_BENCH.exists():
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+    seconds, repeats = (0.3, 1) if args.quick else (args.seconds, args.repeats)
+    ns = [1, 16] if args.quick else [1, 16, 256, 1024, 4096]
+    motions = [isobridge.read_at2(GM / f).scaled_to_pga(0.4) for f in RECORDS]
+    res: dict[str, Any] = {"machine": machine(), "repeats": repeats, "seconds_per_run": seconds, "rows": []}
+    for n in ns:
+        row: dict[str, Any] = {"n": n}
+        row["make_vec"] = bench_make_vec(n, seconds, repeats)
+        row["make_vec_fixed"] = bench_make_vec(n, seconds, repeats, **fixed_kwargs(motions))
+        row["rust"] = bench_rust(n, seconds, repeats)
+        row["numpy"] = bench_numpy(n, motions, seconds if n <= 1024 else 2 * seconds, repeats)
+        if n <= 1024:
+            row["sync"] = bench_sync(n, motions, seconds, repeats)
+        res["rows"].append(row)
+        print(json.dumps(row), file=sys.stderr)
+    n_scale = 16 if args.quick else 1024
+    one = bench_rust(n_scale, seconds, repeats, threads=1)
+    two = bench_rust(n_scale, seconds, repeats, threads=2)
+    res["scaling"] = {"n": n_scale, "one_thread": one, "two_threads": two, "speedup": two["median"] / one["median"]}
+    res["memory"] = memory_per_env(motions)
+    res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16)
+    res["targets"] = targets(res)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench_vector.json").write_text(json.dumps(res, indent=2) + "\n")
+    md = table(res)
+    (out / "bench_vector.md").write_text("# Vectorized rollouts: benchmark\n\n" + md)
+    if args.update_readme:
+        readme = ROOT / "README.md"
+        text = readme.read_text()
+        new = re.sub(r"(<!-- bench:start -->\n).*?(<!-- bench:end -->)", lambda mt: mt.group(1) + md + mt.group(2), text, flags=re.S)
+        if new == text and "<!-- bench:start -->" not in text:
+            raise SystemExit("README.md has no <!-- bench:start --> / <!-- bench:end --> markers")
+        readme.write_text(new)
+    print(json.dumps(res, indent=2))
+
+
+if __name__ == "__main__":
+    main()

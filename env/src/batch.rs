@@ -9,17 +9,17 @@ use rayon::prelude::*;
 
 use crate::episode::{step_lanes, Episode, StepResult};
 
-/// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register).
+/// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 measured no faster).
 pub const LANES: usize = 4;
 
-/// Step four compatible episodes together, with AVX2 code where the processor has it. The
+/// Step LANES compatible episodes together, with AVX2 code where the processor has it. The
 /// arithmetic is the same IEEE operations either way (no FMA), so the results are too.
-fn step_four(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+fn step_group(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return unsafe { step_four_avx2(eps, actions) };
+            return unsafe { step_group_avx2(eps, actions) };
         }
     }
     step_lanes::<LANES>(eps, actions)
@@ -27,7 +27,7 @@ fn step_four(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; 
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn step_four_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+unsafe fn step_group_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
     step_lanes::<LANES>(eps, actions)
 }
 
@@ -141,7 +141,7 @@ impl Batch {
                 if grouped {
                     let mut it = rows.iter_mut();
                     let eps: [&mut Episode; LANES] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
-                    results = step_four(eps, std::array::from_fn(|k| acts[k]));
+                    results = step_group(eps, std::array::from_fn(|k| acts[k]));
                 } else {
                     for k in 0..n {
                         if !sk[k] {

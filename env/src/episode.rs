@@ -514,6 +514,7 @@ impl Episode {
 /// exactly what `eps[i].step(actions[i])` alone would. The caller guarantees every episode passes
 /// `check_step` and all are `lanes_compatible`.
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane i of every per-lane array
 pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L]) -> [StepResult; L] {
     let dt = eps[0].dt;
     let n_sub = eps[0].n_sub;

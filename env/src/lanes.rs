@@ -7,6 +7,9 @@
 //! for bit. The exponential is computed here from those same operations, not by libm, for the same
 //! reason.
 
+// Lane-index loops are the point here: the same operation on lane i of every operand.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
 /// L values in lock-step.
@@ -120,38 +123,46 @@ impl<const L: usize> Lanes<L> {
     /// `exp(x)` for `x` in `[-40, 0]` (inputs below are clamped to -40), within 2 ulp.
     ///
     /// Cody-Waite reduction `x = k ln2 + r`, `|r| <= ln2/2`, a degree-13 Taylor polynomial for `e^r`
-    /// (truncation error < 4e-18), and `2^k` built from its bits.
+    /// (truncation error < 4e-18) evaluated by Estrin's scheme, and `2^k` built from its bits.
     #[inline(always)]
     pub fn exp_nonpositive(self) -> Lanes<L> {
         const LOG2E: f64 = std::f64::consts::LOG2_E;
-        const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
-        const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+        // ln 2 split as in fdlibm: the high part has trailing zero bits, so k * LN2_HI is exact.
+        const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+        const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
         const MAGIC: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52: adding it rounds to an integer
         let x = self.max(Lanes::splat(-40.0));
         let t = x * Lanes::splat(LOG2E) + Lanes::splat(MAGIC);
         let k = t - Lanes::splat(MAGIC);
         let r = x - k * Lanes::splat(LN2_HI) - k * Lanes::splat(LN2_LO);
-        // Horner, highest degree first: sum r^n / n!, n = 0..13.
+        // sum r^n / n!, n = 0..13, by Estrin's scheme: four dependent levels instead of Horner's
+        // thirteen, which matters because the four RK stages need their exponentials one after another.
         const C: [f64; 14] = [
-            1.0 / 6_227_020_800.0,
-            1.0 / 479_001_600.0,
-            1.0 / 39_916_800.0,
-            1.0 / 3_628_800.0,
-            1.0 / 362_880.0,
-            1.0 / 40_320.0,
-            1.0 / 5_040.0,
-            1.0 / 720.0,
-            1.0 / 120.0,
-            1.0 / 24.0,
-            1.0 / 6.0,
+            1.0,
+            1.0,
             0.5,
-            1.0,
-            1.0,
+            1.0 / 6.0,
+            1.0 / 24.0,
+            1.0 / 120.0,
+            1.0 / 720.0,
+            1.0 / 5_040.0,
+            1.0 / 40_320.0,
+            1.0 / 362_880.0,
+            1.0 / 3_628_800.0,
+            1.0 / 39_916_800.0,
+            1.0 / 479_001_600.0,
+            1.0 / 6_227_020_800.0,
         ];
-        let mut p = Lanes::splat(C[0]);
-        for c in &C[1..] {
-            p = p * r + Lanes::splat(*c);
-        }
+        let c = |k: usize| Lanes::<L>::splat(C[k]);
+        let r2 = r * r;
+        let r4 = r2 * r2;
+        let r8 = r4 * r4;
+        let q = |k: usize| c(k) + c(k + 1) * r;
+        let s0 = q(0) + q(2) * r2;
+        let s1 = q(4) + q(6) * r2;
+        let s2 = q(8) + q(10) * r2;
+        let s3 = q(12);
+        let p = (s0 + s1 * r4) + (s2 + s3 * r4) * r8;
         // 2^k from the bits: k sits in the low mantissa bits of t (two's complement around MAGIC).
         let mut scale = [0.0; L];
         for i in 0..L {

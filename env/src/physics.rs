@@ -290,6 +290,7 @@ pub fn mu<const L: usize>(m: &ModelLanes<L>, v: Lanes<L>) -> Lanes<L> {
 
 /// A demand at or beyond the limit (a zero demand never saturates, even with a zero limit).
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
 fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
     let mut r = [false; L];
     for i in 0..L {
@@ -302,6 +303,7 @@ fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
 /// State derivative and instantaneous outputs at state `s` with table acceleration `ag`, command
 /// `cmd` (N) and instantaneous acceleration-feedback gain `gain` (kg).
 #[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
 fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, gain: Lanes<L>, inv_mg: Lanes<L>) -> (StateLanes<L>, OutputsLanes<L>) {
     let v = s.v;
     let y = s.y;
@@ -311,15 +313,28 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
     let lim = m.force_limit;
     // With a lag the force is a state and the command (with feedback on the current acceleration)
     // only drives it. Without, u = clamp(cmd - gain z''), z'' = (rest + u)/m: the unique root.
-    let demand = cmd - gain * (rest + s.f) * m.inv_mass;
-    let free = Lanes::select(gain.eq(Lanes::splat(0.0)), cmd, (m.mass * cmd - gain * rest) * inv_mg);
-    let u_direct = free.clamp_sym(lim);
-    let u = Lanes::select(m.lagged, s.f, u_direct);
-    let lag_input = Lanes::select(m.lagged, demand.clamp_sym(lim), u_direct);
-    let (sat_lag, sat_direct) = (saturates(demand, lim), saturates(free, lim));
-    let mut saturated = [false; L];
-    for i in 0..L {
-        saturated[i] = if m.lagged[i] { sat_lag[i] } else { sat_direct[i] };
+    // Where every lane takes the same path the other is skipped: each lane's select would pick the
+    // same value, so the result is identical either way.
+    let any_lag = m.lagged.iter().any(|l| *l);
+    let all_lag = m.lagged.iter().all(|l| *l);
+    let no_gain = gain.0.iter().all(|g| *g == 0.0);
+    let (mut u, mut lag_input, mut saturated) = (s.f, Lanes::splat(0.0), [false; L]);
+    if !all_lag {
+        let free = if no_gain { cmd } else { Lanes::select(gain.eq(Lanes::splat(0.0)), cmd, (m.mass * cmd - gain * rest) * inv_mg) };
+        let u_direct = free.clamp_sym(lim);
+        u = Lanes::select(m.lagged, s.f, u_direct);
+        lag_input = u_direct;
+        saturated = saturates(free, lim);
+    }
+    if any_lag {
+        let demand = if no_gain { cmd } else { cmd - gain * (rest + s.f) * m.inv_mass };
+        lag_input = Lanes::select(m.lagged, demand.clamp_sym(lim), lag_input);
+        let sat_lag = saturates(demand, lim);
+        for i in 0..L {
+            if m.lagged[i] {
+                saturated[i] = sat_lag[i];
+            }
+        }
     }
     let abs_accel = (rest + u) * m.inv_mass;
     let r = StateLanes {

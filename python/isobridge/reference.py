@@ -119,6 +119,7 @@ class NumpyBridgeBatch:
         nd = self.n_delay
         inst_gain = np.where(nd == 0, self.gain, 0.0)
         delayed = (self.gain > 0) & (nd > 0)
+        one_step = bool(((self.gain > 0) & (nd == 1)).any())  # only then is z''(t_j) needed up front
         cost = np.zeros(self.n)
         h = self.dt
         for _ in range(self.n_sub):
@@ -129,8 +130,10 @@ class NumpyBridgeBatch:
             ag0, agm, ag1 = self.ground(0.0), self.ground(0.5), self.ground(1.0)
             # z'' at boundaries j - nd and j - nd + 1 (for nd == 1 the latter is z''(t_j), computed now).
             acc0 = self.acc_hist[self.rows, (j - nd) % self.width]
-            _, now, _ = self.rates(self.x, self.v, self.y, self.f, ag0, ext_d - self.gain * acc0, np.zeros(self.n))
-            acc1 = np.where(nd == 1, now, self.acc_hist[self.rows, (j - nd + 1) % self.width])
+            acc1 = self.acc_hist[self.rows, (j - nd + 1) % self.width]
+            if one_step:
+                _, now, _ = self.rates(self.x, self.v, self.y, self.f, ag0, ext_d - self.gain * acc0, np.zeros(self.n))
+                acc1 = np.where(nd == 1, now, acc1)
             cmd0 = np.where(delayed, ext_d - self.gain * acc0, ext_d)
             cmdm = np.where(delayed, ext_d - self.gain * 0.5 * (acc0 + acc1), ext_d)
             cmd1 = np.where(delayed, ext_d - self.gain * acc1, ext_d)

@@ -7,7 +7,7 @@ RUST_SRC := $(shell find env/src python/src -name '*.rs') Cargo.toml env/Cargo.t
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup run test test-rust test-python stubtest lint clean
+.PHONY: setup run test test-rust test-python stubtest lint bench clean
 
 setup: $(STAMPS)/ext
 
@@ -43,6 +43,11 @@ test-python: setup
 
 stubtest: setup
 	$(PY) -m mypy.stubtest isobridge._core
+
+# Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
+bench: setup
+	cargo build -q --release -p isobridge-env --example bench_batch
+	$(PY) experiments/benchmarks/bench_vector.py --update-readme
 
 clean:
 	rm -rf $(STAMPS) target

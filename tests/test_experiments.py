@@ -39,3 +39,15 @@ def test_convergence_default_step_within_half_percent(tmp_path):
     assert len(halved_from_default) == 3
     for r in halved_from_default:
         assert float(r["max_rel_change_vs_2dt"]) < 0.005, r
+
+
+def test_vector_benchmark_script_runs(tmp_path):
+    import json
+
+    run_script("experiments/benchmarks/bench_vector.py", tmp_path)
+    res = json.loads((tmp_path / "bench_vector.json").read_text())
+    assert {"machine", "rows", "scaling", "memory", "targets"} <= set(res)
+    row = res["rows"][0]
+    for k in ("make_vec", "make_vec_fixed", "rust", "numpy", "sync"):
+        assert row[k]["median"] > 0, k
+    assert (tmp_path / "bench_vector.md").read_text().startswith("# Vectorized rollouts")

@@ -34,13 +34,14 @@ fn main() {
         batch.set(i, ep.clone()).expect("set");
     }
     let (mut obs, mut rew) = (vec![0.0f32; n * d], vec![0.0; n]);
+    let mut signals = vec![0.0; n * episode::N_SIGNALS];
     let (mut term, mut trunc, mut div, mut stroke) = (vec![false; n], vec![false; n], vec![false; n], vec![false; n]);
     let actions = vec![0.0; n];
     let mut skip = vec![false; n];
     let mut steps = 0u64;
     let start = Instant::now();
     while start.elapsed().as_secs_f64() < seconds {
-        let bufs = StepBuffers { obs: &mut obs, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, diverged: &mut div, stroke_exceeded: &mut stroke };
+        let bufs = StepBuffers { obs: &mut obs, signals: &mut signals, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, diverged: &mut div, stroke_exceeded: &mut stroke };
         batch.step(&actions, &skip, bufs).expect("step");
         for i in 0..n {
             skip[i] = term[i] || trunc[i];

@@ -7,7 +7,7 @@
 
 use rayon::prelude::*;
 
-use crate::episode::{step_lanes, Episode, StepResult};
+use crate::episode::{step_lanes, Episode, StepResult, N_SIGNALS};
 
 /// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 measured no faster).
 pub const LANES: usize = 4;
@@ -31,9 +31,11 @@ unsafe fn step_group_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> 
     step_lanes::<LANES>(eps, actions)
 }
 
-/// Outputs of one batch step, one entry (or `obs_size` entries) per row.
+/// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.
 pub struct StepBuffers<'a> {
     pub obs: &'a mut [f32],
+    /// Rows x [`N_SIGNALS`] physical signals after the step (SI).
+    pub signals: &'a mut [f64],
     pub rewards: &'a mut [f64],
     pub terminated: &'a mut [bool],
     pub truncated: &'a mut [bool],
@@ -105,6 +107,7 @@ impl Batch {
         self.check_lengths("actions", actions.len(), 1)?;
         self.check_lengths("skip mask", skip.len(), 1)?;
         self.check_lengths("observation buffer", out.obs.len(), self.obs_size)?;
+        self.check_lengths("signals buffer", out.signals.len(), N_SIGNALS)?;
         for (name, len) in [("rewards", out.rewards.len()), ("terminated", out.terminated.len()), ("truncated", out.truncated.len()), ("diverged", out.diverged.len()), ("stroke_exceeded", out.stroke_exceeded.len())] {
             self.check_lengths(name, len, 1)?;
         }
@@ -124,14 +127,14 @@ impl Batch {
         // steps falls back to one lane per row. Either way each row computes the same bits.
         self.rows
             .par_chunks_mut(LANES)
-            .zip(out.obs.par_chunks_mut(d * LANES))
+            .zip(out.obs.par_chunks_mut(d * LANES).zip(out.signals.par_chunks_mut(N_SIGNALS * LANES)))
             .zip(out.rewards.par_chunks_mut(LANES))
             .zip(out.terminated.par_chunks_mut(LANES))
             .zip(out.truncated.par_chunks_mut(LANES))
             .zip(out.diverged.par_chunks_mut(LANES))
             .zip(out.stroke_exceeded.par_chunks_mut(LANES))
             .zip(actions.par_chunks(LANES).zip(skip.par_chunks(LANES)))
-            .try_for_each(|(((((((rows, obs), rew), term), trunc), div), stroke), (acts, sk))| -> Result<(), String> {
+            .try_for_each(|(((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk))| -> Result<(), String> {
                 let n = rows.len();
                 let mut results = [StepResult::default(); LANES];
                 let grouped = n == LANES && !sk.iter().any(|s| *s) && {
@@ -153,6 +156,7 @@ impl Batch {
                 for k in 0..n {
                     let ep = rows[k].as_ref().ok_or("row was never reset")?;
                     ep.observe(&mut obs[k * d..(k + 1) * d])?;
+                    sig[k * N_SIGNALS..(k + 1) * N_SIGNALS].copy_from_slice(&ep.signals());
                     let r = &results[k];
                     rew[k] = r.reward;
                     term[k] = r.terminated;

@@ -40,6 +40,11 @@ impl Default for ObsConfig {
 /// Number of measured entries at the start of the observation, before the pending commands.
 pub const OBS_MEASURED: usize = 6;
 
+/// Names of [`Episode::signals`], SI: time s, abs_accel m/s^2, rel_disp m, rel_vel m/s,
+/// ground_accel m/s^2, control_force N, friction_force N, wen_y.
+pub const SIGNALS: [&str; N_SIGNALS] = ["time", "abs_accel", "rel_disp", "rel_vel", "ground_accel", "control_force", "friction_force", "wen_y"];
+pub const N_SIGNALS: usize = 8;
+
 /// Sensor ranges of the measured entries, in their scaled units (accel g, disp/stroke, vel/scale,
 /// table g, force/limit, delay/scale); readings are clipped to `[-high, high]` (`[0, high]` for the
 /// delay). Pending commands are within [-1, 1] by construction.
@@ -445,6 +450,12 @@ impl Episode {
             s.rel_vel += nv.sample(&mut self.rng);
         }
         self.sensors = s;
+    }
+
+    /// The physical signals at the current instant, in [`SIGNALS`] order (SI).
+    pub fn signals(&self) -> [f64; N_SIGNALS] {
+        let (st, o) = (&self.state, &self.true_out);
+        [self.time(), o.abs_accel, st.rel_disp, st.rel_vel, self.sensors.ground_accel, o.control_force, o.friction_force, st.wen_y]
     }
 
     /// Write the observation (see the gymnasium env's docstring for the table) into `out`.

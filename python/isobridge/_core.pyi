@@ -18,6 +18,7 @@ __all__ = [
     "Episode",
     "Batch",
     "N_SIGNALS",
+    "SIGNALS",
     "OBS_HIGH",
     "OBS_MEASURED",
 ]
@@ -71,6 +72,7 @@ class Episode:
     def history(self) -> dict[str, npt.NDArray[np.float64]] | None: ...
 
 N_SIGNALS: int
+SIGNALS: list[str]
 OBS_HIGH: list[float]
 
 @final
@@ -96,10 +98,8 @@ class Batch:
         skip: npt.NDArray[np.bool_],
         obs: npt.NDArray[np.float32],
         rewards: npt.NDArray[np.float64],
-        terminated: npt.NDArray[np.bool_],
-        truncated: npt.NDArray[np.bool_],
-        diverged: npt.NDArray[np.bool_],
-        stroke_exceeded: npt.NDArray[np.bool_],
+        flags: npt.NDArray[np.bool_],
+        signals: npt.NDArray[np.float64],
     ) -> None: ...
     def signals(self, out: npt.NDArray[np.float64]) -> None: ...
     def metrics_json(self, i: int) -> str: ...

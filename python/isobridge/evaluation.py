@@ -79,7 +79,9 @@ def evaluate(
     batch = _core.Batch(width, d)
     obs = np.zeros((width, d), dtype=np.float32)
     rew = np.zeros(width)
-    term, trunc, div, stroke = (np.zeros(width, dtype=bool) for _ in range(4))
+    flags = np.zeros((4, width), dtype=bool)
+    term, trunc = flags[0], flags[1]
+    signals = np.zeros((width, _core.N_SIGNALS))
     rows: list[dict[str, Any]] = []
     bar = _progress(len(jobs), progress, ctrl_name)
     try:
@@ -108,7 +110,7 @@ def evaluate(
                     actions[:] = np.where(done, 0.0, a)
                     if not np.isfinite(actions).all():
                         raise ValueError("controller returned a non-finite action")
-                batch.step(actions, done, obs, rew, term, trunc, div, stroke)
+                batch.step(actions, done, obs, rew, flags, signals)
                 ended = (term | trunc) & ~done
                 for i in np.flatnonzero(ended):
                     r, s = wave[i]

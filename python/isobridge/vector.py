@@ -31,8 +31,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
 
     Arguments are those of :class:`~isobridge.env.SlidingBridgeEnv`, plus ``num_envs`` and
     ``autoreset_mode`` (``NEXT_STEP``, the default, ``SAME_STEP`` or ``DISABLED``, as in gymnasium).
-    ``info`` is a dict of arrays: the physical signals of every row (SI), the row's episode draw
-    (``record``, ``pga_g``, ``fmax``, ``df``, ``delay_s``), ``diverged`` and ``stroke_exceeded``, and
+    ``info`` is a dict of arrays: the physical signals of every row (SI; views of one fresh array per
+    step), the row's episode draw (``record``, ``pga_g``, ``fmax``, ``df``, ``delay_s``; the same array
+    objects from one reset to the next, so treat them as read-only), ``diverged`` and ``stroke_exceeded``, and
     for rows whose episode just ended ``episode_metrics`` with its mask ``_episode_metrics``. With
     ``SAME_STEP`` also ``final_obs`` and ``final_info`` with their masks, as gymnasium's vector envs do.
     Rendering is per environment: use ``gymnasium.make`` with ``render_mode="rgb_array"``.
@@ -61,16 +62,18 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._batch = _core.Batch(n, d)
         self._obs = np.zeros((n, d), dtype=np.float32)
         self._rewards = np.zeros(n)
-        self._terminated = np.zeros(n, dtype=bool)
-        self._truncated = np.zeros(n, dtype=bool)
-        self._diverged = np.zeros(n, dtype=bool)
-        self._stroke = np.zeros(n, dtype=bool)
+        # One (4, n) array for the flags, rows: terminated, truncated, diverged, stroke_exceeded.
+        self._flags = np.zeros((4, n), dtype=bool)
+        self._terminated, self._truncated, self._diverged, self._stroke = self._flags
         self._skip = np.zeros(n, dtype=bool)
         self._signals = np.zeros((n, _core.N_SIGNALS))
         self._autoreset = np.zeros(n, dtype=bool)
+        self._any_autoreset = False  # self._autoreset.any(), kept alongside it
+        self._skip_dirty = False  # self._skip may hold True entries from the last step
         self._draw = {"record": np.empty(n, dtype=object), "pga_g": np.zeros(n), "fmax": np.zeros(n), "df": np.zeros(n),
                       "delay_s": np.zeros(n)}
         self._params: list[dict[str, float]] = [template.base_params] * n
+        self._draw_copy: dict[str, np.ndarray] | None = None  # handed out until the next reset
         self._ready = False
 
     # -- resets ---------------------------------------------------------------------------------
@@ -81,6 +84,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._params[i] = spec.params
         for k, v in env.episode_info(spec).items():
             self._draw[k][i] = v
+        self._draw_copy = None
 
     def reset(self, *, seed: int | Sequence[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         n = self.num_envs
@@ -106,8 +110,10 @@ class SlidingBridgeVectorEnv(VectorEnv):
                 self.envs[i].reset_rng(int(s))
             self._reset_row(i, o)
             self._autoreset[i] = False
+        self._any_autoreset = bool(self._autoreset.any())
         self._ready = True
         self._batch.observe(self._obs)
+        self._batch.signals(self._signals)
         return self._obs.copy(), self._info()
 
     # -- stepping -------------------------------------------------------------------------------
@@ -118,25 +124,29 @@ class SlidingBridgeVectorEnv(VectorEnv):
         if a.size != self.num_envs:
             raise ValueError(f"actions must hold one value per environment ({self.num_envs}), got shape {a.shape}")
         a = np.ascontiguousarray(a.reshape(self.num_envs))
-        bad = ~np.isfinite(a)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
+        if not np.isfinite(a).all():
+            i = int(np.flatnonzero(~np.isfinite(a))[0])
             raise ValueError(f"action of environment {i} ({a[i]}) is not a finite number")
+        pending = self._any_autoreset
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
-            np.copyto(self._skip, self._autoreset)
-            for i in np.flatnonzero(self._autoreset):
-                self._reset_row(int(i))
-        else:
-            self._skip[:] = False
-            if self.autoreset_mode == AutoresetMode.DISABLED and self._autoreset.any():
-                i = int(np.flatnonzero(self._autoreset)[0])
-                raise RuntimeError(f"environment {i} ended and autoreset is DISABLED: reset it (options={{'reset_mask': ...}})")
-        self._batch.step(a, self._skip, self._obs, self._rewards, self._terminated, self._truncated, self._diverged, self._stroke)
+            if pending:
+                np.copyto(self._skip, self._autoreset)
+                for i in np.flatnonzero(self._autoreset):
+                    self._reset_row(int(i))
+            elif self._skip_dirty:
+                self._skip[:] = False
+            self._skip_dirty = pending
+        elif pending and self.autoreset_mode == AutoresetMode.DISABLED:
+            i = int(np.flatnonzero(self._autoreset)[0])
+            raise RuntimeError(f"environment {i} ended and autoreset is DISABLED: reset it (options={{'reset_mask': ...}})")
+        self._batch.step(a, self._skip, self._obs, self._rewards, self._flags, self._signals)
         ended = self._terminated | self._truncated
+        any_ended = bool(ended.any())
         info = self._info()
-        if ended.any():
+        if any_ended:
             info.update(self._ended_info(ended))
-        if self.autoreset_mode == AutoresetMode.SAME_STEP and ended.any():
+        self._any_autoreset = any_ended
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and any_ended:
             info["final_obs"] = np.where(ended[:, None], self._obs, 0.0).astype(np.float32)
             info["_final_obs"] = ended.copy()
             info["final_info"] = {k: v.copy() for k, v in info.items() if not k.startswith("final") and not k.startswith("_final")}
@@ -144,16 +154,20 @@ class SlidingBridgeVectorEnv(VectorEnv):
             for i in np.flatnonzero(ended):
                 self._reset_row(int(i))
             self._batch.observe(self._obs)
+            self._batch.signals(self._signals)
             info.update(self._info(signals_only=True))
             self._autoreset[:] = False
+            self._any_autoreset = False
         else:
             self._autoreset = ended
         return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), info
 
     def _info(self, signals_only: bool = False) -> dict[str, Any]:
-        self._batch.signals(self._signals)
-        info: dict[str, Any] = {k: self._signals[:, j].copy() for j, k in enumerate(SIGNAL_KEYS)}
-        info.update({k: v.copy() for k, v in self._draw.items()})
+        sig = self._signals.copy()  # one copy; the entries are views of its columns
+        info: dict[str, Any] = {k: sig[:, j] for j, k in enumerate(SIGNAL_KEYS)}
+        if self._draw_copy is None:
+            self._draw_copy = {k: v.copy() for k, v in self._draw.items()}
+        info.update(self._draw_copy)
         if not signals_only:
             info["diverged"] = self._diverged.copy()
             info["stroke_exceeded"] = self._stroke.copy()

@@ -144,16 +144,6 @@ fn build_episode(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1
     core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(gain_kg)?, config_from(config_json)?, seed).map_err(value_err)
 }
 
-/// Number of columns of `Batch.signals`: time, abs_accel, rel_disp, rel_vel, ground_accel,
-/// control_force, friction_force, wen_y (SI).
-const N_SIGNALS: usize = 8;
-
-fn write_signals(ep: &core::Episode, out: &mut [f64]) {
-    let st = ep.state();
-    let o = ep.true_outputs();
-    out.copy_from_slice(&[ep.time(), o.abs_accel, st.rel_disp, st.rel_vel, ep.sensors().ground_accel, o.control_force, o.friction_force, st.wen_y]);
-}
-
 /// One running episode, stepped one control period at a time.
 #[pyclass(module = "isobridge._core")]
 struct Episode {
@@ -273,8 +263,9 @@ impl Batch {
     }
 
     /// Step all rows not in `skip`; results go into the given arrays in place. The GIL is released.
-    #[pyo3(signature = (actions, skip, obs, rewards, terminated, truncated, diverged, stroke_exceeded))]
-    #[allow(clippy::too_many_arguments)]
+    /// `flags` is (4, rows) bool: terminated, truncated, diverged, stroke_exceeded; `signals` is
+    /// (rows, N_SIGNALS) float64 (see SIGNALS).
+    #[pyo3(signature = (actions, skip, obs, rewards, flags, signals))]
     fn step(
         &mut self,
         py: Python<'_>,
@@ -282,35 +273,42 @@ impl Batch {
         skip: PyReadonlyArray1<'_, bool>,
         mut obs: PyReadwriteArray2<'_, f32>,
         mut rewards: PyReadwriteArray1<'_, f64>,
-        mut terminated: PyReadwriteArray1<'_, bool>,
-        mut truncated: PyReadwriteArray1<'_, bool>,
-        mut diverged: PyReadwriteArray1<'_, bool>,
-        mut stroke_exceeded: PyReadwriteArray1<'_, bool>,
+        mut flags: PyReadwriteArray2<'_, bool>,
+        mut signals: PyReadwriteArray2<'_, f64>,
     ) -> PyResult<()> {
         let a = actions.as_slice().map_err(|e| value_err(format!("actions: {e}")))?;
         let sk = skip.as_slice().map_err(|e| value_err(format!("skip: {e}")))?;
+        let n = self.inner.len();
+        let f = flags.as_slice_mut().map_err(|e| value_err(format!("flags: {e}")))?;
+        if f.len() != 4 * n {
+            return Err(value_err(format!("flags has {} entries, expected 4 x {n}", f.len())));
+        }
+        let (terminated, rest) = f.split_at_mut(n);
+        let (truncated, rest) = rest.split_at_mut(n);
+        let (diverged, stroke_exceeded) = rest.split_at_mut(n);
         let bufs = core::StepBuffers {
             obs: obs.as_slice_mut().map_err(|e| value_err(format!("obs: {e}")))?,
+            signals: signals.as_slice_mut().map_err(|e| value_err(format!("signals: {e}")))?,
             rewards: slice_mut(&mut rewards, "rewards")?,
-            terminated: slice_mut(&mut terminated, "terminated")?,
-            truncated: slice_mut(&mut truncated, "truncated")?,
-            diverged: slice_mut(&mut diverged, "diverged")?,
-            stroke_exceeded: slice_mut(&mut stroke_exceeded, "stroke_exceeded")?,
+            terminated,
+            truncated,
+            diverged,
+            stroke_exceeded,
         };
         let inner = &mut self.inner;
         py.detach(|| inner.step(a, sk, bufs)).map_err(value_err)
     }
 
-    /// Physical signals of every row into `out` (rows x 8, float64): time, abs_accel, rel_disp,
-    /// rel_vel, ground_accel, control_force, friction_force, wen_y (SI).
+    /// Physical signals of every row into `out` (rows x N_SIGNALS, float64, SI; see SIGNALS).
     fn signals(&self, mut out: PyReadwriteArray2<'_, f64>) -> PyResult<()> {
         let o = out.as_slice_mut().map_err(value_err)?;
-        if o.len() != self.inner.len() * N_SIGNALS {
-            return Err(value_err(format!("signals buffer has {} entries, expected {}", o.len(), self.inner.len() * N_SIGNALS)));
+        let n = core::episode::N_SIGNALS;
+        if o.len() != self.inner.len() * n {
+            return Err(value_err(format!("signals buffer has {} entries, expected {}", o.len(), self.inner.len() * n)));
         }
-        for (i, chunk) in o.chunks_mut(N_SIGNALS).enumerate() {
+        for (i, chunk) in o.chunks_mut(n).enumerate() {
             let ep = self.inner.get(i).ok_or_else(|| value_err(format!("row {i} was never reset")))?;
-            write_signals(ep, chunk);
+            chunk.copy_from_slice(&ep.signals());
         }
         Ok(())
     }
@@ -344,7 +342,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_class::<Episode>()?;
     m.add_class::<Batch>()?;
-    m.add("N_SIGNALS", N_SIGNALS)?;
+    m.add("N_SIGNALS", core::episode::N_SIGNALS)?;
+    m.add("SIGNALS", core::episode::SIGNALS.to_vec())?;
     m.add("OBS_HIGH", core::episode::OBS_HIGH.to_vec())?;
     m.add("OBS_MEASURED", core::episode::OBS_MEASURED)?;
     Ok(())

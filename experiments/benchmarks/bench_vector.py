@@ -7,6 +7,8 @@
   (b) gymnasium's ``SyncVectorEnv`` over the single env,
   (c) the raw Rust batch loop with no Python in it (``env/examples/bench_batch.rs``);
 - scaling of the raw loop from 1 to 2 threads; memory per environment;
+  (ratios between two timings come from runs made alternately, pair by pair, so that the load of this
+  shared machine drifting between runs hits both sides)
 - stable-baselines3 PPO training frames/s on our VecEnv vs a zero-cost VecEnv with the same spaces.
 
 Each rate is the median of ``--repeats`` timed runs (min and max reported too). Writes
@@ -37,19 +39,25 @@ RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G
 RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
 
 
+def once(run: Callable[[], int], seconds: float) -> float:
+    """env-steps/s of ``run`` (which does some steps and returns how many env-steps it did) over
+    at least ``seconds``."""
+    done, t0 = 0, time.perf_counter()
+    while True:
+        done += run()
+        el = time.perf_counter() - t0
+        if el >= seconds:
+            return done / el
+
+
+def spread(xs: list[float]) -> dict[str, float]:
+    return {"median": statistics.median(xs), "min": min(xs), "max": max(xs)}
+
+
 def rate(run: Callable[[], int], seconds: float, repeats: int) -> dict[str, float]:
-    """env-steps/s of ``run`` (which does some steps and returns how many env-steps it did)."""
-    run()  # warm-up
-    rates = []
-    for _ in range(repeats):
-        done, t0 = 0, time.perf_counter()
-        while True:
-            done += run()
-            el = time.perf_counter() - t0
-            if el >= seconds:
-                break
-        rates.append(done / el)
-    return {"median": statistics.median(rates), "min": min(rates), "max": max(rates)}
+    """Median and range of ``repeats`` timed runs, after a warm-up."""
+    run()
+    return spread([once(run, seconds) for _ in range(repeats)])
 
 
 def machine() -> dict[str, Any]:
@@ -76,7 +84,7 @@ def fixed_kwargs(motions: list[Any]) -> dict[str, Any]:
     return dict(suite=motions, pga_g=0.4, fmax_range=None, df_range=None, delay_range_s=None)
 
 
-def bench_make_vec(n: int, seconds: float, repeats: int, **kw: Any) -> dict[str, float]:
+def make_vec_stepper(n: int, **kw: Any) -> Callable[[], int]:
     import gymnasium as gym
 
     v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, **kw)
@@ -87,7 +95,24 @@ def bench_make_vec(n: int, seconds: float, repeats: int, **kw: Any) -> dict[str,
         v.step(a)
         return n
 
-    return rate(run, seconds, repeats)
+    run()
+    return run
+
+
+def bench_make_vec(n: int, seconds: float, repeats: int, **kw: Any) -> dict[str, float]:
+    return rate(make_vec_stepper(n, **kw), seconds, repeats)
+
+
+def bench_overhead(n: int, motions: list[Any], seconds: float, repeats: int) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
+    """make_vec (fixed config) and the raw Rust loop, timed alternately so that drifts in machine load
+    hit both; returns their rates and the per-pair overhead 1 - make_vec / raw."""
+    run = make_vec_stepper(n, **fixed_kwargs(motions))
+    mv, ru, over = [], [], []
+    for _ in range(repeats):
+        mv.append(once(run, seconds))
+        ru.append(rust_once(n, seconds))
+        over.append(1 - mv[-1] / ru[-1])
+    return spread(mv), spread(ru), spread(over)
 
 
 def bench_numpy(n: int, motions: list[Any], seconds: float, repeats: int) -> dict[str, float]:
@@ -119,15 +144,22 @@ def bench_sync(n: int, motions: list[Any], seconds: float, repeats: int) -> dict
     return rate(run, seconds, repeats)
 
 
-def bench_rust(n: int, seconds: float, repeats: int, threads: int | None = None) -> dict[str, float]:
+def rust_once(n: int, seconds: float, threads: int | None = None) -> float:
     env = dict(os.environ)
     if threads is not None:
         env["RAYON_NUM_THREADS"] = str(threads)
-    rates = []
+    r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), *[str(GM / f) for f in RECORDS]], capture_output=True, text=True, env=env, check=True)
+    return float(json.loads(r.stdout)["env_steps_per_s"])
+
+
+def bench_scaling(n: int, seconds: float, repeats: int) -> dict[str, Any]:
+    """The raw loop on 1 and 2 threads, alternately; the speed-up is the median of per-pair ratios."""
+    one, two = [], []
     for _ in range(repeats):
-        r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), *[str(GM / f) for f in RECORDS]], capture_output=True, text=True, env=env, check=True)
-        rates.append(json.loads(r.stdout)["env_steps_per_s"])
-    return {"median": statistics.median(rates), "min": min(rates), "max": max(rates)}
+        one.append(rust_once(n, seconds, threads=1))
+        two.append(rust_once(n, seconds, threads=2))
+    ratios = [b / a for a, b in zip(one, two)]
+    return {"n": n, "one_thread": spread(one), "two_threads": spread(two), "speedup": statistics.median(ratios), "speedup_range": spread(ratios)}
 
 
 def memory_per_env(motions: list[Any]) -> dict[str, float]:
@@ -151,7 +183,7 @@ def memory_per_env(motions: list[Any]) -> dict[str, float]:
     return {"kib_per_env": (d[4096] - d[16]) * 1024 / (4096 - 16), "mb_at_16": d[16], "mb_at_4096": d[4096]}
 
 
-def bench_ppo(timesteps: int, n_envs: int) -> dict[str, Any]:
+def bench_ppo(timesteps: int, n_envs: int, repeats: int) -> dict[str, Any]:
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecEnv
 
@@ -194,15 +226,19 @@ def bench_ppo(timesteps: int, n_envs: int) -> dict[str, Any]:
 
     ours = make_vec_env(n_envs, seed=0)
     zero = ZeroCostVecEnv(n_envs, ours.observation_space, ours.action_space)
-    out: dict[str, Any] = {"timesteps": timesteps, "n_envs": n_envs}
-    for name, venv in (("isobridge", ours), ("zero_cost", zero)):
-        model = PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, device="cpu", seed=0, verbose=0)
-        model.learn(n_envs * 256)  # warm-up: one rollout + update
-        t0 = time.perf_counter()
-        model.learn(timesteps, reset_num_timesteps=False)
-        out[f"{name}_fps"] = timesteps / (time.perf_counter() - t0)
-    out["env_cost_fraction"] = 1 - out["isobridge_fps"] / out["zero_cost_fps"]
-    return out
+    models = {name: PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, device="cpu", seed=0, verbose=0)
+              for name, venv in (("isobridge", ours), ("zero_cost", zero))}
+    for m in models.values():
+        m.learn(n_envs * 256)  # warm-up: one rollout + update
+    fps: dict[str, list[float]] = {name: [] for name in models}
+    for _ in range(repeats):  # alternate, so load drifts hit both
+        for name, m in models.items():
+            t0 = time.perf_counter()
+            m.learn(timesteps, reset_num_timesteps=False)
+            fps[name].append(timesteps / (time.perf_counter() - t0))
+    costs = [1 - a / b for a, b in zip(fps["isobridge"], fps["zero_cost"])]
+    return {"timesteps": timesteps, "n_envs": n_envs, "repeats": repeats, "isobridge_fps": statistics.median(fps["isobridge"]),
+            "zero_cost_fps": statistics.median(fps["zero_cost"]), "env_cost_fraction": statistics.median(costs), "env_cost_range": spread(costs)}
 
 
 def table(res: dict[str, Any]) -> str:
@@ -212,24 +248,26 @@ def table(res: dict[str, Any]) -> str:
         f"{m['cpu']}, {m['logical_cores']} logical cores, Python {m['python']}, NumPy {m['numpy']}, gymnasium {m['gymnasium']}. "
         "Env-steps/s (one step = 10 ms of simulated time = 100 RK4 substeps per env), median of "
         f"{res['repeats']} runs [min-max].\n",
-        "| N | make_vec (default config) | make_vec (fixed config) | raw Rust loop | NumPy reference | SyncVectorEnv | make_vec / NumPy | Python overhead vs raw Rust |",
+        "| N | make_vec (default config) | make_vec (fixed config) | raw Rust loop | NumPy reference | SyncVectorEnv | make_vec / NumPy | Python overhead vs raw Rust (per pair) |",
         "|---|---|---|---|---|---|---|---|",
     ]
     fmt = lambda r: f"{r['median']:,.0f} [{r['min']:,.0f}-{r['max']:,.0f}]" if r else "-"  # noqa: E731
     for row in res["rows"]:
         ratio = row["make_vec_fixed"]["median"] / row["numpy"]["median"]
-        over = 1 - row["make_vec_fixed"]["median"] / row["rust"]["median"]
+        o = row["overhead"]
         lines.append(f"| {row['n']} | {fmt(row['make_vec'])} | {fmt(row['make_vec_fixed'])} | {fmt(row['rust'])} | {fmt(row['numpy'])} | "
-                     f"{fmt(row.get('sync'))} | {ratio:.1f}x | {over:.1%} |")
+                     f"{fmt(row.get('sync'))} | {ratio:.1f}x | {o['median']:.1%} [{o['min']:.1%} to {o['max']:.1%}] |")
     s = res["scaling"]
     lines.append(f"\nRaw Rust loop at N = {s['n']}: {s['one_thread']['median']:,.0f} env-steps/s on 1 thread, "
-                 f"{s['two_threads']['median']:,.0f} on 2: **{s['speedup']:.2f}x**.")
+                 f"{s['two_threads']['median']:,.0f} on 2: **{s['speedup']:.2f}x** (per-pair range "
+                 f"{s['speedup_range']['min']:.2f}-{s['speedup_range']['max']:.2f}).")
     mem = res["memory"]
     lines.append(f"Memory: {mem['kib_per_env']:.1f} KiB per environment (resident, 16 -> 4096 envs).")
     if res.get("ppo"):
         p = res["ppo"]
         lines.append(f"SB3 PPO (MlpPolicy, {p['n_envs']} envs, {p['timesteps']} steps): {p['isobridge_fps']:,.0f} frames/s on our VecEnv, "
-                     f"{p['zero_cost_fps']:,.0f} on a zero-cost VecEnv: the env costs PPO **{p['env_cost_fraction']:.1%}** of its frames/s.")
+                     f"{p['zero_cost_fps']:,.0f} on a zero-cost VecEnv (medians of {p['repeats']} alternating runs): the env costs PPO "
+                     f"**{p['env_cost_fraction']:.1%}** of its frames/s (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}).")
     lines.append("\nTargets (issue 3): >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
                  ">= 1.8x from 1 to 2 threads; env cost <= 5 % of PPO's frames/s.")
     t = res["targets"]
@@ -243,7 +281,7 @@ def targets(res: dict[str, Any]) -> dict[str, Any]:
     if 1024 in by_n:
         x = by_n[1024]["make_vec_fixed"]["median"] / by_n[1024]["numpy"]["median"]
         t["numpy_ratio_1024"] = {"value": f"{x:.1f}x", "met": x >= 30}
-    over = [1 - r["make_vec_fixed"]["median"] / r["rust"]["median"] for r in res["rows"] if r["n"] >= 256]
+    over = [r["overhead"]["median"] for r in res["rows"] if r["n"] >= 256]
     if over:
         t["python_overhead"] = {"value": f"max {max(over):.1%}", "met": max(over) <= 0.10}
     sp = res["scaling"]["speedup"]
@@ -273,19 +311,16 @@ def main() -> None:
     for n in ns:
         row: dict[str, Any] = {"n": n}
         row["make_vec"] = bench_make_vec(n, seconds, repeats)
-        row["make_vec_fixed"] = bench_make_vec(n, seconds, repeats, **fixed_kwargs(motions))
-        row["rust"] = bench_rust(n, seconds, repeats)
+        row["make_vec_fixed"], row["rust"], row["overhead"] = bench_overhead(n, motions, seconds, repeats)
         row["numpy"] = bench_numpy(n, motions, seconds if n <= 1024 else 2 * seconds, repeats)
         if n <= 1024:
             row["sync"] = bench_sync(n, motions, seconds, repeats)
         res["rows"].append(row)
         print(json.dumps(row), file=sys.stderr)
     n_scale = 16 if args.quick else 1024
-    one = bench_rust(n_scale, seconds, repeats, threads=1)
-    two = bench_rust(n_scale, seconds, repeats, threads=2)
-    res["scaling"] = {"n": n_scale, "one_thread": one, "two_threads": two, "speedup": two["median"] / one["median"]}
+    res["scaling"] = bench_scaling(n_scale, seconds, repeats)
     res["memory"] = memory_per_env(motions)
-    res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16)
+    res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats)
     res["targets"] = targets(res)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -266,6 +266,7 @@ impl Batch {
     /// `flags` is (4, rows) bool: terminated, truncated, diverged, stroke_exceeded; `signals` is
     /// (rows, N_SIGNALS) float64 (see SIGNALS).
     #[pyo3(signature = (actions, skip, obs, rewards, flags, signals))]
+    #[allow(clippy::too_many_arguments)] // the caller-owned output arrays
     fn step(
         &mut self,
         py: Python<'_>,

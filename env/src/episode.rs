@@ -2,7 +2,7 @@
 //!
 //! Data flow inside [`Episode::step`]:
 //! `action (ZOH over control_dt)` -> `delay line (physics-step resolution)` -> `+ in-loop acceleration
-//! feedback` -> `physics::substep x n_sub` -> `metrics / cost samples` -> `sensors (+ noise)` ->
+//! feedback` -> `physics::substep_lanes x n_sub` -> `metrics / cost samples` -> `sensors (+ noise)` ->
 //! `observation`.
 
 use rand::SeedableRng;

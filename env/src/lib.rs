@@ -4,7 +4,10 @@
 //!
 //! Pure Rust, no Python. Modules, one job each:
 //! - [`params`]: physical and numerical parameters (SI), defaults and validation;
-//! - [`physics`]: the equations of motion and the one RK4 substep everything calls;
+//! - [`physics`]: the equations of motion and the one RK4 substep everything calls, written over
+//!   [`lanes::Lanes`] so one env and a vector of four run the same code, bit for bit;
+//! - [`lanes`]: L f64 values in lock-step (vectorizable), and the exp they share;
+//! - [`batch`]: many episodes stepped in parallel (rayon), in lane groups;
 //! - [`actuator`]: the pure delay line;
 //! - [`controller`]: passive and the paper's absolute-acceleration law (eq. 14);
 //! - [`ground`]: ground-motion records, AT2 / CSV readers, scaling;

@@ -68,11 +68,6 @@ impl Model {
             inv_lag: if p.actuator_lag_s > 0.0 { 1.0 / p.actuator_lag_s } else { 0.0 },
         }
     }
-
-    /// Coefficient of friction at relative velocity `v` (m/s), equation (15).
-    pub fn mu(&self, v: f64) -> f64 {
-        mu(&ModelLanes::<1>::gather([self]), Lanes([v])).0[0]
-    }
 }
 
 /// Cumulative work terms, J.
@@ -133,19 +128,6 @@ pub struct Outputs {
     pub friction_force: f64,
     /// True when the demanded force reached or exceeded the limit.
     pub saturated: bool,
-}
-
-/// What drives one substep: the table acceleration and the actuator command at the start, middle and
-/// end of the step, and the gain of an instantaneous (undelayed) absolute-acceleration feedback.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Drive {
-    /// Table (ground) acceleration x0'' at t, t + dt/2, t + dt, m/s^2.
-    pub ground_accel: [f64; 3],
-    /// Delayed actuator command at t, t + dt/2, t + dt, N (before the limit).
-    pub command: [f64; 3],
-    /// Gain `alpha` of `command += -alpha z''(t)` evaluated at the same instant, kg (0 = none). With
-    /// no actuator lag this is an algebraic loop, solved exactly in every RK stage.
-    pub instant_gain: f64,
 }
 
 // ---- The equations, on L environments at once ----------------------------------------------------
@@ -257,7 +239,9 @@ pub struct OutputsLanes<const L: usize> {
     pub saturated: Mask<L>,
 }
 
-/// [`Drive`] for L environments.
+/// What drives one substep of L environments: the table acceleration and the (delayed) actuator
+/// command at the start, middle and end of the step, and the gain of an instantaneous (undelayed)
+/// absolute-acceleration feedback, whose algebraic loop is solved exactly in every RK stage.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DriveLanes<const L: usize> {
     pub ground_accel: [Lanes<L>; 3],
@@ -393,15 +377,4 @@ fn one(o: &OutputsLanes<1>) -> Outputs {
 /// Outputs at state `s` under `ag`, `cmd`, `gain` without advancing (a sensor reading).
 pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64) -> Outputs {
     one(&outputs_lanes(&ModelLanes::gather([m]), &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), Lanes([gain])))
-}
-
-/// [`substep_lanes`] for one environment.
-pub fn substep(m: &Model, s: &mut State, d: &Drive, dt: f64) -> Outputs {
-    let mut st = StateLanes::gather([&*s]);
-    let ml = ModelLanes::gather([m]);
-    let mut dl = DriveLanes { ground_accel: d.ground_accel.map(|a| Lanes([a])), command: d.command.map(|c| Lanes([c])), ..DriveLanes::default() };
-    dl.set_instant_gain(&ml, Lanes([d.instant_gain]));
-    let out = substep_lanes(&ml, &mut st, &dl, dt);
-    *s = st.lane(0);
-    one(&out)
 }

@@ -70,3 +70,11 @@ def test_sb3_algorithms_train_save_and_load(algo, tmp_path):
     obs = venv.reset()
     a, _ = loaded.predict(obs, deterministic=True)
     assert a.shape == (2, 1) and np.isfinite(a).all()
+
+
+def test_evaluate_an_sb3_model():
+    venv = make_vec_env(2, seed=0, **KW)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu", seed=0)
+    df = isobridge.evaluate(model, suite=SHORT, seeds=[0, 1], env_kwargs={"params": {"tail_s": 0.2}}, progress=False)
+    assert len(df) == 4 and (df.controller == "PPO").all()
+    assert df.peak_abs_accel_g.notna().all() and (df.peak_force_n > 0).any()

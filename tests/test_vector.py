@@ -60,8 +60,8 @@ def trajectory_hash(n: int, rows: int) -> str:
     v = SlidingBridgeVectorEnv(num_envs=n, **KW)
     obs, _ = v.reset(seed=5)
     h = hashlib.sha256()
-    # One action draw for up to 16 rows, sliced, so rows get the same actions whatever n is.
-    for a in actions_for(400, 16, seed=1)[:, :n]:
+    # One action draw for up to 32 rows, sliced, so rows get the same actions whatever n is.
+    for a in actions_for(400, 32, seed=1)[:, :n]:
         obs, rew, *_ = v.step(a)
         h.update(obs[:rows].tobytes())
         h.update(rew[:rows].tobytes())
@@ -69,11 +69,14 @@ def trajectory_hash(n: int, rows: int) -> str:
 
 
 def test_rows_do_not_depend_on_n():
-    assert trajectory_hash(2, 2) == trajectory_hash(7, 2)
+    # 2 and 7 rows run on the calling thread (7: one lane group and three single rows); 20 runs on the
+    # thread pool.
+    assert trajectory_hash(2, 2) == trajectory_hash(7, 2) == trajectory_hash(20, 2)
 
 
 def test_rows_do_not_depend_on_thread_count():
-    code = "import sys; sys.path.insert(0, %r); import test_vector as t; print(t.trajectory_hash(16, 16))" % os.path.dirname(__file__)
+    # 24 rows: above the batch's sequential threshold, so the thread pool does the work.
+    code = "import sys; sys.path.insert(0, %r); import test_vector as t; print(t.trajectory_hash(24, 24))" % os.path.dirname(__file__)
     out = []
     for threads in ("1", "2"):
         env = dict(os.environ, RAYON_NUM_THREADS=threads)

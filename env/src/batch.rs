@@ -9,6 +9,10 @@ use rayon::prelude::*;
 
 use crate::episode::{step_lanes, Episode, StepResult, N_SIGNALS};
 
+/// Batches of at most this many rows are stepped on the calling thread (tunable by measurement:
+/// `SEQUENTIAL_ROWS`; see experiments/benchmarks).
+pub const SEQUENTIAL_ROWS: usize = 16;
+
 /// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 measured no faster).
 pub const LANES: usize = 4;
 
@@ -123,8 +127,24 @@ impl Batch {
             }
         }
         let d = self.obs_size;
-        // Groups of LANES rows run on vector lanes; a group with a skipped row or rows of different
-        // steps falls back to one lane per row. Either way each row computes the same bits.
+        // Groups of LANES rows run on vector lanes (see `step_chunk`). Small batches run on the
+        // calling thread: waking the worker threads costs more than they would save there.
+        if n <= SEQUENTIAL_ROWS {
+            let chunks = self
+                .rows
+                .chunks_mut(LANES)
+                .zip(out.obs.chunks_mut(d * LANES).zip(out.signals.chunks_mut(N_SIGNALS * LANES)))
+                .zip(out.rewards.chunks_mut(LANES))
+                .zip(out.terminated.chunks_mut(LANES))
+                .zip(out.truncated.chunks_mut(LANES))
+                .zip(out.diverged.chunks_mut(LANES))
+                .zip(out.stroke_exceeded.chunks_mut(LANES))
+                .zip(actions.chunks(LANES).zip(skip.chunks(LANES)));
+            for (((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk)) in chunks {
+                step_chunk(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)?;
+            }
+            return Ok(());
+        }
         self.rows
             .par_chunks_mut(LANES)
             .zip(out.obs.par_chunks_mut(d * LANES).zip(out.signals.par_chunks_mut(N_SIGNALS * LANES)))
@@ -134,37 +154,54 @@ impl Batch {
             .zip(out.diverged.par_chunks_mut(LANES))
             .zip(out.stroke_exceeded.par_chunks_mut(LANES))
             .zip(actions.par_chunks(LANES).zip(skip.par_chunks(LANES)))
-            .try_for_each(|(((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk))| -> Result<(), String> {
-                let n = rows.len();
-                let mut results = [StepResult::default(); LANES];
-                let grouped = n == LANES && !sk.iter().any(|s| *s) && {
-                    let first = rows[0].as_ref().ok_or("row was never reset")?;
-                    rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first)))
-                };
-                if grouped {
-                    let mut it = rows.iter_mut();
-                    let eps: [&mut Episode; LANES] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
-                    results = step_group(eps, std::array::from_fn(|k| acts[k]));
-                } else {
-                    for k in 0..n {
-                        if !sk[k] {
-                            let ep = rows[k].as_mut().ok_or("row was never reset")?;
-                            results[k] = ep.step(acts[k])?;
-                        }
-                    }
-                }
-                for k in 0..n {
-                    let ep = rows[k].as_ref().ok_or("row was never reset")?;
-                    ep.observe(&mut obs[k * d..(k + 1) * d])?;
-                    sig[k * N_SIGNALS..(k + 1) * N_SIGNALS].copy_from_slice(&ep.signals());
-                    let r = &results[k];
-                    rew[k] = r.reward;
-                    term[k] = r.terminated;
-                    trunc[k] = r.truncated;
-                    div[k] = r.diverged;
-                    stroke[k] = r.stroke_exceeded;
-                }
-                Ok(())
+            .try_for_each(|(((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk))| {
+                step_chunk(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)
             })
     }
+}
+
+/// One chunk's output slices (up to LANES rows).
+struct ChunkOut<'a> {
+    obs: &'a mut [f32],
+    sig: &'a mut [f64],
+    rew: &'a mut [f64],
+    term: &'a mut [bool],
+    trunc: &'a mut [bool],
+    div: &'a mut [bool],
+    stroke: &'a mut [bool],
+}
+
+/// Step up to LANES rows: together on vector lanes when there are LANES compatible, unskipped rows,
+/// else one lane per row. Either way each row computes the same bits.
+fn step_chunk(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk: &[bool], d: usize) -> Result<(), String> {
+    let n = rows.len();
+    let mut results = [StepResult::default(); LANES];
+    let grouped = n == LANES && !sk.iter().any(|s| *s) && {
+        let first = rows[0].as_ref().ok_or("row was never reset")?;
+        rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first)))
+    };
+    if grouped {
+        let mut it = rows.iter_mut();
+        let eps: [&mut Episode; LANES] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
+        results = step_group(eps, std::array::from_fn(|k| acts[k]));
+    } else {
+        for k in 0..n {
+            if !sk[k] {
+                let ep = rows[k].as_mut().ok_or("row was never reset")?;
+                results[k] = ep.step(acts[k])?;
+            }
+        }
+    }
+    for k in 0..n {
+        let ep = rows[k].as_ref().ok_or("row was never reset")?;
+        ep.observe(&mut out.obs[k * d..(k + 1) * d])?;
+        out.sig[k * N_SIGNALS..(k + 1) * N_SIGNALS].copy_from_slice(&ep.signals());
+        let r = &results[k];
+        out.rew[k] = r.reward;
+        out.term[k] = r.terminated;
+        out.trunc[k] = r.truncated;
+        out.div[k] = r.diverged;
+        out.stroke[k] = r.stroke_exceeded;
+    }
+    Ok(())
 }

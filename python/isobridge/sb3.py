@@ -49,15 +49,15 @@ class IsobridgeVecEnv(VecEnv):
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
-        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        obs, rewards, terminated, truncated, dones, finals = self.venv.step_same_step_lean(self._actions)
         self._actions = None
-        dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for i in np.flatnonzero(dones):
-            d = infos[i]
-            d["terminal_observation"] = info["final_obs"][i].copy()
-            d["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            d["episode_metrics"] = {k: v[i].item() for k, v in info["episode_metrics"].items()}
+        for i, (final_obs, metrics) in finals.items():
+            infos[i] = {
+                "terminal_observation": final_obs,
+                "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+                "episode_metrics": {k: v for k, v in metrics.items() if k != "params"},
+            }
         return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:

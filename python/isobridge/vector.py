@@ -117,7 +117,8 @@ class SlidingBridgeVectorEnv(VectorEnv):
         return self._obs.copy(), self._info()
 
     # -- stepping -------------------------------------------------------------------------------
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def _step_core(self, actions: np.ndarray) -> None:
+        """Check the actions, do NEXT_STEP resets, step the batch into the internal buffers."""
         if not self._ready:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(actions, dtype=np.float64)
@@ -140,6 +141,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
             i = int(np.flatnonzero(self._autoreset)[0])
             raise RuntimeError(f"environment {i} ended and autoreset is DISABLED: reset it (options={{'reset_mask': ...}})")
         self._batch.step(a, self._skip, self._obs, self._rewards, self._flags, self._signals)
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        self._step_core(actions)
         ended = self._terminated | self._truncated
         any_ended = bool(ended.any())
         info = self._info()
@@ -173,8 +177,29 @@ class SlidingBridgeVectorEnv(VectorEnv):
             info["stroke_exceeded"] = self._stroke.copy()
         return info
 
+    def episode_metrics(self, i: int) -> dict[str, Any]:
+        """The metrics of row ``i``'s episode so far (as ``isobridge.simulate`` reports them)."""
+        return summarize(json.loads(self._batch.metrics_json(int(i))), self._params[int(i)])
+
+    def step_same_step_lean(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[np.ndarray, dict[str, Any]]]]:
+        """SAME_STEP stepping without the info arrays (for the SB3 wrapper): returns fresh copies of
+        (obs, rewards, terminated, truncated, ended) and, per ended row, (final obs, episode metrics);
+        ended rows are already reset and ``obs`` holds their first observation."""
+        if self.autoreset_mode != AutoresetMode.SAME_STEP:
+            raise RuntimeError("step_same_step_lean needs autoreset_mode SAME_STEP")
+        self._step_core(actions)
+        ended = self._terminated | self._truncated
+        finals: dict[int, tuple[np.ndarray, dict[str, Any]]] = {}
+        if ended.any():
+            for i in np.flatnonzero(ended):
+                i = int(i)
+                finals[i] = (self._obs[i].copy(), self.episode_metrics(i))
+                self._reset_row(i)
+            self._batch.observe(self._obs)
+        return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), ended, finals
+
     def _ended_info(self, ended: np.ndarray) -> dict[str, Any]:
-        rows = {int(i): summarize(json.loads(self._batch.metrics_json(int(i))), self._params[int(i)]) for i in np.flatnonzero(ended)}
+        rows = {int(i): self.episode_metrics(int(i)) for i in np.flatnonzero(ended)}
         keys = next(iter(rows.values())).keys()
         out: dict[str, np.ndarray] = {}
         for k in keys:

@@ -7,7 +7,7 @@ RUST_SRC := $(shell find env/src python/src -name '*.rs') Cargo.toml env/Cargo.t
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup run test test-rust test-python stubtest lint bench clean
+.PHONY: setup run test test-rust test-python stubtest lint bench reproduce clean
 
 setup: $(STAMPS)/ext
 
@@ -43,6 +43,10 @@ test-python: setup
 
 stubtest: setup
 	$(PY) -m mypy.stubtest isobridge._core
+
+# The paper's tables and figures, side by side with ours, into experiments/results/paper/ (under a minute).
+reproduce: setup
+	$(PY) experiments/paper/reproduce.py
 
 # Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
 bench: setup

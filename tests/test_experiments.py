@@ -51,3 +51,22 @@ def test_vector_benchmark_script_runs(tmp_path):
     for k in ("make_vec", "make_vec_fixed", "rust", "numpy", "sync"):
         assert row[k]["median"] > 0, k
     assert (tmp_path / "bench_vector.md").read_text().startswith("# Vectorized rollouts")
+
+
+def test_paper_reproduction_quick(tmp_path):
+    run_script("experiments/paper/reproduce.py", tmp_path)
+    t2 = read_rows(tmp_path / "table2.csv")
+    assert list(t2[0]) == ["motion", "system", "table_accel_g", "table_disp_in", "deck_accel_g", "deck_rel_disp_in", "residual_disp_in", "peak_force_lb"]
+    assert len(t2) == 9 and {r["motion"] for r in t2} == {"Pacoima Dam S16E 50%", "Hachinohe EW 100%", "Artificial motion"}
+    assert len(read_rows(tmp_path / "table1.csv")) == 6
+    lf = read_rows(tmp_path / "lowfriction_search.csv")
+    assert len(lf) == 3 and all(0 < float(r["fmax"]) <= 0.22 for r in lf)
+    sm = read_rows(tmp_path / "stability_map.csv")
+    assert list(sm[0])[:3] == ["alpha", "delay_s", "stable"]
+    # The neutral-delay boundary: with a delay, alpha/m = 1.3 is unstable and 0.3 is stable.
+    by = {(float(r["alpha"]), float(r["delay_s"])): int(r["stable"]) for r in sm}
+    assert by[(1.3, 0.048)] == 0 and by[(0.3, 0.048)] == 1 and by[(1.3, 0.0)] == 1
+    for fig in ("fig478_time_histories.png", "fig5_frequency_response.png", "fig6_gains_with_delay.png", "stability_map.png"):
+        assert (tmp_path / fig).stat().st_size > 10_000, fig
+    text = (tmp_path / "REPRODUCTION.md").read_text()
+    assert "Where the model agrees" in text and "stand-in" in text

@@ -287,6 +287,7 @@ def main() -> None:
            for r, a in zip(smap, agree) if not a]
     md += ["## Stability: gain x delay\n",
            f"`stability_map.csv` / `stability_map.png`: {len(smap)} runs under Pacoima, the paper's law with gain alpha = Q22/(R m) "
+           f"(the column `alpha` is the dimensionless alpha/m) "
            f"(alpha/m = 0.6, 1.0, 1.3 for Q22 = 100.62, 167.59, 217.88) and a pure delay. A run counts as stable when the actuator "
            f"saturates less than 1 % of the time. The analytical boundary: with a delay, `m z'' + alpha z''(t - tau) = ...` is a neutral "
            f"delay equation whose high-frequency roots tend to Re(s) = ln(alpha/m)/tau, unstable for alpha/m > 1 at any delay; without "

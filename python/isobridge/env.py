@@ -22,6 +22,10 @@ Range = tuple[float, float]
 #: the Rust core clips readings to them.
 OBS_HIGH = tuple(_core.OBS_HIGH)
 
+#: The Rust core's physical signals (``_core.SIGNALS``, in its order) and their ``info`` keys, SI units.
+INFO_SIGNALS: dict[str, str] = dict(zip(_core.SIGNALS, ("time_s", "abs_accel_m_s2", "rel_disp_m", "rel_vel_m_s", "ground_accel_m_s2",
+                                                        "control_force_n", "friction_force_n", "wen_y"), strict=True))
+
 
 class EpisodeSpec(NamedTuple):
     """Everything that defines one episode, drawn at reset."""
@@ -268,17 +272,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def _info(self) -> dict[str, Any]:
         s = self._episode.signals()
-        return {
-            "time_s": s["time"],
-            "abs_accel_m_s2": s["abs_accel"],
-            "rel_disp_m": s["rel_disp"],
-            "rel_vel_m_s": s["rel_vel"],
-            "ground_accel_m_s2": s["ground_accel"],
-            "control_force_n": s["control_force"],
-            "friction_force_n": s["friction_force"],
-            "wen_y": s["wen_y"],
-            **self._episode_info,
-        }
+        return {**{key: s[name] for name, key in INFO_SIGNALS.items()}, **self._episode_info}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self._episode is None:

@@ -19,11 +19,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import SlidingBridgeEnv
+from .env import INFO_SIGNALS, SlidingBridgeEnv
 from .simulate import summarize
 
-SIGNAL_KEYS = ("time_s", "abs_accel_m_s2", "rel_disp_m", "rel_vel_m_s", "ground_accel_m_s2", "control_force_n",
-               "friction_force_n", "wen_y")
+SIGNAL_KEYS = tuple(INFO_SIGNALS.values())  # the columns of Batch.signals, as info keys
 
 
 class SlidingBridgeVectorEnv(VectorEnv):
@@ -155,10 +154,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
             info["_final_obs"] = ended.copy()
             info["final_info"] = {k: v.copy() for k, v in info.items() if not k.startswith("final") and not k.startswith("_final")}
             info["_final_info"] = ended.copy()
-            for i in np.flatnonzero(ended):
-                self._reset_row(int(i))
-            self._batch.observe(self._obs)
-            self._batch.signals(self._signals)
+            self._reset_ended(ended)
             info.update(self._info(signals_only=True))
             self._autoreset[:] = False
             self._any_autoreset = False
@@ -177,6 +173,13 @@ class SlidingBridgeVectorEnv(VectorEnv):
             info["stroke_exceeded"] = self._stroke.copy()
         return info
 
+    def _reset_ended(self, ended: np.ndarray) -> None:
+        """SAME_STEP autoreset: start new episodes in the rows that ended and observe them."""
+        for i in np.flatnonzero(ended):
+            self._reset_row(int(i))
+        self._batch.observe(self._obs)
+        self._batch.signals(self._signals)
+
     def episode_metrics(self, i: int) -> dict[str, Any]:
         """The metrics of row ``i``'s episode so far (as ``isobridge.simulate`` reports them)."""
         return summarize(json.loads(self._batch.metrics_json(int(i))), self._params[int(i)])
@@ -189,13 +192,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
             raise RuntimeError("step_same_step_lean needs autoreset_mode SAME_STEP")
         self._step_core(actions)
         ended = self._terminated | self._truncated
-        finals: dict[int, tuple[np.ndarray, dict[str, Any]]] = {}
-        if ended.any():
-            for i in np.flatnonzero(ended):
-                i = int(i)
-                finals[i] = (self._obs[i].copy(), self.episode_metrics(i))
-                self._reset_row(i)
-            self._batch.observe(self._obs)
+        finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i))) for i in np.flatnonzero(ended)}
+        if finals:
+            self._reset_ended(ended)
         return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), ended, finals
 
     def _ended_info(self, ended: np.ndarray) -> dict[str, Any]:

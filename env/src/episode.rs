@@ -170,6 +170,8 @@ pub struct EpisodeMetrics {
     pub energy_balance_error: f64,
     /// Simulated time, s.
     pub duration: f64,
+    /// The actuator delay actually simulated (rounded to the physics step), s.
+    pub delay: f64,
     /// |x| exceeded the stroke limit at some time.
     pub stroke_exceeded: bool,
     /// The integration produced a non-finite or unbounded state; the run stopped there.
@@ -513,6 +515,7 @@ impl Episode {
             energy_stored: stored,
             energy_balance_error: imbalance.abs() / e.input.abs().max(1e-12),
             duration: self.time(),
+            delay: self.params.effective_delay_s(),
             stroke_exceeded: self.stroke_exceeded,
             diverged: self.diverged,
             steps: self.step_index,

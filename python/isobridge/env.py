@@ -262,7 +262,6 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         spec = self.draw_episode(options)
         self._episode = _core.Episode(*self.episode_args(spec))
-        self._params = spec.params
         self._episode_info = self.episode_info(spec)
         return self._observe(), self._info()
 
@@ -289,7 +288,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         info = self._info()
         info.update(diverged=diverged, stroke_exceeded=stroke)
         if terminated or truncated:
-            info["episode_metrics"] = summarize(json.loads(self._episode.metrics_json()), self._params)
+            info["episode_metrics"] = summarize(json.loads(self._episode.metrics_json()))
         return obs, float(reward), bool(terminated), bool(truncated), info
 
     def render(self) -> np.ndarray | None:

@@ -88,13 +88,11 @@ def evaluate(
         for start in range(0, len(jobs), width):
             wave = jobs[start:start + width]
             n = len(wave)
-            params = []
             draws = []
             for i, (r, s) in enumerate(wave):
                 template.reset_rng(s)
                 spec = template.draw_episode({**(options or {}), "record": r})
                 batch.set(i, *template.episode_args(spec))
-                params.append(spec.params)
                 draws.append(template.episode_info(spec))
             for i in range(n, width):  # a short last wave: park the spare rows on a copy of row 0
                 batch.set(i, *template.episode_args(spec))
@@ -114,7 +112,7 @@ def evaluate(
                 ended = (term | trunc) & ~done
                 for i in np.flatnonzero(ended):
                     r, s = wave[i]
-                    m = summarize(json.loads(batch.metrics_json(int(i))), params[i])
+                    m = summarize(json.loads(batch.metrics_json(int(i))))
                     rows.append({"controller": name or ctrl_name, "record_index": r, "seed": s, **draws[i], **m})
                     bar.update(1)
                 done |= ended

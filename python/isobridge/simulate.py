@@ -49,7 +49,7 @@ def simulate(
     if not 0 <= int(seed) < 2**64:
         raise ValueError(f"seed {seed} must be in [0, 2**64)")
     metrics_json, hist = _core.simulate(params_json(p), m.name, m.dt, m.accel, gain, int(seed), history)
-    out = summarize(json.loads(metrics_json), p)
+    out = summarize(json.loads(metrics_json))
     out.update(record=m.name, controller=controller, gain_kg=gain, seed=int(seed), params=p)
     if controller == "paper":
         out.update(q22=float(q22), r=float(r))
@@ -58,7 +58,7 @@ def simulate(
     return out
 
 
-def summarize(raw: Mapping[str, Any], p: Mapping[str, float]) -> dict[str, Any]:
+def summarize(raw: Mapping[str, Any]) -> dict[str, Any]:
     """Flatten the Rust metrics into the documented keys (SI, with g and inch conveniences)."""
     e = raw["energy"]
     return {
@@ -85,5 +85,5 @@ def summarize(raw: Mapping[str, Any], p: Mapping[str, float]) -> dict[str, Any]:
         "stroke_exceeded": bool(raw["stroke_exceeded"]),
         "diverged": bool(raw["diverged"]),
         "steps": int(raw["steps"]),
-        "delay_s": round(p["delay_s"] / p["physics_dt_s"]) * p["physics_dt_s"],
+        "delay_s": raw["delay"],
     }

@@ -71,7 +71,6 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._skip_dirty = False  # self._skip may hold True entries from the last step
         self._draw = {"record": np.empty(n, dtype=object), "pga_g": np.zeros(n), "fmax": np.zeros(n), "df": np.zeros(n),
                       "delay_s": np.zeros(n)}
-        self._params: list[dict[str, float]] = [template.base_params] * n
         self._draw_copy: dict[str, np.ndarray] | None = None  # handed out until the next reset
         self._ready = False
 
@@ -80,7 +79,6 @@ class SlidingBridgeVectorEnv(VectorEnv):
         env = self.envs[i]
         spec = env.draw_episode(options)
         self._batch.set(i, *env.episode_args(spec))
-        self._params[i] = spec.params
         for k, v in env.episode_info(spec).items():
             self._draw[k][i] = v
         self._draw_copy = None
@@ -182,7 +180,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
 
     def episode_metrics(self, i: int) -> dict[str, Any]:
         """The metrics of row ``i``'s episode so far (as ``isobridge.simulate`` reports them)."""
-        return summarize(json.loads(self._batch.metrics_json(int(i))), self._params[int(i)])
+        return summarize(json.loads(self._batch.metrics_json(int(i))))
 
     def step_same_step_lean(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[np.ndarray, dict[str, Any]]]]:
         """SAME_STEP stepping without the info arrays (for the SB3 wrapper): returns fresh copies of

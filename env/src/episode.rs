@@ -72,11 +72,17 @@ pub struct RewardWeights {
     /// Penalty per remaining control step when the episode terminates early (default: 1, the cost of
     /// 1 g of acceleration held for the rest of the episode), so ending early never pays.
     pub termination_per_step: f64,
+    /// Weight on each *rise* of the episode's peak |absolute deck acceleration| / g (default: 0). The
+    /// rises sum to the episode's peak, so the return then holds `-peak_accel * peak/g`: the
+    /// benchmark's peak criterion itself, paid when the peak is made.
+    pub peak_accel: f64,
+    /// Weight on each rise of the episode's peak |relative displacement| / stroke limit (default: 0).
+    pub peak_disp: f64,
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { accel: 1.0, disp: 1.0, force: 1.0 / 0.6, termination_per_step: 1.0 }
+        RewardWeights { accel: 1.0, disp: 1.0, force: 1.0 / 0.6, termination_per_step: 1.0, peak_accel: 0.0, peak_disp: 0.0 }
     }
 }
 
@@ -101,7 +107,7 @@ impl Default for EpisodeConfig {
 impl EpisodeConfig {
     pub fn validate(&self) -> Result<(), String> {
         let r = &self.reward;
-        for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step)] {
+        for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step), ("reward.peak_accel", r.peak_accel), ("reward.peak_disp", r.peak_disp)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("`{name}` = {v} must be a finite number >= 0"));
             }
@@ -202,6 +208,9 @@ struct Accum {
     n_samples: u64,
     residual_sum: f64,
     n_residual: u64,
+    /// The peaks already paid for by the peak terms of the reward.
+    paid_peak_accel: f64,
+    paid_peak_disp: f64,
 }
 
 /// A running episode. Built once per reset; stepping never allocates (unless recording history).
@@ -405,6 +414,10 @@ impl Episode {
             result.reward = 0.0;
         } else {
             self.read_sensors();
+            let a = &mut self.acc;
+            result.reward -= w.peak_accel * (a.peak_accel - a.paid_peak_accel) / G + w.peak_disp * (a.peak_disp - a.paid_peak_disp) / stroke;
+            a.paid_peak_accel = a.peak_accel;
+            a.paid_peak_disp = a.peak_disp;
         }
         if self.acc.peak_disp > stroke || self.state.rel_disp.abs() > stroke {
             self.stroke_exceeded = true;

@@ -243,3 +243,28 @@ fn same_seed_same_noise() {
     assert_eq!(obs_run(4), obs_run(4));
     assert_ne!(obs_run(4), obs_run(5));
 }
+
+#[test]
+fn peak_reward_terms_sum_to_the_peaks() {
+    // Same episode twice, with and without the peak terms: the return differs by exactly
+    // peak_accel * peak/g + peak_disp * peak/stroke (the peaks the metrics report).
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 3).unwrap();
+    let p = BridgeParams { tail_s: 1.0, ..BridgeParams::default() };
+    let run = |peak_accel: f64, peak_disp: f64| {
+        let reward = RewardWeights { peak_accel, peak_disp, ..RewardWeights::default() };
+        let config = EpisodeConfig { reward, ..EpisodeConfig::default() };
+        let mut ep = Episode::new(p.clone(), m.clone(), Controller::Passive, config, 0).unwrap();
+        let mut total = 0.0;
+        let mut k = 0u32;
+        while !ep.is_done() {
+            total += ep.step(0.05 * (f64::from(k) * 0.3).sin()).unwrap().reward;
+            k += 1;
+        }
+        (total, ep.metrics())
+    };
+    let (base, _) = run(0.0, 0.0);
+    let (with, metrics) = run(50.0, 20.0);
+    let expected = 50.0 * metrics.peak_abs_accel / 9.80665 + 20.0 * metrics.peak_rel_disp / p.stroke_limit_m;
+    assert!(((base - with) - expected).abs() < 1e-9 * expected.max(1.0), "{} vs {}", base - with, expected);
+    assert!(expected > 1.0);
+}

@@ -91,6 +91,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     ``w_accel (z''/g)^2 + w_disp (x/stroke)^2 + w_force (u/W)^2``, defaults 1, 1 and 1/0.6 (with the
     last, the undelayed instantaneous optimum is the paper's law at Q22 = 100.62). On early termination
     an extra ``-termination_per_step`` (default 1) per remaining step, so ending early never pays.
+    Optional peak terms (default 0): ``-peak_accel`` times each rise of the episode's peak |z''|/g and
+    ``-peak_disp`` times each rise of its peak |x|/stroke; the rises sum to the peaks, so the return
+    then carries the benchmark's peak criteria themselves.
 
     ## Starting State
 
@@ -116,8 +119,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     - ``fmax_range`` (default (0.17, 0.22)), ``df_range`` ((0.16, 0.19)), ``delay_range_s``
       ((0.040, 0.056)): ``None`` keeps the value in ``params``.
     - ``params``: overrides of the physical parameters (see ``isobridge params``).
-    - ``reward_weights``: ``accel``, ``disp``, ``force``, ``termination_per_step``.
+    - ``reward_weights``: ``accel``, ``disp``, ``force``, ``termination_per_step``, ``peak_accel``,
+      ``peak_disp``.
     - ``inloop_q22``: add the paper's law (at this Q22, in the physics loop) to the action (default 0).
+    - ``n_pending``: how many past commands to observe (default: enough to cover the largest delay);
+      a trained policy fixes it, so that it can be evaluated at other delays.
+    - ``record_history``: keep the time histories of every episode (:meth:`history`).
     - ``render_mode``: ``"rgb_array"`` draws the time histories so far.
 
     ## Version History
@@ -138,6 +145,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         params: Mapping[str, float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         inloop_q22: float = 0.0,
+        n_pending: int | None = None,
+        record_history: bool = False,
         render_mode: str | None = None,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -169,9 +178,13 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             if k not in cfg["reward"]:
                 raise ValueError(f"unknown reward weight `{k}`; known: {', '.join(cfg['reward'])}")
             cfg["reward"][k] = float(v)
-        max_delay = self.delay_range[1] if self.delay_range else self.base_params["delay_s"]
-        cfg["obs"]["n_pending"] = int(math.ceil(max_delay / self.base_params["control_dt_s"] - 1e-9))
-        cfg["record_history"] = render_mode == "rgb_array"
+        if n_pending is None:
+            max_delay = self.delay_range[1] if self.delay_range else self.base_params["delay_s"]
+            n_pending = int(math.ceil(max_delay / self.base_params["control_dt_s"] - 1e-9))
+        elif isinstance(n_pending, bool) or not isinstance(n_pending, (int, np.integer)) or not 0 <= n_pending <= 10_000:
+            raise ValueError(f"`n_pending` must be a whole number in 0..10000, got {n_pending!r}")
+        cfg["obs"]["n_pending"] = int(n_pending)
+        cfg["record_history"] = bool(record_history) or render_mode == "rgb_array"
         self._config_json = json.dumps(cfg)
         self.reward_weights = dict(cfg["reward"])
         n_obs = _core.OBS_MEASURED + cfg["obs"]["n_pending"]
@@ -290,6 +303,13 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         if terminated or truncated:
             info["episode_metrics"] = summarize(json.loads(self._episode.metrics_json()))
         return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def history(self) -> dict[str, np.ndarray] | None:
+        """Time histories of the current episode at the control rate (SI), with ``record_history``
+        (or ``render_mode="rgb_array"``); otherwise ``None``."""
+        if self._episode is None:
+            return None
+        return self._episode.history()
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":

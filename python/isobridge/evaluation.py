@@ -52,6 +52,7 @@ def evaluate(
     n_envs: int = 256,
     progress: bool = True,
     name: str | None = None,
+    history: bool = False,
 ) -> pd.DataFrame:
     """Run ``controller`` on every record of ``suite`` under every seed; one row per episode.
 
@@ -59,7 +60,8 @@ def evaluate(
     a callable ``obs (N, d) -> action (N, 1)``, or an SB3 model (its deterministic ``predict``).
     ``env_kwargs`` are ``SlidingBridge-v0`` arguments (ranges, params, ...); ``options`` fix parts of
     every episode as in ``reset(options=...)``. Columns: ``controller, record_index, seed`` and the
-    draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``.
+    draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``;
+    with ``history=True`` also ``history``: each episode's time histories (control rate, SI).
     """
     ctrl_name, policy, q22 = _policy(controller)
     kwargs = dict(env_kwargs or {})
@@ -67,6 +69,8 @@ def evaluate(
         raise ValueError("give the in-loop Q22 either through the controller name or env_kwargs['inloop_q22'], not both")
     if q22:
         kwargs["inloop_q22"] = q22
+    if history:
+        kwargs["record_history"] = True
     template = SlidingBridgeEnv(suite=suite, **kwargs)
     seeds = [int(s) for s in seeds]
     if not seeds:
@@ -113,7 +117,10 @@ def evaluate(
                 for i in np.flatnonzero(ended):
                     r, s = wave[i]
                     m = summarize(json.loads(batch.metrics_json(int(i))))
-                    rows.append({"controller": name or ctrl_name, "record_index": r, "seed": s, **draws[i], **m})
+                    row = {"controller": name or ctrl_name, "record_index": r, "seed": s, **draws[i], **m}
+                    if history:
+                        row["history"] = batch.history(int(i))
+                    rows.append(row)
                     bar.update(1)
                 done |= ended
     finally:

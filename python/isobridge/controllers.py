@@ -14,6 +14,7 @@ Two ways to run the law, one gain function (in Rust):
 
 from __future__ import annotations
 
+import json
 from typing import Any, Mapping
 
 import numpy as np
@@ -58,6 +59,55 @@ class Passive:
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs)
         return np.zeros(obs.shape[:-1] + (1,), dtype=np.float32)
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        return self(obs), None
+
+
+class StiffnessPredictor:
+    """A delay-compensated classical law: cancel a fraction ``beta`` of the *predicted* restoring force.
+
+    At zero delay the paper's law is ``u = beta (k x + c x' + F_f)`` with ``beta = alpha / (m + alpha)``
+    (its acceleration feedback makes the actuator carry that share of the spring, damper and friction
+    forces). Across a 48 ms delay the friction share cannot be delivered: friction flips with every
+    reversal of the sliding velocity, and a late cancellation doubles the jump instead of removing it.
+    The spring and damper forces are smooth, so this law keeps only them and predicts them over the
+    delay:
+
+        u(t) = beta (k x^ + c v^),   x^ = x + v tau + a_rel tau^2 / 2,   v^ = v + a_rel tau,
+
+    with ``tau`` = the observed delay + half a control period (the command is held over the period),
+    ``a_rel`` = measured deck acceleration minus table acceleration, and ``k``, ``c`` the nominal
+    spring and damper. ``beta`` is tuned on the validation split (``baselines/tune_classical.py``).
+    """
+
+    def __init__(self, beta: float, params: Mapping[str, float] | None = None):
+        if not np.isfinite(beta):
+            raise ValueError(f"beta must be finite, got {beta}")
+        p = dict(default_params(), **(params or {}))
+        m = p["weight_n"] / G
+        self.beta = float(beta)
+        self.k = m * (2 * np.pi / p["period_s"]) ** 2
+        self.c = 2 * p["damping_ratio"] * np.sqrt(self.k * m)
+        self.force_limit_n = p["force_limit_n"]
+        self.stroke_m = p["stroke_limit_m"]
+        self.half_period_s = 0.5 * p["control_dt_s"]
+        obs = json.loads(_core.default_config_json())["obs"]
+        self.vel_scale = obs["vel_scale_m_s"]
+        self.delay_scale = obs["delay_scale_s"]
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float64)
+        x = o[..., 1] * self.stroke_m
+        v = o[..., 2] * self.vel_scale
+        a_rel = (o[..., 0] - o[..., 3]) * G
+        tau = o[..., 5] * self.delay_scale + self.half_period_s
+        x_hat = x + v * tau + 0.5 * a_rel * tau**2
+        v_hat = v + a_rel * tau
+        u = self.beta * (self.k * x_hat + self.c * v_hat)
+        if self.force_limit_n == 0:
+            return np.zeros(o.shape[:-1] + (1,), dtype=np.float32)
+        return np.clip(u / self.force_limit_n, -1.0, 1.0)[..., None].astype(np.float32)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return self(obs), None

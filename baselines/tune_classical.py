@@ -1,0 +1,112 @@
+"""Tune the classical baselines for the delay, on the validation split only.
+
+- ``paper-retuned``: the paper's law (eq. 14, in the physics loop, with the randomized ~48 ms delay)
+  over a grid of Q22;
+- ``predictor``: :class:`isobridge.controllers.StiffnessPredictor` over a grid of beta.
+
+Criterion (the same as the learned policies' model selection): the lowest mean ratio of peak deck
+acceleration to the passive system's on the same episodes, among the settings whose mean peak
+displacement does not exceed the low-friction passive system's. Episodes: the validation records x
+``--seeds`` drawn as in training (PGA 0.2-0.6 g, friction and delay in their measured ranges).
+
+Writes ``python/isobridge/data/tuned_baselines.json`` (read by ``isobridge.baselines``) with the whole
+grid, and ``experiments/results/compare/tuning.md``.
+
+    python baselines/tune_classical.py            # ~1 min on 2 cores
+    python baselines/tune_classical.py --check    # recompute and fail if the shipped file differs
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+
+from isobridge.baselines import LOW_FRICTION
+from isobridge.controllers import StiffnessPredictor
+from isobridge.evaluation import evaluate
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+OUT_JSON = os.path.join(ROOT, "python", "isobridge", "data", "tuned_baselines.json")
+OUT_MD = os.path.join(ROOT, "experiments", "results", "compare", "tuning.md")
+Q22_GRID = (0.0, 2.5, 5.0, 10.0, 15.0, 20.0, 30.0, 50.0, 100.62)
+BETA_GRID = tuple(round(b, 2) for b in np.arange(0.0, 1.41, 0.1))
+
+
+def score(df, passive, disp_limit: float) -> dict[str, float | bool]:
+    ratio = df.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()
+    disp = float(df.peak_rel_disp_m.mean())
+    return {"peak_accel_ratio": float(ratio.mean()), "peak_accel_ratio_std": float(ratio.std(ddof=1)),
+            "peak_disp_m": disp, "admissible": bool(disp <= disp_limit), "stroke_exceeded": int(df.stroke_exceeded.sum())}
+
+
+def pick(rows: list[dict]) -> dict:
+    ok = [r for r in rows if r["admissible"]]
+    if not ok:
+        raise RuntimeError("no setting on the grid keeps the displacement within the low-friction passive system's")
+    return min(ok, key=lambda r: r["peak_accel_ratio"])
+
+
+def tune(seeds: list[int]) -> dict:
+    kw = dict(suite="validation", seeds=seeds, progress=False)
+    passive = evaluate("passive", **kw)
+    lowfric = evaluate("passive", options=LOW_FRICTION, **kw)
+    limit = float(lowfric.peak_rel_disp_m.mean())
+    paper = [{"q22": q, **score(evaluate(f"paper:{q}" if q else "passive", **kw), passive, limit)} for q in Q22_GRID]
+    pred = [{"beta": b, **score(evaluate(StiffnessPredictor(b), **kw), passive, limit)} for b in BETA_GRID]
+    return {
+        "paper_retuned_q22": pick(paper)["q22"],
+        "predictor_beta": pick(pred)["beta"],
+        "criterion": "lowest mean peak-accel ratio to passive with mean peak disp <= low-friction passive's",
+        "episodes": f"validation split x seeds {seeds}",
+        "lowfriction_peak_disp_m": limit,
+        "passive_peak_accel_g": float(passive.peak_abs_accel_g.mean()),
+        "paper_grid": paper,
+        "predictor_grid": pred,
+    }
+
+
+def markdown(t: dict) -> str:
+    lines = ["# Tuning the classical baselines for the delay (validation split)", "",
+             f"Episodes: {t['episodes']}. Criterion: {t['criterion']}.",
+             f"Low-friction passive mean peak displacement (the limit): {1000 * t['lowfriction_peak_disp_m']:.1f} mm.", "",
+             f"Chosen: `paper-retuned` Q22 = {t['paper_retuned_q22']:g}; `predictor` beta = {t['predictor_beta']:g}.", "",
+             "| law | setting | peak accel / passive (mean ± std) | peak disp (mm) | admissible | stroke exceeded |",
+             "|---|---|---|---|---|---|"]
+    for key, grid in (("q22", t["paper_grid"]), ("beta", t["predictor_grid"])):
+        law = "paper, Q22" if key == "q22" else "predictor, beta"
+        for r in grid:
+            lines.append(f"| {law} | {r[key]:g} | {r['peak_accel_ratio']:.3f} ± {r['peak_accel_ratio_std']:.3f} | "
+                         f"{1000 * r['peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {r['stroke_exceeded']} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
+    ap.add_argument("--check", action="store_true", help="fail if the shipped tuned values differ from a recomputation")
+    args = ap.parse_args(argv)
+    t = tune(args.seeds)
+    if args.check:
+        with open(OUT_JSON) as f:
+            shipped = json.load(f)
+        for k in ("paper_retuned_q22", "predictor_beta"):
+            if shipped[k] != t[k]:
+                print(f"tuned {k}: shipped {shipped[k]}, recomputed {t[k]}", file=sys.stderr)
+                return 1
+        print("tuned values reproduce")
+        return 0
+    with open(OUT_JSON, "w") as f:
+        json.dump(t, f, indent=1)
+    os.makedirs(os.path.dirname(OUT_MD), exist_ok=True)
+    with open(OUT_MD, "w") as f:
+        f.write(markdown(t))
+    print(markdown(t))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

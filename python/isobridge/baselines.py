@@ -1,0 +1,101 @@
+"""The named controllers of the benchmark, and loading of trained models, behind one name space.
+
+Every baseline is evaluated on the *same* episodes as the others: it changes only the controller and,
+where its definition says so, fixes parts of each drawn episode through reset options (which keeps
+the draws paired: a fixed value replaces the drawn one, it does not shift the random stream).
+
+| name                  | controller                                                   | episode changes     |
+|-----------------------|--------------------------------------------------------------|---------------------|
+| `passive`             | no command (high-friction bearings, friction drawn as usual) |                     |
+| `passive-lowfriction` | no command                                                   | fmax 0.12, df 0.11  |
+| `paper-ideal`         | eq. (14), Q22 = 100.62, in the physics loop                  | delay 0             |
+| `paper`               | eq. (14), Q22 (default 100.62), in the loop, with the delay  |                     |
+| `paper-retuned`       | eq. (14) with Q22 re-tuned for the delay on the validation split |                 |
+| `predictor`           | :class:`~isobridge.controllers.StiffnessPredictor`, beta tuned likewise |          |
+
+The tuned constants live in ``isobridge/data/tuned_baselines.json``, written by
+``baselines/tune_classical.py`` together with the validation numbers that chose them.
+
+Anything else is taken as the path of a trained model (``model.zip`` or the directory holding it,
+with its ``vecnormalize.pkl``): see :func:`load_model`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from typing import Any, Mapping
+
+import numpy as np
+
+from .controllers import StiffnessPredictor
+
+LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
+PAPER_Q22_DEFAULT = 100.62
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller ready for :func:`isobridge.evaluate`: what to pass as ``controller``, which
+    reset ``options`` its definition fixes, and the env arguments it needs."""
+
+    name: str
+    controller: Any
+    options: Mapping[str, float] = field(default_factory=dict)
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+    q22: float | None = None
+
+
+@lru_cache(maxsize=1)
+def tuned() -> dict[str, Any]:
+    """The tuned constants of ``paper-retuned`` and ``predictor`` (and how they were chosen)."""
+    text = resources.files("isobridge").joinpath("data/tuned_baselines.json").read_text()
+    return json.loads(text)
+
+
+BASELINE_NAMES = ("passive", "passive-lowfriction", "paper-ideal", "paper", "paper-retuned", "predictor")
+
+
+def baseline(name: str, q22: float | None = None) -> Controller:
+    """The baseline called ``name`` (see the module table). ``q22`` applies to ``paper`` only."""
+    if q22 is not None and name != "paper":
+        raise ValueError(f"--q22 applies to the `paper` controller only, not {name!r}")
+    if name == "passive":
+        return Controller(name, "passive", description="no command, high-friction bearings")
+    if name == "passive-lowfriction":
+        return Controller(name, "passive", dict(LOW_FRICTION), description="no command, low-friction bearings (fmax 0.12, df 0.11)")
+    if name == "paper-ideal":
+        return Controller(name, f"paper:{PAPER_Q22_DEFAULT}", {"delay_s": 0.0}, description="eq. (14), Q22 = 100.62, no delay", q22=PAPER_Q22_DEFAULT)
+    if name == "paper":
+        q = PAPER_Q22_DEFAULT if q22 is None else float(q22)
+        if not np.isfinite(q) or q < 0:
+            raise ValueError(f"--q22 must be a finite number >= 0, got {q22}")
+        return Controller(name, f"paper:{q}", description=f"eq. (14), Q22 = {q:g}, with the delay", q22=q)
+    if name == "paper-retuned":
+        q = float(tuned()["paper_retuned_q22"])
+        return Controller(name, f"paper:{q}", description=f"eq. (14), Q22 = {q:g} (re-tuned for the delay)", q22=q)
+    if name == "predictor":
+        beta = float(tuned()["predictor_beta"])
+        return Controller(name, StiffnessPredictor(beta), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
+    raise ValueError(f"unknown controller {name!r}: known names are {', '.join(BASELINE_NAMES)}, or give a model path")
+
+
+def controller(name_or_path: str, q22: float | None = None) -> Controller:
+    """A baseline by name, or a trained model by path (``model.zip`` or its directory)."""
+    if name_or_path in BASELINE_NAMES:
+        return baseline(name_or_path, q22)
+    if os.path.exists(name_or_path):
+        if q22 is not None:
+            raise ValueError("--q22 applies to the `paper` controller only, not to a model")
+        from .policies import load_model
+
+        policy = load_model(name_or_path)
+        return Controller(policy.name, policy, env_kwargs={"n_pending": policy.n_pending}, description=policy.description)
+    raise ValueError(f"controller {name_or_path!r} is neither a known name ({', '.join(BASELINE_NAMES)}) nor an existing model path")
+
+
+__all__ = ["BASELINE_NAMES", "LOW_FRICTION", "Controller", "baseline", "controller", "tuned"]

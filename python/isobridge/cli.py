@@ -4,7 +4,12 @@
 - ``isobridge simulate --record R [--pga G | --scale F] [--controller passive|paper] [--q22 Q] [--r R]
   [--set NAME=VALUE ...] [--seed S] [--dt DT] [--json]``: one episode, its metrics;
 - ``isobridge compare [--suite farfield] [--pga G] [--q22 Q] [--workers N]``: passive vs the paper's
-  law (no delay, and with the measured delay) over a suite, as a table.
+  law (no delay, and with the measured delay) over a suite, as a table;
+- ``isobridge evaluate --controller NAME_OR_MODEL_PATH --record R [--pga G | --scale F] [--q22 Q]
+  [--set NAME=VALUE ...] [--seed S] [--randomize] [--json]``: one episode of a named baseline
+  (``isobridge.baselines``) or a trained model, the same keys as ``simulate``;
+- ``isobridge train --algo {ppo,sac,td3} [--seed S] [--timesteps N] [--config FILE] [--out DIR]``:
+  stable-baselines3 training (``isobridge.training``).
 
 Bad arguments or files: exit status 2 and one line on stderr, no traceback.
 """
@@ -18,6 +23,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
+from .controllers import paper_gain_kg
 from .motions import resolve, suite as load_suite
 from .params import default_params, make_params
 from .simulate import CONTROLLERS, simulate
@@ -94,6 +100,29 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     pc.add_argument("--workers", type=int, default=2, help="threads (the Rust core releases the GIL)")
     pc.add_argument("--json", action="store_true", help="print JSON rows instead of the table")
+
+    pe = sub.add_parser("evaluate", help="one episode of a named baseline or a trained model")
+    pe.add_argument("--controller", required=True, metavar="NAME_OR_MODEL_PATH",
+                    help="passive, passive-lowfriction, paper-ideal, paper, paper-retuned, predictor, or a model directory / model.zip")
+    pe.add_argument("--record", required=True, help="as for simulate")
+    g = pe.add_mutually_exclusive_group()
+    g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
+    g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
+    pe.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
+    pe.add_argument("--q22", type=_finite("--q22"), default=None, help="Q(2,2) of the `paper` controller (default 100.62)")
+    pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    pe.add_argument("--seed", type=_seed, default=0, help="episode seed: sensor noise, and the draws with --randomize (default 0)")
+    pe.add_argument("--randomize", action="store_true", help="draw friction and delay from their measured ranges, as in training")
+    pe.add_argument("--json", action="store_true", help="print JSON (default: a table)")
+
+    pt = sub.add_parser("train", help="train a policy with stable-baselines3")
+    pt.add_argument("--algo", required=True, choices=("ppo", "sac", "td3"))
+    pt.add_argument("--seed", type=_seed, default=0)
+    pt.add_argument("--timesteps", type=int, default=None, help="training budget in env steps (default: the config's n_timesteps)")
+    pt.add_argument("--config", default=None, help="hyperparameter YAML, keyed by env id (default: the shipped one for --algo)")
+    pt.add_argument("--out", default=None, help="output directory (default runs/<algo>/seed<S>)")
+    pt.add_argument("--no-progress", action="store_true", help="no progress bar")
+    pt.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
     return p
 
 
@@ -172,10 +201,62 @@ def cmd_compare(args: argparse.Namespace) -> None:
         ]) + " |")
 
 
+def cmd_evaluate(args: argparse.Namespace) -> None:
+    from .baselines import controller
+    from .evaluation import evaluate
+
+    ctrl = controller(args.controller, args.q22)
+    params = make_params(_set_pairs(args.set))
+    m = resolve(args.record, dt=args.dt)
+    if args.pga is not None:
+        m = m.scaled_to_pga(args.pga)
+    elif args.scale is not None:
+        m = m.scaled(args.scale)
+    kwargs: dict[str, Any] = dict(pga_g=None, params=params, **ctrl.env_kwargs)
+    if not args.randomize:
+        kwargs.update(fmax_range=None, df_range=None, delay_range_s=None)
+    row = evaluate(ctrl.controller, suite=[m], seeds=[args.seed], env_kwargs=kwargs, options=ctrl.options,
+                   n_envs=1, progress=False, name=ctrl.name).iloc[0].to_dict()
+    p = dict(params, fmax=float(row["fmax"]), df=float(row["df"]), delay_s=float(row["delay_s"]))
+
+    out: dict[str, Any] = {k: _plain(v) for k, v in row.items() if k not in ("controller", "record_index", "seed", "record", "fmax", "df")}
+    gain = paper_gain_kg(ctrl.q22, 1.0, p["weight_n"]) if ctrl.q22 is not None else 0.0
+    out.update(record=m.name, controller=ctrl.name, gain_kg=gain, seed=args.seed, params=p)
+    if ctrl.q22 is not None:
+        out.update(q22=ctrl.q22, r=1.0)
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            if k != "params":
+                print(f"{k:<24} {v:.6g}" if isinstance(v, float) else f"{k:<24} {v}")
+
+
+def _plain(v: Any) -> Any:
+    if hasattr(v, "item"):
+        v = v.item()
+    return v
+
+
+def cmd_train(args: argparse.Namespace) -> None:
+    from .training import train
+
+    argv = ["isobridge"] + list(sys.argv[1:] if args.argv is None else args.argv)
+    meta = train(args.algo, seed=args.seed, timesteps=args.timesteps, config=args.config, out_dir=args.out,
+                 progress_bar=not args.no_progress, tensorboard=not args.no_tensorboard, cmdline=argv)
+    kept = meta["kept_checkpoint"]
+    print(f"trained {args.algo} seed {args.seed}: {meta['timesteps_done']} steps in {meta['wall_time_s']:.0f} s; "
+          f"kept the checkpoint at {kept.get('timesteps')} steps: validation peak accel / passive "
+          f"{kept.get('val_peak_accel_ratio', float('nan')):.3f}, peak disp {1000 * kept.get('val_peak_disp_m', float('nan')):.1f} mm "
+          f"(limit {1000 * kept.get('val_disp_limit_m', float('nan')):.1f} mm)")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
-        {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare}[args.command](args)
+        args.argv = argv
+        {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare, "evaluate": cmd_evaluate,
+         "train": cmd_train}[args.command](args)
     except (CliError, ValueError, OSError, RuntimeError) as e:
         msg = " ".join(str(e).split())
         print(f"isobridge: error: {msg}", file=sys.stderr)

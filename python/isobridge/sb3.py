@@ -21,7 +21,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 
 try:
-    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvWrapper
 except ImportError as e:  # pragma: no cover - optional dependency
     raise ImportError("isobridge.sb3 needs stable-baselines3: pip install 'isobridge[sb3]'") from e
 
@@ -80,6 +80,35 @@ class IsobridgeVecEnv(VecEnv):
         return [False for _ in self._get_indices(indices)]
 
 
+class ResidualActionVecEnv(VecEnvWrapper):
+    """Residual policy learning: the command sent is ``clip(base(obs) + action, -1, 1)``.
+
+    ``base`` is a stateless ``obs -> action`` controller (e.g. :class:`~isobridge.controllers.StiffnessPredictor`)
+    fed the raw observations; the agent learns only the correction. Put it *under* ``VecNormalize``
+    so that ``base`` sees physical observations.
+    """
+
+    def __init__(self, venv: VecEnv, base: Any):
+        super().__init__(venv)
+        self.base = base
+        self._obs: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        self._obs = self.venv.reset()
+        return self._obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        if self._obs is None:
+            raise RuntimeError("step_async() before reset()")
+        total = np.asarray(self.base(self._obs), dtype=np.float64).reshape(self.num_envs, -1) + np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        self.venv.step_async(np.clip(total, -1.0, 1.0))
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        self._obs = obs
+        return obs, rewards, dones, infos
+
+
 def make_vec_env(n_envs: int = 1, seed: int | None = None, **env_kwargs: Any) -> IsobridgeVecEnv:
     """An :class:`IsobridgeVecEnv`; with ``seed``, row ``i`` is seeded ``seed + i`` at the first reset."""
     venv = IsobridgeVecEnv(n_envs, **env_kwargs)
@@ -88,4 +117,4 @@ def make_vec_env(n_envs: int = 1, seed: int | None = None, **env_kwargs: Any) ->
     return venv
 
 
-__all__: Sequence[str] = ("IsobridgeVecEnv", "make_vec_env")
+__all__: Sequence[str] = ("IsobridgeVecEnv", "ResidualActionVecEnv", "make_vec_env")

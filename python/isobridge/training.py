@@ -1,0 +1,377 @@
+"""Training learned controllers with stable-baselines3 (``isobridge train``).
+
+Hyperparameters come from one YAML file per algorithm, keyed by env id as in rl-baselines3-zoo
+(the defaults ship in ``isobridge/hyperparams/{ppo,sac,td3}.yml``). Under the env id, these keys are
+isobridge's; every other key goes to the SB3 algorithm's constructor:
+
+- ``n_timesteps``: training budget in env steps (``--timesteps`` overrides);
+- ``n_envs``: rows of the Rust batch env;
+- ``policy``: the SB3 policy (``MlpPolicy``); ``policy_kwargs`` is a mapping (``activation_fn`` by name:
+  ``tanh``, ``relu``, ``elu``);
+- ``normalize``: ``false``, ``true`` or the keyword arguments of ``VecNormalize``;
+- ``env_kwargs``: arguments of ``SlidingBridge-v0`` for training (the validation env copies them,
+  with ``suite: validation``);
+- ``eval_freq`` (env steps) and ``eval_seeds``: the periodic validation evaluation;
+- ``torch_threads``: PyTorch CPU threads (default 1: the batch env uses the other core);
+- ``noise``: for SAC/TD3, ``{type: normal, sigma: 0.1}`` action noise;
+- ``residual``: ``predictor`` to learn a correction on top of the tuned
+  :class:`~isobridge.controllers.StiffnessPredictor` (residual policy learning; the command is
+  ``clip(base + action)``), or absent to learn the command itself.
+
+Every run writes, in its output directory: ``model.zip`` and ``vecnormalize.pkl`` (the checkpoint
+chosen on the validation split), ``final_model.zip`` / ``final_vecnormalize.pkl``, ``config.yml`` (the
+resolved hyperparameters), ``cmdline.txt``, ``meta.json`` (seed, git revision, versions, machine, wall
+time, the chosen checkpoint's validation numbers), ``curve.csv`` / ``curve.png`` (training return and
+validation metrics against env steps) and TensorBoard logs under ``tb/``.
+
+**Model selection.** Every ``eval_freq`` steps the current deterministic policy runs on the
+validation records x ``eval_seeds`` (episodes drawn as in training) beside the passive and
+low-friction passive systems on the same episodes. A checkpoint is *admissible* when its mean peak
+displacement is at most the low-friction passive system's; the kept checkpoint is the admissible one
+with the lowest mean ratio of peak deck acceleration to the passive system's (if none is admissible,
+the one with the smallest displacement excess). The evaluation before the first update is logged as
+the curve's starting point but is never kept. The test split is never touched.
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from importlib import resources
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import ENV_ID, __version__
+from .baselines import LOW_FRICTION
+from .policies import ALGOS
+
+ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual")
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
+#: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
+ENV_SEED_STRIDE = 10_000
+
+
+def default_config_path(algo: str) -> str:
+    if algo not in ALGOS:
+        raise ValueError(f"--algo must be one of {ALGOS}, got {algo!r}")
+    return str(resources.files("isobridge").joinpath(f"hyperparams/{algo}.yml"))
+
+
+def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, env_id: str = ENV_ID) -> dict[str, Any]:
+    """The hyperparameters of ``algo`` for ``env_id`` from ``config`` (default: the shipped YAML)."""
+    import yaml
+
+    path = os.fspath(config) if config is not None else default_config_path(algo)
+    if not os.path.isfile(path):
+        raise ValueError(f"--config {path}: no such file")
+    with open(path) as f:
+        try:
+            doc = yaml.safe_load(f)
+        except yaml.YAMLError as e:
+            raise ValueError(f"{path}: not valid YAML: {e}") from None
+    if not isinstance(doc, dict) or env_id not in doc:
+        keys = ", ".join(map(str, doc)) if isinstance(doc, dict) else "none"
+        raise ValueError(f"{path}: no section for env id {env_id!r} (sections: {keys})")
+    hp = doc[env_id]
+    if not isinstance(hp, dict):
+        raise ValueError(f"{path}: section {env_id!r} must be a mapping")
+    hp = copy.deepcopy(hp)
+    for key in ("n_timesteps", "n_envs"):
+        v = hp.get(key)
+        if isinstance(v, float) and v.is_integer():
+            hp[key] = int(v)
+        if not isinstance(hp.get(key), int) or hp[key] < 1:
+            raise ValueError(f"{path}: `{key}` must be a whole number >= 1, got {v!r}")
+    pk = hp.get("policy_kwargs", {})
+    if isinstance(pk, str):
+        raise ValueError(f"{path}: `policy_kwargs` must be a YAML mapping (strings are not evaluated), got {pk!r}")
+    if not isinstance(pk, dict):
+        raise ValueError(f"{path}: `policy_kwargs` must be a mapping, got {pk!r}")
+    act = pk.get("activation_fn")
+    if act is not None and act not in ACTIVATIONS:
+        raise ValueError(f"{path}: `policy_kwargs.activation_fn` must be one of {ACTIVATIONS}, got {act!r}")
+    if not isinstance(hp.get("env_kwargs", {}), dict):
+        raise ValueError(f"{path}: `env_kwargs` must be a mapping")
+    norm = hp.get("normalize", False)
+    if not isinstance(norm, (bool, dict)):
+        raise ValueError(f"{path}: `normalize` must be true, false or a mapping of VecNormalize arguments, got {norm!r}")
+    seeds = hp.get("eval_seeds", [0])
+    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
+        raise ValueError(f"{path}: `eval_seeds` must be a non-empty list of whole numbers, got {seeds!r}")
+    hp["_source"] = path
+    return hp
+
+
+def _git_revision() -> str:
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
+        if rev.returncode != 0:
+            return "unknown (not a git checkout)"
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here, capture_output=True, text=True, timeout=10)
+        return rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown (git not available)"
+
+
+def _policy_kwargs(pk: Mapping[str, Any]) -> dict[str, Any]:
+    import torch.nn as nn
+
+    out = dict(pk)
+    if "activation_fn" in out:
+        out["activation_fn"] = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU, "leaky_relu": nn.LeakyReLU}[out["activation_fn"]]
+    return out
+
+
+class ValidationTracker:
+    """Evaluates policies on the validation split against the passive systems on the same episodes."""
+
+    def __init__(self, env_kwargs: Mapping[str, Any], seeds: Sequence[int], n_pending: int):
+        from .evaluation import evaluate
+
+        self.kwargs = {k: v for k, v in env_kwargs.items() if k != "suite"}
+        self.kwargs["n_pending"] = n_pending
+        self.seeds = list(seeds)
+        self.passive = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
+        self.lowfric = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, options=LOW_FRICTION, progress=False)
+        self.disp_limit_m = float(self.lowfric.peak_rel_disp_m.mean())
+
+    def __call__(self, policy: Any) -> dict[str, float]:
+        from .evaluation import evaluate
+
+        df = evaluate(policy, suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
+        ratio = df.peak_abs_accel_g.to_numpy() / self.passive.peak_abs_accel_g.to_numpy()
+        rms_ratio = df.rms_abs_accel_g.to_numpy() / self.passive.rms_abs_accel_g.to_numpy()
+        disp = float(df.peak_rel_disp_m.mean())
+        admissible = disp <= self.disp_limit_m
+        return {
+            "val_peak_accel_ratio": float(ratio.mean()),
+            "val_peak_accel_ratio_max": float(ratio.max()),
+            "val_rms_accel_ratio": float(rms_ratio.mean()),
+            "val_peak_accel_g": float(df.peak_abs_accel_g.mean()),
+            "val_peak_disp_m": disp,
+            "val_disp_limit_m": self.disp_limit_m,
+            "val_stroke_exceeded": int(df.stroke_exceeded.sum()),
+            "val_admissible": bool(admissible),
+            "val_objective": float(ratio.mean()) if admissible else 10.0 + disp / self.disp_limit_m,
+        }
+
+
+def _write_curve(rows: Sequence[Mapping[str, Any]], out_dir: str) -> None:
+    with open(os.path.join(out_dir, "curve.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    model.save(os.path.join(out_dir, f"{prefix}model.zip"))
+    if isinstance(venv, VecNormalize):
+        venv.save(os.path.join(out_dir, f"{prefix}vecnormalize.pkl"))
+
+
+def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_freq: int, base: Any, t0: float) -> Any:
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from .policies import LearnedPolicy
+
+    class ValidationCallback(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rows: list[dict[str, Any]] = []
+            self.best: dict[str, Any] | None = None
+            self.next_eval = 0
+            self.first_step: int | None = None
+
+        def _evaluate(self) -> None:
+            norm = venv if isinstance(venv, VecNormalize) and venv.norm_obs else None
+            policy = LearnedPolicy(self.model, norm.obs_rms if norm else None, norm.clip_obs if norm else 10.0,
+                                   norm.epsilon if norm else 1e-8, {}, "(training)", base)
+            v = tracker(policy)
+            ep = [e["r"] for e in self.model.ep_info_buffer] if self.model.ep_info_buffer else []
+            row = {"timesteps": int(self.num_timesteps), "wall_s": round(time.time() - t0, 2),
+                   "train_ep_return_mean": float(np.mean(ep)) if ep else float("nan"),
+                   "train_episodes": len(ep), **v}
+            # The first evaluation (before any update) is the reference point of the curve, not a candidate.
+            better = self.num_timesteps > self.first_step and (self.best is None or v["val_objective"] < self.best["val_objective"])
+            row["kept"] = bool(better)
+            if better:
+                self.best = row
+                _save_pair(self.model, venv, out_dir, "")
+            for k, val in v.items():
+                self.logger.record(f"validation/{k[4:]}", float(val))
+            self.rows.append(row)
+            _write_curve(self.rows, out_dir)  # as it goes, so a long run can be watched
+
+        def _on_step(self) -> bool:
+            if self.first_step is None:
+                self.first_step = self.num_timesteps
+            if self.num_timesteps >= self.next_eval:
+                self._evaluate()
+                self.next_eval = self.num_timesteps + eval_freq
+            return True
+
+        def _on_training_end(self) -> None:
+            if not self.rows or self.rows[-1]["timesteps"] != self.num_timesteps:
+                self._evaluate()
+            if self.best is None:  # a run too short for any candidate: keep its end
+                self.rows[-1]["kept"] = True
+                self.best = self.rows[-1]
+                _save_pair(self.model, venv, out_dir, "")
+                _write_curve(self.rows, out_dir)
+
+    return ValidationCallback()
+
+
+def train(
+    algo: str,
+    seed: int = 0,
+    timesteps: int | None = None,
+    config: str | os.PathLike[str] | None = None,
+    out_dir: str | os.PathLike[str] | None = None,
+    progress_bar: bool = True,
+    tensorboard: bool = True,
+    cmdline: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Train ``algo`` (ppo, sac, td3) from ``seed``; returns ``meta.json``'s contents. See the module doc."""
+    import yaml
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.noise import NormalActionNoise
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from .policies import residual_base
+    from .sb3 import ResidualActionVecEnv, make_vec_env
+
+    if algo not in ALGOS:
+        raise ValueError(f"--algo must be one of {ALGOS}, got {algo!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
+        raise ValueError(f"--seed must be a whole number in [0, 2**31), got {seed!r}")
+    hp = load_hyperparams(algo, config)
+    source = hp.pop("_source")
+    resolved = copy.deepcopy(hp)
+    if timesteps is not None:
+        if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+            raise ValueError(f"--timesteps must be a whole number >= 1, got {timesteps!r}")
+        resolved["n_timesteps"] = timesteps
+    n_timesteps = resolved["n_timesteps"]
+    n_envs = resolved["n_envs"]
+    env_kwargs = dict(resolved.get("env_kwargs", {}))
+    env_kwargs.setdefault("suite", "train")
+    eval_freq = int(resolved.get("eval_freq", max(n_timesteps // 10, 1)))
+    eval_seeds = list(resolved.get("eval_seeds", [0]))
+    threads = int(resolved.get("torch_threads", 1))
+    algo_kwargs = {k: v for k, v in resolved.items() if k not in ISOBRIDGE_KEYS}
+    policy = algo_kwargs.pop("policy", resolved.get("policy", "MlpPolicy"))
+    if "policy_kwargs" in algo_kwargs:
+        algo_kwargs["policy_kwargs"] = _policy_kwargs(algo_kwargs["policy_kwargs"])
+
+    out = os.fspath(out_dir) if out_dir is not None else os.path.join("runs", algo, f"seed{seed}")
+    os.makedirs(out, exist_ok=True)
+    torch.set_num_threads(threads)
+    set_random_seed(seed)
+    t0 = time.time()
+    raw = make_vec_env(n_envs, seed=ENV_SEED_STRIDE * seed, **env_kwargs)
+    residual = resolved.get("residual")
+    residual_spec = None
+    if residual is not None:
+        if residual != "predictor":
+            raise ValueError(f"{source}: `residual` must be `predictor` or absent, got {residual!r}")
+        from .baselines import tuned
+
+        residual_spec = {"controller": "predictor", "beta": float(tuned()["predictor_beta"])}
+    base = residual_base(residual_spec)
+    venv: Any = VecMonitor(ResidualActionVecEnv(raw, base) if base is not None else raw)
+    norm = resolved.get("normalize", False)
+    if norm:
+        norm_kwargs = dict(norm) if isinstance(norm, dict) else {}
+        norm_kwargs.setdefault("gamma", float(algo_kwargs.get("gamma", 0.99)))
+        venv = VecNormalize(venv, **norm_kwargs)
+    noise = resolved.get("noise")
+    if noise is not None and algo in ("sac", "td3"):
+        if not isinstance(noise, dict) or noise.get("type") != "normal" or not isinstance(noise.get("sigma"), (int, float)):
+            raise ValueError(f"{source}: `noise` must be {{type: normal, sigma: <number>}}, got {noise!r}")
+        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(1), np.full(1, float(noise["sigma"])))
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+    try:
+        model = cls(policy, venv, seed=seed, device="cpu", verbose=0,
+                    tensorboard_log=os.path.join(out, "tb") if tensorboard else None, **algo_kwargs)
+    except TypeError as e:
+        raise ValueError(f"{source}: a hyperparameter {algo.upper()} does not take: {e}") from None
+    n_pending = int(raw.observation_space.shape[0]) - 6
+    tracker = ValidationTracker(env_kwargs, eval_seeds, n_pending)
+    callback = _make_callback(tracker, venv, out, eval_freq, base, t0)
+    model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar, tb_log_name=algo)
+    wall = time.time() - t0
+    _save_pair(model, venv, out, "final_")
+
+    with open(os.path.join(out, "config.yml"), "w") as f:
+        yaml.safe_dump({ENV_ID: resolved}, f, sort_keys=False)
+    with open(os.path.join(out, "cmdline.txt"), "w") as f:
+        f.write(shlex.join(cmdline if cmdline is not None else sys.argv) + "\n")
+    rows = callback.rows
+    _write_curve(rows, out)
+    plot_curve(rows, os.path.join(out, "curve.png"), f"{algo.upper()} seed {seed}")
+    meta = {
+        "algo": algo,
+        "env_id": ENV_ID,
+        "seed": seed,
+        "env_seed": ENV_SEED_STRIDE * seed,
+        "n_timesteps": n_timesteps,
+        "timesteps_done": int(model.num_timesteps),
+        "kept_checkpoint": {k: v for k, v in (callback.best or {}).items() if k != "kept"},
+        "wall_time_s": round(wall, 1),
+        "env_kwargs": env_kwargs,
+        "n_pending": n_pending,
+        "residual": residual_spec,
+        "normalize_obs": bool(norm) and bool(getattr(venv, "norm_obs", False)),
+        "config_source": source,
+        "git_revision": _git_revision(),
+        "versions": {"isobridge": __version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
+                     "numpy": np.__version__, "python": platform.python_version()},
+        "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": threads},
+    }
+    with open(os.path.join(out, "meta.json"), "w") as f:
+        json.dump(meta, f, indent=2)
+    return meta
+
+
+def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    t = np.array([r["timesteps"] for r in rows], dtype=float)
+    fig = Figure(figsize=(8, 3.2), dpi=110)
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.plot(t, [r["train_ep_return_mean"] for r in rows], marker=".")
+    ax1.set_xlabel("env steps")
+    ax1.set_ylabel("training episode return (mean of last 100)")
+    ax2.plot(t, [r["val_peak_accel_ratio"] for r in rows], marker=".", label="peak accel / passive")
+    ax2.plot(t, [r["val_peak_disp_m"] / r["val_disp_limit_m"] for r in rows], marker=".", label="peak disp / low-friction passive")
+    kept = [i for i, r in enumerate(rows) if r["kept"]]
+    if kept:
+        ax2.axvline(t[kept[-1]], color="0.6", ls=":", label="kept checkpoint")
+    ax2.axhline(1.0, color="k", lw=0.6)
+    ax2.set_xlabel("env steps")
+    ax2.set_ylabel("validation ratio")
+    ax2.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+__all__ = ["ENV_SEED_STRIDE", "load_hyperparams", "plot_curve", "train"]

@@ -78,11 +78,24 @@ pub struct RewardWeights {
     pub peak_accel: f64,
     /// Weight on each rise of the episode's peak |relative displacement| / stroke limit (default: 0).
     pub peak_disp: f64,
+    /// Weight on `(|z''| / (accel_high_ref_g g))^accel_high_power` (default: 0): a Markov cost that is
+    /// negligible below the reference and steep above it, so it targets the peaks that the squared
+    /// term averages away (a high-order norm tends to the maximum).
+    pub accel_high: f64,
+    /// Reference acceleration of `accel_high`, g (default: 0.2, about the passive system's peak).
+    pub accel_high_ref_g: f64,
+    /// Exponent of `accel_high` (default: 8).
+    pub accel_high_power: f64,
+    /// Weight on (change of the external command from the previous step / weight W)^2, once per
+    /// control step (default: 0). A held command that jumps by du jumps the deck acceleration by
+    /// du/m when it arrives, so this is the squared acceleration jump (in g) a policy causes itself.
+    pub command_rate: f64,
 }
 
 impl Default for RewardWeights {
     fn default() -> Self {
-        RewardWeights { accel: 1.0, disp: 1.0, force: 1.0 / 0.6, termination_per_step: 1.0, peak_accel: 0.0, peak_disp: 0.0 }
+        RewardWeights { accel: 1.0, disp: 1.0, force: 1.0 / 0.6, termination_per_step: 1.0, peak_accel: 0.0, peak_disp: 0.0,
+            accel_high: 0.0, accel_high_ref_g: 0.2, accel_high_power: 8.0, command_rate: 0.0 }
     }
 }
 
@@ -107,12 +120,17 @@ impl Default for EpisodeConfig {
 impl EpisodeConfig {
     pub fn validate(&self) -> Result<(), String> {
         let r = &self.reward;
-        for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step), ("reward.peak_accel", r.peak_accel), ("reward.peak_disp", r.peak_disp)] {
+        for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step), ("reward.peak_accel", r.peak_accel), ("reward.peak_disp", r.peak_disp), ("reward.accel_high", r.accel_high), ("reward.command_rate", r.command_rate)] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("`{name}` = {v} must be a finite number >= 0"));
             }
         }
         for (name, v) in [("obs.vel_scale_m_s", self.obs.vel_scale_m_s), ("obs.delay_scale_s", self.obs.delay_scale_s)] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(format!("`{name}` = {v} must be a finite number > 0"));
+            }
+        }
+        for (name, v) in [("reward.accel_high_ref_g", r.accel_high_ref_g), ("reward.accel_high_power", r.accel_high_power)] {
             if !(v.is_finite() && v > 0.0) {
                 return Err(format!("`{name}` = {v} must be a finite number > 0"));
             }
@@ -237,6 +255,8 @@ pub struct Episode {
     acc_line: DelayLine,
     actions: DelayLine,
     left_cmd: f64,
+    /// The command-rate cost of the current step (see [`RewardWeights::command_rate`]).
+    rate_cost: f64,
     sensors: Sensors,
     true_out: Outputs,
     acc: Accum,
@@ -293,6 +313,7 @@ impl Episode {
             acc_line: DelayLine::new(n_delay),
             actions: DelayLine::new(config.obs.n_pending),
             left_cmd: 0.0,
+            rate_cost: 0.0,
             sensors: Sensors::default(),
             true_out: Outputs::default(),
             acc: Accum::default(),
@@ -398,7 +419,8 @@ impl Episode {
         let an = accel / G;
         let xn = x / self.params.stroke_limit_m;
         let un = force / self.params.weight_n;
-        w.accel * an * an + w.disp * xn * xn + w.force * un * un
+        let high = if w.accel_high > 0.0 { w.accel_high * (an.abs() / w.accel_high_ref_g).powf(w.accel_high_power) } else { 0.0 };
+        w.accel * an * an + w.disp * xn * xn + w.force * un * un + high
     }
 
     /// After the substeps: divergence and stroke checks, sensors, flags, history.
@@ -415,7 +437,7 @@ impl Episode {
         } else {
             self.read_sensors();
             let a = &mut self.acc;
-            result.reward -= w.peak_accel * (a.peak_accel - a.paid_peak_accel) / G + w.peak_disp * (a.peak_disp - a.paid_peak_disp) / stroke;
+            result.reward -= w.peak_accel * (a.peak_accel - a.paid_peak_accel) / G + w.peak_disp * (a.peak_disp - a.paid_peak_disp) / stroke + self.rate_cost;
             a.paid_peak_accel = a.peak_accel;
             a.paid_peak_disp = a.peak_disp;
         }
@@ -551,6 +573,8 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
     for i in 0..L {
         let e = &mut *eps[i];
         let a = actions[i].clamp(-1.0, 1.0);
+        let jump = (a - e.action) * e.model.force_limit / e.params.weight_n;
+        e.rate_cost = e.config.reward.command_rate * jump * jump;
         e.action = a;
         e.actions.push(a);
         ext[i] = a * e.model.force_limit;

@@ -268,3 +268,45 @@ fn peak_reward_terms_sum_to_the_peaks() {
     assert!(((base - with) - expected).abs() < 1e-9 * expected.max(1.0), "{} vs {}", base - with, expected);
     assert!(expected > 1.0);
 }
+
+#[test]
+fn accel_high_term_is_the_high_order_norm_of_the_acceleration() {
+    // With only accel_high on (power 2, reference 1 g) the cost is exactly the squared term's.
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 5).unwrap();
+    let p = BridgeParams { tail_s: 0.5, ..BridgeParams::default() };
+    let total = |reward: RewardWeights| {
+        let config = EpisodeConfig { reward, ..EpisodeConfig::default() };
+        let mut ep = Episode::new(p.clone(), m.clone(), Controller::Passive, config, 0).unwrap();
+        let mut sum = 0.0;
+        while !ep.is_done() {
+            sum += ep.step(0.0).unwrap().reward;
+        }
+        sum
+    };
+    let zero = RewardWeights { accel: 0.0, disp: 0.0, force: 0.0, ..RewardWeights::default() };
+    let squared = total(RewardWeights { accel: 1.0, ..zero });
+    let high2 = total(RewardWeights { accel_high: 1.0, accel_high_ref_g: 1.0, accel_high_power: 2.0, ..zero });
+    assert!(squared < 0.0 && (squared - high2).abs() < 1e-9 * squared.abs());
+    // Power 8 at a reference of 0.1 g: above the reference it outweighs the squared term by far.
+    let high8 = total(RewardWeights { accel_high: 1.0, accel_high_ref_g: 0.1, accel_high_power: 8.0, ..zero });
+    assert!(high8 < 10.0 * squared);
+    let bad = EpisodeConfig { reward: RewardWeights { accel_high_power: 0.0, ..RewardWeights::default() }, ..EpisodeConfig::default() };
+    assert!(bad.validate().unwrap_err().contains("accel_high_power"));
+}
+
+#[test]
+fn command_rate_term_charges_the_squared_jump_of_the_command() {
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 2).unwrap();
+    let p = BridgeParams { tail_s: 0.0, ..BridgeParams::default() };
+    let run = |command_rate: f64| {
+        let config = EpisodeConfig { reward: RewardWeights { command_rate, ..RewardWeights::default() }, ..EpisodeConfig::default() };
+        let mut ep = Episode::new(p.clone(), m.clone(), Controller::Passive, config, 0).unwrap();
+        (0..50).map(|k| ep.step(if k % 2 == 0 { 0.1 } else { -0.1 }).unwrap().reward).collect::<Vec<f64>>()
+    };
+    let (base, with) = (run(0.0), run(3.0));
+    let unit = p.force_limit_n / p.weight_n;
+    assert!((base[0] - with[0] - 3.0 * (0.1 * unit).powi(2)).abs() < 1e-12); // from the initial 0
+    for k in 1..50 {
+        assert!((base[k] - with[k] - 3.0 * (0.2 * unit).powi(2)).abs() < 1e-12, "step {k}");
+    }
+}

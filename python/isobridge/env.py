@@ -106,7 +106,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     Truncation when the record plus its free-vibration tail (``tail_s``, 10 s) has been simulated.
-    Termination when |relative displacement| exceeds the stroke limit (``info["stroke_exceeded"]``) or
+    Termination when |relative displacement| exceeds the stroke limit (``info["stroke_exceeded"]``;
+    unless ``stop_at_stroke=False``) or
     the integration diverges (``info["diverged"]``; the observation then holds the last finite state).
     The final ``info`` carries ``episode_metrics`` (peaks, RMS, residual offset, energy terms).
 
@@ -125,6 +126,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     - ``n_pending``: how many past commands to observe (default: enough to cover the largest delay);
       a trained policy fixes it, so that it can be evaluated at other delays.
     - ``record_history``: keep the time histories of every episode (:meth:`history`).
+    - ``stop_at_stroke``: end the episode when the stroke is exceeded (default ``True``). Training
+      may turn it off: then exceeding the stroke cannot be used to escape the rest of the episode's
+      cost, and the displacement cost does the work (``info["stroke_exceeded"]`` is still set).
     - ``render_mode``: ``"rgb_array"`` draws the time histories so far.
 
     ## Version History
@@ -147,6 +151,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         inloop_q22: float = 0.0,
         n_pending: int | None = None,
         record_history: bool = False,
+        stop_at_stroke: bool = True,
         render_mode: str | None = None,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -185,6 +190,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"`n_pending` must be a whole number in 0..10000, got {n_pending!r}")
         cfg["obs"]["n_pending"] = int(n_pending)
         cfg["record_history"] = bool(record_history) or render_mode == "rgb_array"
+        if not isinstance(stop_at_stroke, (bool, np.bool_)):
+            raise ValueError(f"`stop_at_stroke` must be True or False, got {stop_at_stroke!r}")
+        cfg["stop_at_stroke"] = bool(stop_at_stroke)
         self._config_json = json.dumps(cfg)
         self.reward_weights = dict(cfg["reward"])
         n_obs = _core.OBS_MEASURED + cfg["obs"]["n_pending"]

@@ -16,7 +16,10 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
 - ``noise``: for SAC/TD3, ``{type: normal, sigma: 0.1}`` action noise;
 - ``residual``: ``predictor`` to learn a correction on top of the tuned
   :class:`~isobridge.controllers.StiffnessPredictor` (residual policy learning; the command is
-  ``clip(base + action)``), or absent to learn the command itself.
+  ``clip(base + action)``), or absent to learn the command itself;
+- ``zero_init_action``: start the deterministic action at exactly 0 (the action layer's weights and
+  bias zeroed), so that a residual policy starts as its base: SB3's default initialization leaves a
+  jitter of ~1 % of the force limit, which alone raises the peak acceleration by ~10 %.
 
 Every run writes, in its output directory: ``model.zip`` and ``vecnormalize.pkl`` (the checkpoint
 chosen on the validation split), ``final_model.zip`` / ``final_vecnormalize.pkl``, ``config.yml`` (the
@@ -53,7 +56,7 @@ from . import ENV_ID, __version__
 from .baselines import LOW_FRICTION
 from .policies import ALGOS
 
-ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual")
+ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "zero_init_action")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 #: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
 ENV_SEED_STRIDE = 10_000
@@ -163,6 +166,17 @@ class ValidationTracker:
             "val_admissible": bool(admissible),
             "val_objective": float(ratio.mean()) if admissible else 10.0 + disp / self.disp_limit_m,
         }
+
+
+def _zero_action_layer(model: Any, algo: str) -> None:
+    import torch
+
+    layer = model.policy.action_net if algo == "ppo" else model.actor.mu
+    with torch.no_grad():
+        layer.weight.zero_()
+        layer.bias.zero_()
+    if algo == "td3":  # the target actor starts as the actor
+        model.actor_target.load_state_dict(model.actor.state_dict())
 
 
 def _write_curve(rows: Sequence[Mapping[str, Any]], out_dir: str) -> None:
@@ -310,6 +324,8 @@ def train(
                     tensorboard_log=os.path.join(out, "tb") if tensorboard else None, **algo_kwargs)
     except TypeError as e:
         raise ValueError(f"{source}: a hyperparameter {algo.upper()} does not take: {e}") from None
+    if resolved.get("zero_init_action", False):
+        _zero_action_layer(model, algo)
     n_pending = int(raw.observation_space.shape[0]) - 6
     tracker = ValidationTracker(env_kwargs, eval_seeds, n_pending)
     callback = _make_callback(tracker, venv, out, eval_freq, base, t0)

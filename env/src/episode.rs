@@ -214,7 +214,7 @@ pub struct StepResult {
     pub stroke_exceeded: bool,
 }
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default)]
 struct Accum {
     peak_accel: f64,
     sum_sq_accel: f64,
@@ -424,14 +424,16 @@ impl Episode {
     }
 
     /// After the substeps: divergence and stroke checks, sensors, flags, history.
-    fn finish_step(&mut self, before: State, cost: f64) -> StepResult {
+    fn finish_step(&mut self, before: State, acc_before: Accum, cost: f64) -> StepResult {
         let (w, stroke) = (self.config.reward, self.params.stroke_limit_m);
         self.step_index += 1;
         let ok = self.state.is_finite() && self.state.wen_y.abs() < 1.5 && self.state.rel_disp.abs() < 1.0e3 && cost.is_finite();
         let mut result = StepResult { reward: -cost / self.n_sub as f64, ..StepResult::default() };
         if !ok {
-            // Keep the last good state so observations stay finite.
+            // Keep the last good state so observations stay finite, and the metrics of the last good
+            // step (the diverging substeps may have sampled infinities into the peaks).
             self.state = before;
+            self.acc = acc_before;
             self.diverged = true;
             result.reward = 0.0;
         } else {
@@ -569,6 +571,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
     let n_sub = eps[0].n_sub;
     let mut ext = [0.0; L];
     let mut before = [State::default(); L];
+    let mut acc_before = [Accum::default(); L];
     let mut inst = [0.0; L];
     for i in 0..L {
         let e = &mut *eps[i];
@@ -579,6 +582,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
         e.actions.push(a);
         ext[i] = a * e.model.force_limit;
         before[i] = e.state;
+        acc_before[i] = e.acc;
         inst[i] = if e.n_delay == 0 { e.gain } else { 0.0 };
     }
     let model = ModelLanes::gather(std::array::from_fn(|i| &eps[i].model));
@@ -649,7 +653,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
         let e = &mut *eps[i];
         e.state = st.lane(i);
         e.left_cmd = d.command[2].0[i];
-        e.finish_step(before[i], cost[i])
+        e.finish_step(before[i], acc_before[i], cost[i])
     })
 }
 

@@ -310,3 +310,24 @@ fn command_rate_term_charges_the_squared_jump_of_the_command() {
         assert!((base[k] - with[k] - 3.0 * (0.2 * unit).powi(2)).abs() < 1e-12, "step {k}");
     }
 }
+
+#[test]
+fn diverged_episode_metrics_stay_finite() {
+    // Past the stroke without stopping, into an overflowing table motion: the episode must end
+    // diverged with every metric finite (the diverging substeps must not leak into the peaks).
+    let p = BridgeParams { tail_s: 0.0, ..BridgeParams::default() };
+    // A table acceleration near f64::MAX: the substeps overflow to infinity within a step.
+    let rec: Vec<f64> = (0..2000).map(|i| if i < 50 { 9.0 * (i as f64 * 0.01 * 2.0).sin() } else { 1.0e308 }).collect();
+    let m = GroundMotion::new("violent", 0.01, rec).unwrap();
+    let config = EpisodeConfig { stop_at_stroke: false, ..EpisodeConfig::default() };
+    let mut ep = Episode::new(p, m, Controller::Passive, config, 0).unwrap();
+    let mut last = StepResult::default();
+    while !ep.is_done() {
+        last = ep.step(1.0).unwrap();
+    }
+    assert!(last.terminated && last.diverged);
+    let metrics = ep.metrics();
+    let json = serde_json::to_string(&metrics).unwrap();
+    assert!(!json.contains("null"), "{json}");
+    assert!(metrics.peak_abs_accel.is_finite() && metrics.peak_rel_disp.is_finite() && metrics.energy_balance_error.is_finite());
+}

@@ -7,7 +7,7 @@ RUST_SRC := $(shell find env/src python/src -name '*.rs') Cargo.toml env/Cargo.t
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
 
-.PHONY: setup run test test-rust test-python stubtest lint bench reproduce clean
+.PHONY: setup run test test-rust test-python stubtest lint bench reproduce compare train tune clean
 
 setup: $(STAMPS)/ext
 
@@ -47,6 +47,20 @@ stubtest: setup
 # The paper's tables and figures, side by side with ours, into experiments/results/paper/ (under a minute).
 reproduce: setup
 	$(PY) experiments/paper/reproduce.py
+
+# The controller comparison on the test split: baselines and every model under baselines/models/
+# (a few minutes); writes experiments/results/compare/ (RESULTS.md) and the design-study table.
+compare: setup
+	$(PY) experiments/compare/compare.py
+	$(PY) experiments/compare/designs.py
+
+# Train the shipped models (PPO and SAC x seeds 0-2, two runs at a time; see baselines/README.md).
+train: setup
+	$(PY) baselines/train_all.py
+
+# Re-tune the classical baselines' gains on the validation split (about a minute).
+tune: setup
+	$(PY) baselines/tune_classical.py
 
 # Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
 bench: setup

@@ -124,6 +124,39 @@ def test_stroke_termination_is_penalized_and_finite():
     assert np.isfinite(obs).all()
 
 
+def test_stop_at_stroke_off_keeps_the_episode_and_the_flag():
+    env = make(params={"stroke_limit_m": 0.005, "tail_s": 0.0}, pga_g=0.6, stop_at_stroke=False)
+    env.reset(seed=1)
+    seen = False
+    while True:
+        obs, r, term, trunc, info = env.step(np.ones(1, np.float32))
+        seen |= bool(info["stroke_exceeded"])
+        if term or trunc:
+            break
+    assert seen and trunc and not term
+    assert info["episode_metrics"]["stroke_exceeded"] and np.isfinite(obs).all()
+    with pytest.raises(ValueError, match="stop_at_stroke"):
+        make(stop_at_stroke="no")
+
+
+def test_n_pending_is_settable_and_checked():
+    env = make(n_pending=9)
+    assert env.observation_space.shape == (15,)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (15,)
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="n_pending"):
+            make(n_pending=bad)
+
+
+def test_reward_weights_reject_unknown_and_bad_values():
+    with pytest.raises(ValueError, match="unknown reward weight `peak`"):
+        make(reward_weights={"peak": 1.0})
+    env = make(reward_weights={"accel_high_power": 0.0})
+    with pytest.raises(ValueError, match="accel_high_power"):
+        env.reset(seed=0)
+
+
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_action_raises(bad):
     env = make()

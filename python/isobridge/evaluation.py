@@ -65,6 +65,8 @@ def evaluate(
     """
     ctrl_name, policy, q22 = _policy(controller)
     kwargs = dict(env_kwargs or {})
+    if "suite" in kwargs:
+        raise ValueError("give the suite as evaluate()'s `suite` argument, not in env_kwargs")
     if "inloop_q22" in kwargs and q22:
         raise ValueError("give the in-loop Q22 either through the controller name or env_kwargs['inloop_q22'], not both")
     if q22:

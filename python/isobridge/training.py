@@ -19,7 +19,9 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
   ``clip(base + action)``), or absent to learn the command itself;
 - ``zero_init_action``: start the deterministic action at exactly 0 (the action layer's weights and
   bias zeroed), so that a residual policy starts as its base: SB3's default initialization leaves a
-  jitter of ~1 % of the force limit, which alone raises the peak acceleration by ~10 %.
+  jitter of ~1 % of the force limit, which alone raises the peak acceleration by ~10 %;
+- ``init_log_std``: SAC without gSDE only: start the policy's log standard deviation at this value
+  (its layer zeroed, bias set), since SB3's SAC ignores ``log_std_init`` unless ``use_sde``.
 
 Every run writes, in its output directory: ``model.zip`` and ``vecnormalize.pkl`` (the checkpoint
 chosen on the validation split), ``final_model.zip`` / ``final_vecnormalize.pkl``, ``config.yml`` (the
@@ -56,7 +58,7 @@ from . import ENV_ID, __version__
 from .baselines import LOW_FRICTION
 from .policies import ALGOS
 
-ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "zero_init_action")
+ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 #: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
 ENV_SEED_STRIDE = 10_000
@@ -172,6 +174,8 @@ def _zero_action_layer(model: Any, algo: str) -> None:
     import torch
 
     layer = model.policy.action_net if algo == "ppo" else model.actor.mu
+    if isinstance(layer, torch.nn.Sequential):  # TD3: the whole MLP then Tanh; SAC with gSDE: Linear then Hardtanh
+        layer = [m for m in layer if isinstance(m, torch.nn.Linear)][-1]
     with torch.no_grad():
         layer.weight.zero_()
         layer.bias.zero_()
@@ -326,6 +330,15 @@ def train(
         raise ValueError(f"{source}: a hyperparameter {algo.upper()} does not take: {e}") from None
     if resolved.get("zero_init_action", False):
         _zero_action_layer(model, algo)
+    if "init_log_std" in resolved:
+        v = resolved["init_log_std"]
+        if algo != "sac" or resolved.get("use_sde", False) or isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"{source}: `init_log_std` is a number, for SAC without use_sde only (got {v!r} with {algo})")
+        import torch
+
+        with torch.no_grad():
+            model.actor.log_std.weight.zero_()
+            model.actor.log_std.bias.fill_(float(v))
     n_pending = int(raw.observation_space.shape[0]) - 6
     tracker = ValidationTracker(env_kwargs, eval_seeds, n_pending)
     callback = _make_callback(tracker, venv, out, eval_freq, base, t0)

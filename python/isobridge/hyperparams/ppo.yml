@@ -1,6 +1,8 @@
 # PPO on the sliding bridge (rl-baselines3-zoo layout: one section per env id).
-# isobridge keys (n_timesteps, n_envs, normalize, env_kwargs, eval_*, torch_threads) are documented in
-# isobridge/training.py; every other key is a PPO argument.
+# isobridge keys (n_timesteps, n_envs, normalize, env_kwargs, eval_*, torch_threads, residual,
+# zero_init_action) are documented in isobridge/training.py; every other key is a PPO argument.
+# These are design ZA of the design study (experiments/results/designs/DESIGNS.md), whose rows say
+# why each choice was made.
 isobridge/SlidingBridge-v0:
   n_timesteps: 300000
   n_envs: 16
@@ -12,12 +14,14 @@ isobridge/SlidingBridge-v0:
     fmax_range: [0.17, 0.22]
     df_range: [0.16, 0.19]
     delay_range_s: [0.040, 0.056]
-    # Peak terms carry the benchmark's criteria (see SlidingBridge-v0's Rewards); the dense terms are
-    # kept small, as with them dominant PPO lowered RMS acceleration and raised the peaks (design B/D in
-    # baselines/README.md). A stroke exceedance still ends the episode, at a small per-step charge.
-    reward_weights: {accel: 0.1, disp: 0.3, peak_accel: 300, peak_disp: 30, termination_per_step: 0.02}
-  # Learn a correction on top of the tuned delay-compensated classical law (designs C-F).
+    # The return carries the benchmark's criteria: each rise of the episode's peak acceleration and
+    # displacement is paid (peak_*), plus a light displacement cost and the acceleration jumps the
+    # policy's own command changes cause (command_rate). Ending past the stroke costs 1 per step left.
+    reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
+                     termination_per_step: 1.0}
+  # Learn a correction to the tuned delay-compensated classical law, starting exactly at it.
   residual: predictor
+  zero_init_action: true
   eval_freq: 25000
   eval_seeds: [0, 1]
   torch_threads: 1
@@ -33,4 +37,5 @@ isobridge/SlidingBridge-v0:
   policy_kwargs:
     net_arch: [64, 64]
     activation_fn: tanh
-    log_std_init: -4.5
+    # Exploration at 0.1 % of the force limit: noise of 1 % alone raises the peaks by ~10 %.
+    log_std_init: -7.0

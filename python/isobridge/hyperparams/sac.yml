@@ -1,36 +1,38 @@
 # SAC on the sliding bridge (rl-baselines3-zoo layout: one section per env id).
-# isobridge keys (n_timesteps, n_envs, normalize, env_kwargs, eval_*, torch_threads) are documented in
-# isobridge/training.py; every other key is a SAC argument.
+# isobridge keys (n_timesteps, n_envs, normalize, env_kwargs, eval_*, torch_threads, residual,
+# zero_init_action, init_log_std) are documented in isobridge/training.py; every other key is a SAC
+# argument. These are design ZB of the design study (experiments/results/designs/DESIGNS.md).
 isobridge/SlidingBridge-v0:
   n_timesteps: 100000
   n_envs: 4
   policy: MlpPolicy
-  normalize: {norm_obs: true, norm_reward: true}
+  # The observations are already O(1); running statistics of at-rest episode starts blow them up to
+  # the clip early on (design K), so only the reward is normalized.
+  normalize: {norm_obs: false, norm_reward: true}
   env_kwargs:
     suite: train
     pga_g: [0.2, 0.6]
     fmax_range: [0.17, 0.22]
     df_range: [0.16, 0.19]
     delay_range_s: [0.040, 0.056]
-    # Peak terms carry the benchmark's criteria (see SlidingBridge-v0's Rewards); the dense terms are
-    # kept small, as with them dominant PPO lowered RMS acceleration and raised the peaks (design B/D in
-    # baselines/README.md). A stroke exceedance still ends the episode, at a small per-step charge.
-    reward_weights: {accel: 0.1, disp: 0.3, peak_accel: 300, peak_disp: 30, termination_per_step: 0.02}
-  # Learn a correction on top of the tuned delay-compensated classical law (designs C-F).
+    reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
+                     termination_per_step: 1.0}
   residual: predictor
-  eval_freq: 20000
+  zero_init_action: true
+  # SB3's SAC ignores log_std_init without gSDE: start the policy's std at 0.1 % of the force limit.
+  init_log_std: -7.0
+  eval_freq: 10000
   eval_seeds: [0, 1]
   torch_threads: 1
   buffer_size: 200000
-  learning_starts: 5000
+  learning_starts: 1000
   batch_size: 256
   learning_rate: 0.0003
   gamma: 0.99
   tau: 0.005
   train_freq: 1
   gradient_steps: 1
-  ent_coef: auto_0.01
-  target_entropy: -4.0
+  ent_coef: auto_0.0001
+  target_entropy: -8.0
   policy_kwargs:
     net_arch: [64, 64]
-    log_std_init: -4.0

@@ -1,0 +1,51 @@
+# Design I: F with gSDE exploration (log_std_init -5, resampled every 8 steps), lr 3e-5, 1024 steps per env per update.
+isobridge/SlidingBridge-v0:
+  batch_size: 1024
+  clip_range: 0.2
+  ent_coef: 0.0
+  env_kwargs:
+    delay_range_s:
+    - 0.04
+    - 0.056
+    df_range:
+    - 0.16
+    - 0.19
+    fmax_range:
+    - 0.17
+    - 0.22
+    pga_g:
+    - 0.2
+    - 0.6
+    reward_weights:
+      accel: 0.1
+      disp: 0.3
+      peak_accel: 300
+      peak_disp: 30
+      termination_per_step: 0.02
+    suite: train
+  eval_freq: 25000
+  eval_seeds:
+  - 0
+  - 1
+  gae_lambda: 0.95
+  gamma: 0.99
+  learning_rate: 3.0e-05
+  max_grad_norm: 0.5
+  n_envs: 16
+  n_epochs: 10
+  n_steps: 1024
+  n_timesteps: 1000000
+  normalize:
+    norm_obs: true
+    norm_reward: true
+  policy: MlpPolicy
+  policy_kwargs:
+    activation_fn: tanh
+    log_std_init: -5.0
+    net_arch:
+    - 64
+    - 64
+  residual: predictor
+  torch_threads: 1
+  use_sde: true
+  sde_sample_freq: 8

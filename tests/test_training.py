@@ -1,0 +1,286 @@
+"""Training, model loading, the named baselines, the splits and the comparison benchmark."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+pytest.importorskip("stable_baselines3")
+
+import isobridge  # noqa: E402
+from isobridge.baselines import BASELINE_NAMES, baseline, controller, tuned  # noqa: E402
+from isobridge.controllers import StiffnessPredictor  # noqa: E402
+from isobridge.policies import load_model  # noqa: E402
+from isobridge.sb3 import ResidualActionVecEnv, make_vec_env  # noqa: E402
+from isobridge.splits import SPLITS, TEST_EVENTS, VALIDATION_EVENTS, event_of, split_ids, split_motions  # noqa: E402
+from isobridge.training import load_hyperparams  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV_ID = "isobridge/SlidingBridge-v0"
+
+
+def cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "isobridge.cli", *args], capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+# -- splits ---------------------------------------------------------------------------------------
+def test_splits_are_disjoint_by_earthquake_and_cover_both_suites():
+    events = {s: {event_of(suite, r) for suite, r, _ in split_ids(s)} for s in SPLITS}
+    assert events["test"] == TEST_EVENTS and events["validation"] == VALIDATION_EVENTS
+    assert not events["train"] & (TEST_EVENTS | VALIDATION_EVENTS)
+    ids = [set(split_ids(s)) for s in SPLITS]
+    assert sum(map(len, ids)) == 100 and len(set.union(*ids)) == 100  # every FEMA record in exactly one split
+    for s in SPLITS:  # both components of a station stay together
+        pairs = {(suite, r) for suite, r, _ in split_ids(s)}
+        assert len(split_ids(s)) == 2 * len(pairs)
+    assert len(split_motions("test")) == 26 and len(split_motions("validation")) == 14
+    train = split_motions("train")
+    assert len(train) == 60 + 24 and sum(m.name.startswith("synthetic:train:") for m in train) == 24
+
+
+def test_named_suites_reach_the_splits():
+    env = isobridge.env.SlidingBridgeEnv(suite="validation")
+    assert len(env.motions) == 14
+    with pytest.raises(ValueError, match="train"):
+        isobridge.motions.suite("training")
+
+
+# -- baselines ------------------------------------------------------------------------------------
+def test_every_baseline_name_resolves_and_tuned_values_come_from_the_grid():
+    for name in BASELINE_NAMES:
+        assert baseline(name).name == name
+    t = tuned()
+    assert t["paper_retuned_q22"] in [r["q22"] for r in t["paper_grid"]]
+    assert t["predictor_beta"] in [r["beta"] for r in t["predictor_grid"]]
+    best = min((r for r in t["predictor_grid"] if r["admissible"]), key=lambda r: r["peak_accel_ratio"])
+    assert best["beta"] == t["predictor_beta"]
+    with pytest.raises(ValueError, match="unknown controller|neither"):
+        controller("magic")
+    with pytest.raises(ValueError, match="q22"):
+        baseline("passive", q22=50)
+
+
+def test_predictor_cancels_the_predicted_spring_force():
+    p = isobridge.default_params()
+    law = StiffnessPredictor(0.5)
+    obs = np.zeros((1, 12), np.float32)
+    obs[0, 1] = 0.1  # x = 0.1 stroke = 30 mm, at rest, no acceleration
+    m = p["weight_n"] / 9.80665
+    k = m * (2 * np.pi / p["period_s"]) ** 2
+    assert law(obs)[0, 0] == pytest.approx(0.5 * k * 0.03 / p["force_limit_n"], rel=1e-5)
+    obs[0, 2] = 0.1  # + 0.05 m/s: the prediction moves x by v * tau (tau = observed delay + half a period)
+    obs[0, 5] = 0.48
+    x_hat = 0.03 + 0.05 * (0.048 + 0.005)
+    assert law(obs)[0, 0] == pytest.approx(0.5 * (k * x_hat + law.c * 0.05) / p["force_limit_n"], rel=1e-5)
+
+
+def test_residual_wrapper_with_zero_correction_is_its_base():
+    motions = [isobridge.synthetic(s, duration_s=2.0, rise_s=0.3, strong_end_s=1.2) for s in range(2)]
+    kw = dict(suite=motions, params={"tail_s": 0.5})
+    base = StiffnessPredictor(0.8)
+    wrapped = ResidualActionVecEnv(make_vec_env(2, seed=0, **kw), base)
+    plain = make_vec_env(2, seed=0, **kw)
+    ow, op = wrapped.reset(), plain.reset()
+    moved = 0.0
+    for _ in range(300):  # through the autoresets
+        wrapped.step_async(np.zeros((2, 1), np.float32))
+        plain.step_async(base(op))
+        ow, rw, dw, _ = wrapped.step_wait()
+        op, rp, dp, _ = plain.step_wait()
+        np.testing.assert_array_equal(ow, op)
+        np.testing.assert_array_equal(rw, rp)
+        moved = max(moved, float(np.abs(base(op)).max()))
+    assert moved > 0.01  # the base really acted
+    # and a correction is added to the base, then clipped to the force limit
+    wrapped.step_async(np.full((2, 1), 5.0, np.float32))
+    obs, *_ = wrapped.step_wait()
+    assert np.all(obs[:, 6] == 1.0)  # observation 6: the command issued one step ago
+
+
+# -- hyperparameters ------------------------------------------------------------------------------
+def test_shipped_hyperparameters_load():
+    for algo in ("ppo", "sac", "td3"):
+        hp = load_hyperparams(algo)
+        assert hp["n_timesteps"] >= 1 and hp["env_kwargs"]["suite"] == "train"
+
+
+def test_bad_hyperparameter_files_are_named(tmp_path):
+    f = tmp_path / "h.yml"
+    f.write_text("other-env: {n_timesteps: 10, n_envs: 1}\n")
+    with pytest.raises(ValueError, match=r"h\.yml.*no section for env id"):
+        load_hyperparams("ppo", f)
+    f.write_text(f"{ENV_ID}: {{n_timesteps: 10, n_envs: 1, policy_kwargs: 'dict(net_arch=[8])'}}\n")
+    with pytest.raises(ValueError, match="policy_kwargs"):
+        load_hyperparams("ppo", f)
+    f.write_text(f"{ENV_ID}: {{n_timesteps: -3, n_envs: 1}}\n")
+    with pytest.raises(ValueError, match="n_timesteps"):
+        load_hyperparams("ppo", f)
+    f.write_text(f"{ENV_ID}: [unclosed\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load_hyperparams("ppo", f)
+    with pytest.raises(ValueError, match="no such file"):
+        load_hyperparams("ppo", tmp_path / "missing.yml")
+    r = cli("train", "--algo", "ppo", "--config", str(tmp_path / "missing.yml"))
+    assert r.returncode == 2 and "no such file" in r.stderr and "Traceback" not in r.stderr
+
+
+# -- a short training run, end to end -------------------------------------------------------------
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    hp = load_hyperparams("ppo")
+    hp.pop("_source")
+    hp.update(n_envs=4, n_steps=256, batch_size=256, n_epochs=2, eval_freq=1024, eval_seeds=[0], residual="predictor")
+    hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 1.0})
+    cfg = out / "ppo.yml"
+    cfg.write_text(yaml.safe_dump({ENV_ID: hp}))
+    r = cli("train", "--algo", "ppo", "--seed", "3", "--timesteps", "2048", "--config", str(cfg), "--out", str(out / "m"), "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert "kept the checkpoint" in r.stdout
+    return out / "m"
+
+
+def test_short_training_writes_everything(short_run):
+    for name in ("model.zip", "vecnormalize.pkl", "final_model.zip", "final_vecnormalize.pkl", "config.yml", "cmdline.txt",
+                 "meta.json", "curve.csv", "curve.png"):
+        assert (short_run / name).is_file(), name
+    assert list((short_run / "tb").rglob("events.out.tfevents.*"))
+    meta = json.loads((short_run / "meta.json").read_text())
+    assert meta["algo"] == "ppo" and meta["seed"] == 3 and meta["env_seed"] == 30000
+    assert meta["timesteps_done"] >= 2048 and meta["residual"]["controller"] == "predictor"
+    assert meta["git_revision"] and meta["kept_checkpoint"]["timesteps"] > 0
+    assert "train --algo ppo" in (short_run / "cmdline.txt").read_text()
+    cfg = yaml.safe_load((short_run / "config.yml").read_text())[ENV_ID]
+    assert cfg["n_timesteps"] == 2048 and cfg["n_envs"] == 4
+    curve = (short_run / "curve.csv").read_text().splitlines()
+    assert curve[0].startswith("timesteps,wall_s,train_ep_return_mean") and len(curve) >= 3
+
+
+def test_saved_model_loads_and_evaluates_like_the_cli(short_run, pacoima):
+    pol = load_model(short_run)
+    assert pol.n_pending == 6 and pol.base is not None
+    assert load_model(short_run / "model.zip").obs_dim == pol.obs_dim
+    a = pol(np.zeros((3, pol.obs_dim), np.float32))
+    assert a.shape == (3, 1) and np.all(np.abs(a) <= 1)
+    r = cli("evaluate", "--controller", str(short_run), "--record", str(pacoima), "--pga", "0.3", "--set", "tail_s=1", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    s = cli("simulate", "--record", str(pacoima), "--pga", "0.3", "--set", "tail_s=1", "--json")
+    assert set(out) >= set(json.loads(s.stdout)) - {"q22", "r"}
+    assert out["delay_s"] == pytest.approx(0.048) and out["params"]["fmax"] == 0.22
+    with pytest.raises(ValueError, match="takes 12 observations"):
+        pol(np.zeros((1, 11), np.float32))
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac"])
+def test_off_policy_algorithms_train_briefly_and_start_at_their_base(tmp_path, algo):
+    from isobridge.training import train
+
+    hp = load_hyperparams(algo)
+    hp.pop("_source")
+    hp.update(n_envs=2, learning_starts=100, batch_size=64, eval_freq=10**9, eval_seeds=[0])
+    hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 0.0})
+    cfg = tmp_path / "c.yml"
+    cfg.write_text(yaml.safe_dump({ENV_ID: hp}))
+    meta = train(algo, seed=1, timesteps=300, config=cfg, out_dir=tmp_path / "m", progress_bar=False, tensorboard=False)
+    assert meta["timesteps_done"] >= 300 and (tmp_path / "m" / "model.zip").is_file()
+    curve = (tmp_path / "m" / "curve.csv").read_text().splitlines()
+    start = dict(zip(curve[0].split(","), curve[1].split(",")))
+    # zero_init_action: before any update the policy is exactly its base, the tuned predictor
+    base = isobridge.evaluate(StiffnessPredictor(tuned()["predictor_beta"]), suite="validation", seeds=[0],
+                              env_kwargs={k: v for k, v in hp["env_kwargs"].items() if k != "suite"}, progress=False)
+    passive = isobridge.evaluate("passive", suite="validation", seeds=[0],
+                                 env_kwargs={k: v for k, v in hp["env_kwargs"].items() if k != "suite"}, progress=False)
+    ratio = (base.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()).mean()
+    assert float(start["val_peak_accel_ratio"]) == pytest.approx(ratio, rel=1e-9)
+    assert load_model(tmp_path / "m").base is not None
+
+
+def test_missing_model_is_a_clear_error(tmp_path):
+    with pytest.raises(ValueError, match="no model.zip"):
+        load_model(tmp_path)
+    r = cli("evaluate", "--controller", str(tmp_path / "nothing"), "--record", "artificial")
+    assert r.returncode == 2 and "neither a known name" in r.stderr
+
+
+# -- the evaluate CLI on the baselines ------------------------------------------------------------
+def test_evaluate_cli_passive_equals_simulate(pacoima):
+    args = ("--record", str(pacoima), "--pga", "0.4", "--set", "tail_s=2", "--json")
+    e = json.loads(cli("evaluate", "--controller", "passive", *args).stdout)
+    s = json.loads(cli("simulate", "--controller", "passive", *args).stdout)
+    assert set(e) == set(s)
+    for k in ("peak_abs_accel_g", "peak_rel_disp_m", "rms_abs_accel_g", "residual_disp_m"):
+        assert e[k] == pytest.approx(s[k], rel=1e-12), k
+    p = json.loads(cli("evaluate", "--controller", "paper", "--q22", "50", *args).stdout)
+    sp = json.loads(cli("simulate", "--controller", "paper", "--q22", "50", *args).stdout)
+    assert p["peak_abs_accel_g"] == pytest.approx(sp["peak_abs_accel_g"], rel=1e-12) and p["q22"] == 50
+    ideal = json.loads(cli("evaluate", "--controller", "paper-ideal", *args).stdout)
+    assert ideal["delay_s"] == 0 and ideal["peak_abs_accel_g"] < e["peak_abs_accel_g"]
+    lf = json.loads(cli("evaluate", "--controller", "passive-lowfriction", *args).stdout)
+    assert lf["params"]["fmax"] == 0.12 and lf["params"]["df"] == 0.11
+
+
+def test_evaluate_cli_errors():
+    r = cli("evaluate", "--controller", "passive", "--record", "artificial", "--q22", "5")
+    assert r.returncode == 2 and "q22" in r.stderr
+    r = cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "fmax=-1")
+    assert r.returncode == 2 and "fmax" in r.stderr
+
+
+def test_randomize_draws_friction_and_delay_from_the_seed():
+    a = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4", "--json").stdout)
+    b = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4", "--json").stdout)
+    assert a == b and 0.17 <= a["params"]["fmax"] <= 0.22 and 0.040 <= a["delay_s"] <= 0.056 and a["delay_s"] != 0.048
+
+
+# -- the shipped models ---------------------------------------------------------------------------
+SHIPPED = sorted((ROOT / "baselines" / "models").glob("*/seed*/model.zip"))
+
+
+def test_ppo_and_sac_ship_three_seeds_each():
+    algos = [p.parent.parent.name for p in SHIPPED]
+    assert algos.count("ppo") >= 3 and algos.count("sac") >= 3
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[f"{p.parent.parent.name}-{p.parent.name}" for p in SHIPPED])
+def test_every_shipped_model_loads_and_evaluates(path):
+    d = path.parent
+    meta = json.loads((d / "meta.json").read_text())
+    assert meta["algo"] == d.parent.name and f"seed{meta['seed']}" == d.name
+    for f in ("vecnormalize.pkl", "config.yml", "cmdline.txt", "curve.csv", "curve.png"):
+        assert (d / f).is_file(), f
+    pol = load_model(d)
+    motion = isobridge.synthetic(1, duration_s=3.0, rise_s=0.5, strong_end_s=2.0)
+    df = isobridge.evaluate(pol, suite=[motion], seeds=[0], env_kwargs={"n_pending": pol.n_pending, "params": {"tail_s": 1.0}}, progress=False)
+    assert np.isfinite(df.peak_abs_accel_g).all() and not df.diverged.any()
+
+
+# -- the comparison benchmark ---------------------------------------------------------------------
+SUMMARY_COLUMNS = {"controller", "kind", "models", "episodes", "peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m",
+                   "abs_residual_mm", "peak_force_pct_w", "saturated_pct", "J1", "J2", "J3", "worst_J1", "worst_J1_record",
+                   "J1_win_pct", "stroke_exceeded"}
+
+
+def test_compare_quick_writes_the_documented_tables(tmp_path):
+    import pandas as pd
+
+    r = subprocess.run([sys.executable, str(ROOT / "experiments/compare/compare.py"), "--quick", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    s = pd.read_csv(tmp_path / "summary.csv")
+    assert SUMMARY_COLUMNS <= set(s.columns)
+    assert {c + "_std" for c in ("J1", "peak_abs_accel_g")} <= set(s.columns)
+    assert set(BASELINE_NAMES) <= set(s.controller)
+    assert s.set_index("controller").loc["passive", "J1"] == pytest.approx(1.0)
+    if SHIPPED:
+        assert {"ppo", "sac"} <= set(s.controller)
+    for f in ("episodes.csv", "per_model.csv", "per_record.csv", "summary.md", "bars.png", "time_history.png", "RESULTS.md"):
+        assert (tmp_path / f).is_file(), f
+    text = (tmp_path / "RESULTS.md").read_text()
+    assert "## Who wins where" in text and "**predictor**" in text

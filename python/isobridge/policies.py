@@ -27,9 +27,10 @@ class LearnedPolicy:
     """A loaded SB3 model with its normalization; ``policy(obs)`` or ``policy.predict(obs)``."""
 
     def __init__(self, model: Any, obs_rms: Any | None, clip_obs: float, epsilon: float, meta: dict[str, Any], path: str,
-                 base: Any | None = None):
+                 base: Any | None = None, residual_scale: float = 1.0):
         self.model = model
         self.base = base
+        self.residual_scale = float(residual_scale)
         self.obs_rms = obs_rms
         self.clip_obs = float(clip_obs)
         self.epsilon = float(epsilon)
@@ -58,7 +59,7 @@ class LearnedPolicy:
         action, _ = self.model.predict(self.normalize(obs), deterministic=True)
         action = np.asarray(action, dtype=np.float32)
         if self.base is not None:
-            action = np.clip(np.asarray(self.base(obs), dtype=np.float32).reshape(action.shape) + action, -1.0, 1.0)
+            action = np.clip(np.asarray(self.base(obs), dtype=np.float32).reshape(action.shape) + self.residual_scale * action, -1.0, 1.0)
         return action
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
@@ -115,12 +116,15 @@ def load_model(path: str | os.PathLike[str]) -> LearnedPolicy:
             obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
     elif meta.get("normalize_obs"):
         raise ValueError(f"{d}: meta.json says the model was trained on normalized observations, but vecnormalize.pkl is missing")
-    return LearnedPolicy(model, obs_rms, clip_obs, eps, meta, os.fspath(path), residual_base(meta.get("residual"), meta_path))
+    spec = meta.get("residual")
+    return LearnedPolicy(model, obs_rms, clip_obs, eps, meta, os.fspath(path), residual_base(spec, meta_path),
+                         float(spec.get("scale", 1.0)) if isinstance(spec, dict) else 1.0)
 
 
 def residual_base(spec: Any, where: str = "residual") -> Any | None:
     """The classical controller a residual policy adds to: ``None``, or ``{"controller": "predictor",
-    "beta": b}`` (the beta is stored with the model, so later re-tuning does not change it)."""
+    "beta": b, "scale": s}`` (stored with the model, so later re-tuning does not change it; the
+    correction is ``scale`` times the policy's action, default 1)."""
     if spec is None:
         return None
     from .controllers import StiffnessPredictor

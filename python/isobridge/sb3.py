@@ -81,16 +81,19 @@ class IsobridgeVecEnv(VecEnv):
 
 
 class ResidualActionVecEnv(VecEnvWrapper):
-    """Residual policy learning: the command sent is ``clip(base(obs) + action, -1, 1)``.
+    """Residual policy learning: the command sent is ``clip(base(obs) + scale * action, -1, 1)``.
 
     ``base`` is a stateless ``obs -> action`` controller (e.g. :class:`~isobridge.controllers.StiffnessPredictor`)
     fed the raw observations; the agent learns only the correction. Put it *under* ``VecNormalize``
     so that ``base`` sees physical observations.
     """
 
-    def __init__(self, venv: VecEnv, base: Any):
+    def __init__(self, venv: VecEnv, base: Any, scale: float = 1.0):
         super().__init__(venv)
+        if not (np.isfinite(scale) and 0 < scale <= 1):
+            raise ValueError(f"residual scale must be in (0, 1], got {scale}")
         self.base = base
+        self.scale = float(scale)
         self._obs: np.ndarray | None = None
 
     def reset(self) -> np.ndarray:
@@ -100,7 +103,7 @@ class ResidualActionVecEnv(VecEnvWrapper):
     def step_async(self, actions: np.ndarray) -> None:
         if self._obs is None:
             raise RuntimeError("step_async() before reset()")
-        total = np.asarray(self.base(self._obs), dtype=np.float64).reshape(self.num_envs, -1) + np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
+        total = np.asarray(self.base(self._obs), dtype=np.float64).reshape(self.num_envs, -1) + self.scale * np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
         self.venv.step_async(np.clip(total, -1.0, 1.0))
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:

@@ -16,7 +16,8 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
 - ``noise``: for SAC/TD3, ``{type: normal, sigma: 0.1}`` action noise;
 - ``residual``: ``predictor`` to learn a correction on top of the tuned
   :class:`~isobridge.controllers.StiffnessPredictor` (residual policy learning; the command is
-  ``clip(base + action)``), or absent to learn the command itself;
+  ``clip(base + residual_scale * action)``), or absent to learn the command itself;
+- ``residual_scale``: the force a residual's full action adds, as a fraction of the limit (default 1);
 - ``zero_init_action``: start the deterministic action at exactly 0 (the action layer's weights and
   bias zeroed), so that a residual policy starts as its base: SB3's default initialization leaves a
   jitter of ~1 % of the force limit, which alone raises the peak acceleration by ~10 %;
@@ -58,7 +59,7 @@ from . import ENV_ID, __version__
 from .baselines import LOW_FRICTION
 from .policies import ALGOS
 
-ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "zero_init_action", "init_log_std")
+ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 #: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
 ENV_SEED_STRIDE = 10_000
@@ -198,7 +199,8 @@ def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
         venv.save(os.path.join(out_dir, f"{prefix}vecnormalize.pkl"))
 
 
-def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_freq: int, base: Any, t0: float) -> Any:
+def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_freq: int, base: Any,
+                   residual_spec: dict[str, Any] | None, t0: float) -> Any:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -215,7 +217,8 @@ def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_fre
         def _evaluate(self) -> None:
             norm = venv if isinstance(venv, VecNormalize) and venv.norm_obs else None
             policy = LearnedPolicy(self.model, norm.obs_rms if norm else None, norm.clip_obs if norm else 10.0,
-                                   norm.epsilon if norm else 1e-8, {}, "(training)", base)
+                                   norm.epsilon if norm else 1e-8, {}, "(training)", base,
+                                   residual_spec["scale"] if residual_spec else 1.0)
             v = tracker(policy)
             ep = [e["r"] for e in self.model.ep_info_buffer] if self.model.ep_info_buffer else []
             row = {"timesteps": int(self.num_timesteps), "wall_s": round(time.time() - t0, 2),
@@ -309,9 +312,14 @@ def train(
             raise ValueError(f"{source}: `residual` must be `predictor` or absent, got {residual!r}")
         from .baselines import tuned
 
-        residual_spec = {"controller": "predictor", "beta": float(tuned()["predictor_beta"])}
+        scale = resolved.get("residual_scale", 1.0)
+        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
+            raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
+        residual_spec = {"controller": "predictor", "beta": float(tuned()["predictor_beta"]), "scale": float(scale)}
+    elif "residual_scale" in resolved:
+        raise ValueError(f"{source}: `residual_scale` needs `residual`")
     base = residual_base(residual_spec)
-    venv: Any = VecMonitor(ResidualActionVecEnv(raw, base) if base is not None else raw)
+    venv: Any = VecMonitor(ResidualActionVecEnv(raw, base, residual_spec["scale"]) if residual_spec else raw)
     norm = resolved.get("normalize", False)
     if norm:
         norm_kwargs = dict(norm) if isinstance(norm, dict) else {}
@@ -341,7 +349,7 @@ def train(
             model.actor.log_std.bias.fill_(float(v))
     n_pending = int(raw.observation_space.shape[0]) - 6
     tracker = ValidationTracker(env_kwargs, eval_seeds, n_pending)
-    callback = _make_callback(tracker, venv, out, eval_freq, base, t0)
+    callback = _make_callback(tracker, venv, out, eval_freq, base, residual_spec, t0)
     model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar, tb_log_name=algo)
     wall = time.time() - t0
     _save_pair(model, venv, out, "final_")

@@ -1,9 +1,9 @@
 # SAC on the sliding bridge (rl-baselines3-zoo layout: one section per env id).
 # isobridge keys (n_timesteps, n_envs, normalize, env_kwargs, eval_*, torch_threads, residual,
 # zero_init_action, init_log_std) are documented in isobridge/training.py; every other key is a SAC
-# argument. These are design ZB of the design study (experiments/results/designs/DESIGNS.md).
+# argument. These are design ZC of the design study (experiments/results/designs/DESIGNS.md).
 isobridge/SlidingBridge-v0:
-  n_timesteps: 100000
+  n_timesteps: 60000
   n_envs: 4
   policy: MlpPolicy
   # The observations are already O(1); running statistics of at-rest episode starts blow them up to
@@ -18,9 +18,13 @@ isobridge/SlidingBridge-v0:
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
   residual: predictor
+  # The correction is bounded to 10 % of the force limit: an early, saturated SAC actor then adds at
+  # most 0.11 W instead of 1.1 W (design ZB, unbounded, never came back below 2.2 x passive).
+  residual_scale: 0.1
   zero_init_action: true
-  # SB3's SAC ignores log_std_init without gSDE: start the policy's std at 0.1 % of the force limit.
-  init_log_std: -7.0
+  # SB3's SAC ignores log_std_init without gSDE: start the policy's std at 0.1 % of the force limit
+  # (exp(-4.7) = 0.009 of the 10 % correction range).
+  init_log_std: -4.7
   eval_freq: 10000
   eval_seeds: [0, 1]
   torch_threads: 1

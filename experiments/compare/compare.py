@@ -1,0 +1,352 @@
+"""The controller comparison benchmark on the test split (``make compare``).
+
+Every controller meets the same episodes: the test split's records (earthquakes never seen in
+training or tuning; see ``isobridge.splits``) x randomization seeds, each episode's PGA (0.2-0.6 g),
+friction (fmax 0.17-0.22, df 0.16-0.19) and delay (40-56 ms, around the measured 48 ms) drawn from
+its seed exactly as in training. Baselines are those of ``isobridge.baselines``; learned policies are
+every model under ``baselines/models/<algo>/seed<S>/``.
+
+Writes into ``experiments/results/compare/`` (or ``--out``):
+
+- ``episodes.csv``: one row per controller x episode, every metric;
+- ``summary.csv`` / ``summary.md``: per controller, means over the episodes; for learned policies the
+  mean over training seeds of the per-seed means, +- the std across training seeds;
+- ``per_model.csv``: every trained model on its own;
+- ``per_record.csv``: J1 (peak accel / passive) per test record, mean over seeds;
+- ``bars.png``, ``time_history.png``; ``RESULTS.md``: who wins where, from the numbers above.
+
+J criteria, per episode and then averaged (benchmark style, relative to the passive system on the same
+episode): J1 peak |deck accel|, J2 RMS deck accel, J3 peak |displacement|; J4 is the peak force as a
+fraction of the weight (not a ratio). "Worst J1" is the largest per-record mean J1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import json
+import math
+import os
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+
+import isobridge
+from isobridge.baselines import BASELINE_NAMES, baseline
+from isobridge.evaluation import evaluate
+from isobridge.policies import load_model
+from isobridge.splits import split_motions
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+MODELS = os.path.join(ROOT, "baselines", "models")
+OUT = os.path.join(ROOT, "experiments", "results", "compare")
+SEEDS = (0, 1, 2, 3, 4)
+HISTORY_RECORD = "fema:farfield:7:a"  # Kobe, Nishi-Akashi: a test-split record
+HISTORY_PGA = 0.5
+
+METRICS = {  # column -> (header, scale)
+    "peak_abs_accel_g": ("peak accel (g)", 1.0),
+    "rms_abs_accel_g": ("RMS accel (g)", 1.0),
+    "peak_rel_disp_m": ("peak disp (mm)", 1000.0),
+    "abs_residual_mm": ("abs residual (mm)", 1.0),
+    "peak_force_pct_w": ("peak force (% W)", 1.0),
+    "saturated_pct": ("saturated (% time)", 1.0),
+    "J1": ("J1 peak accel / passive", 1.0),
+    "J2": ("J2 RMS accel / passive", 1.0),
+    "J3": ("J3 peak disp / passive", 1.0),
+    "J1_vs_predictor": ("peak accel / predictor", 1.0),
+}
+
+
+def model_dirs(models_root: str) -> dict[str, list[str]]:
+    out: dict[str, list[str]] = {}
+    for d in sorted(glob.glob(os.path.join(models_root, "*", "seed*"))):
+        if os.path.isfile(os.path.join(d, "model.zip")) and os.path.isfile(os.path.join(d, "meta.json")):  # finished runs
+            out.setdefault(os.path.basename(os.path.dirname(d)), []).append(d)
+    return out
+
+
+def add_ratios(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
+    key = ["record_index", "seed"]
+    p = passive.set_index(key)
+    idx = list(map(tuple, df[key].to_numpy()))
+    df = df.copy()
+    df["J1"] = df.peak_abs_accel_g.to_numpy() / p.loc[idx, "peak_abs_accel_g"].to_numpy()
+    df["J2"] = df.rms_abs_accel_g.to_numpy() / p.loc[idx, "rms_abs_accel_g"].to_numpy()
+    df["J3"] = df.peak_rel_disp_m.to_numpy() / p.loc[idx, "peak_rel_disp_m"].to_numpy()
+    df["abs_residual_mm"] = 1000 * df.residual_disp_m.abs()
+    df["peak_force_pct_w"] = 100 * df.peak_force_over_weight
+    df["saturated_pct"] = 100 * df.saturated_fraction
+    return df
+
+
+def run_all(seeds: list[int], models_root: str, n_records: int | None, max_models: int | None) -> tuple[pd.DataFrame, dict[str, str]]:
+    motions = split_motions("test")
+    if n_records is not None:
+        motions = motions[:n_records]
+    frames = []
+    kinds: dict[str, str] = {}
+    for name in BASELINE_NAMES:
+        b = baseline(name)
+        frames.append(evaluate(b.controller, suite=motions, seeds=seeds, options=b.options, env_kwargs=b.env_kwargs, progress=False, name=name))
+        frames[-1]["group"] = name
+        kinds[name] = "baseline"
+    for algo, dirs in model_dirs(models_root).items():
+        for d in dirs[:max_models]:
+            pol = load_model(d)
+            df = evaluate(pol, suite=motions, seeds=seeds, env_kwargs={"n_pending": pol.n_pending}, progress=False, name=f"{algo}/{os.path.basename(d)}")
+            df["group"] = algo
+            frames.append(df)
+            kinds[algo] = "learned"
+    df = pd.concat(frames, ignore_index=True)
+    df = add_ratios(df, df[df.controller == "passive"])
+    pred = df[df.controller == "predictor"].set_index(["record_index", "seed"])
+    idx = list(map(tuple, df[["record_index", "seed"]].to_numpy()))
+    df["J1_vs_predictor"] = df.peak_abs_accel_g.to_numpy() / pred.loc[idx, "peak_abs_accel_g"].to_numpy()
+    df["suite"] = df.record.str.split(":").str[1]
+    return df, kinds
+
+
+def summarize(df: pd.DataFrame, kinds: dict[str, str]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Per-model means, then per group: baselines as they are, learned as mean +- std over seeds."""
+    cols = list(METRICS)
+    per_model = df.groupby(["group", "controller"], sort=False)[cols].mean()
+    per_model["stroke_exceeded"] = df.groupby(["group", "controller"], sort=False).stroke_exceeded.sum()
+    per_model["episodes"] = df.groupby(["group", "controller"], sort=False).size()
+    per_record = df.groupby(["group", "controller", "record"], sort=False).J1.mean()
+    per_model["worst_J1"] = per_record.groupby(["group", "controller"], sort=False).max()
+    per_model["worst_J1_record"] = per_record.groupby(["group", "controller"], sort=False).idxmax().map(lambda t: t[2].split(" ")[0])
+    per_model["J1_win_pct"] = 100 * df.assign(win=df.J1 < 1).groupby(["group", "controller"], sort=False).win.mean()
+    rows = []
+    for group, sub in per_model.groupby(level="group", sort=False):
+        row: dict[str, object] = {"controller": group, "kind": kinds[group], "models": len(sub), "episodes": int(sub.episodes.iloc[0])}
+        for c in cols + ["worst_J1", "J1_win_pct", "stroke_exceeded"]:
+            row[c] = float(sub[c].mean())
+            row[c + "_std"] = float(sub[c].std(ddof=1)) if len(sub) > 1 else float("nan")
+        row["worst_J1_record"] = sub.worst_J1_record.iloc[int(np.argmax(sub.worst_J1.to_numpy()))]
+        rows.append(row)
+    return pd.DataFrame(rows), per_model.reset_index()
+
+
+def fmt(v: float, s: float, digits: int) -> str:
+    return f"{v:.{digits}f}" + (f" ± {s:.{digits}f}" if not math.isnan(s) else "")
+
+
+def summary_markdown(summary: pd.DataFrame, n_records: int, seeds: list[int]) -> str:
+    heads = ["controller", "models"] + [METRICS[c][0] for c in METRICS] + ["worst J1 (record)", "episodes J1 < 1 (%)", "stroke exceeded"]
+    lines = [f"Test split: {n_records} records x seeds {seeds}. Learned rows: mean ± std across training seeds; "
+             "baselines: means over the episodes.", "",
+             "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for _, r in summary.iterrows():
+        cells = [str(r.controller), str(r.models)]
+        for c, (_, scale) in METRICS.items():
+            digits = 3 if c.startswith(("J", "peak_abs", "rms")) else 1
+            cells.append(fmt(r[c] * scale, r[c + "_std"] * scale, digits))
+        cells.append(f"{r.worst_J1:.2f} ({r.worst_J1_record})")
+        cells.append(fmt(r.J1_win_pct, r.J1_win_pct_std, 0))
+        cells.append(fmt(r.stroke_exceeded, r.stroke_exceeded_std, 1))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def by_suite_markdown(df: pd.DataFrame) -> str:
+    """J1 per controller and suite of origin (the test split holds far-field and near-field records)."""
+    t = df.groupby(["group", "suite"], sort=False).J1.mean().unstack("suite")
+    n = df[df.controller == "passive"].groupby("suite").size()
+    cols = list(t.columns)
+    lines = ["| controller | " + " | ".join(f"J1, {c} ({n[c]} episodes)" for c in cols) + " |", "|" + "---|" * (len(cols) + 1)]
+    for g, r in t.iterrows():
+        lines.append(f"| {g} | " + " | ".join(f"{r[c]:.3f}" for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_bars(summary: pd.DataFrame, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    x = np.arange(len(summary))
+    for ax, c in zip(axes, ("J1", "J2", "J3")):
+        err = np.nan_to_num(summary[c + "_std"].to_numpy())
+        colors = ["tab:orange" if k == "learned" else "tab:blue" for k in summary.kind]
+        ax.bar(x, summary[c], yerr=err, color=colors, capsize=3)
+        ax.axhline(1.0, color="k", lw=0.7)
+        ax.set_xticks(x, summary.controller, rotation=45, ha="right", fontsize=8)
+        ax.set_title(METRICS[c][0], fontsize=9)
+    fig.suptitle("Test split, relative to the passive system (orange: learned, mean ± std over training seeds)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_history(models_root: str, path: str) -> None:
+    """One row per controller: deck acceleration (passive in grey behind) and displacement."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    m = isobridge.resolve(HISTORY_RECORD).scaled_to_pga(HISTORY_PGA)
+    fixed = dict(pga_g=None, fmax_range=None, df_range=None, delay_range_s=None)
+    runs = []
+    for name in BASELINE_NAMES:
+        b = baseline(name)
+        runs.append((name, b.controller, b.options, dict(fixed, **b.env_kwargs)))
+    for algo, dirs in model_dirs(models_root).items():
+        pol = load_model(dirs[0])
+        runs.append((f"{algo}/{os.path.basename(dirs[0])}", pol, {}, dict(fixed, n_pending=pol.n_pending)))
+    hist = {name: evaluate(ctrl, suite=[m], seeds=[0], options=opts, env_kwargs=kw, progress=False, history=True).history[0]
+            for name, ctrl, opts, kw in runs}
+    t_end = min(30.0, m.duration)
+    fig, axes = plt.subplots(len(runs), 2, figsize=(11, 1.6 * len(runs)), sharex=True, squeeze=False)
+    ref = hist["passive"]
+    for row, (name, *_) in enumerate(runs):
+        h = hist[name]
+        a_ax, x_ax = axes[row]
+        if name != "passive":
+            a_ax.plot(ref["time"], ref["abs_accel"] / 9.80665, color="0.75", lw=0.5)
+            x_ax.plot(ref["time"], 1000 * ref["rel_disp"], color="0.75", lw=0.6)
+        a_ax.plot(h["time"], h["abs_accel"] / 9.80665, lw=0.6, color="tab:blue")
+        x_ax.plot(h["time"], 1000 * h["rel_disp"], lw=0.8, color="tab:blue")
+        peak = np.abs(h["abs_accel"]).max() / 9.80665
+        a_ax.set_ylabel(f"{name}\n(g)", fontsize=7)
+        a_ax.text(0.99, 0.9, f"peak {peak:.3f} g", transform=a_ax.transAxes, ha="right", va="top", fontsize=7, bbox=dict(fc="white", ec="none", alpha=0.8))
+        x_ax.set_ylabel("mm", fontsize=7)
+        a_ax.set_xlim(0, t_end)
+    axes[0][0].set_title("deck acceleration (grey: passive)", fontsize=9)
+    axes[0][1].set_title("relative displacement (grey: passive)", fontsize=9)
+    axes[-1][0].set_xlabel("time (s)")
+    axes[-1][1].set_xlabel("time (s)")
+    fig.suptitle(f"{m.name} at {HISTORY_PGA} g, default parameters (48 ms delay; paper-ideal: none)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def verdicts(summary: pd.DataFrame) -> list[str]:
+    """Plain statements, each computed from the summary."""
+    s = summary.set_index("controller")
+    lf_disp = s.loc["passive-lowfriction", "peak_rel_disp_m"]
+    delayed = s.drop(index=["paper-ideal", "passive-lowfriction"])
+    ok = delayed[delayed.peak_rel_disp_m <= lf_disp]
+    win = ok.J1.idxmin()
+    out = [f"- **Lowest mean peak deck acceleration under the delay**, within the displacement limit: **{win}** "
+           f"(J1 = {ok.loc[win, 'J1']:.3f}). Ranking by J1: "
+           + ", ".join(f"{n} {v:.3f}" for n, v in delayed.J1.sort_values().items()) + ".",
+           f"- **Without the delay** the paper's law reaches J1 = {s.loc['paper-ideal', 'J1']:.3f}; with it, "
+           f"{s.loc['paper', 'J1']:.3f}. Low-friction bearings alone: {s.loc['passive-lowfriction', 'J1']:.3f} at "
+           f"{s.loc['passive-lowfriction', 'J3']:.2f} times the passive displacement.", ""]
+    for name, r in s.iterrows():
+        if name == "passive":
+            continue
+        better_p = r.J1 < 1.0
+        better_paper = r.peak_abs_accel_g < s.loc["paper", "peak_abs_accel_g"]
+        vs_paper = "" if name == "paper" else f"{'below' if better_paper else 'above'} the delayed paper law's; "
+        disp_ok = r.peak_rel_disp_m <= lf_disp
+        spread = f" (± {r.J1_std:.3f} across training seeds)" if r.kind == "learned" and not math.isnan(r.J1_std) else ""
+        verdict = "meets the aim" if (better_p and better_paper and disp_ok and name != "paper-ideal") else "does not meet the aim"
+        if r.kind == "learned":
+            vs = r.J1_vs_predictor
+            verdict += (f"; against the classical `predictor` it starts from, its peaks are {vs:.3f} times as high "
+                        f"({'lower' if vs < 1 else 'higher'}), so {'learning added' if vs < 1 else 'learning did not add'} to the classical law")
+        if name == "paper-ideal":
+            verdict = "is the undelayed reference (not a contender: it has no delay)"
+        if name == "passive-lowfriction":
+            verdict = "is the displacement yardstick"
+        out.append(f"- **{name}** ({r.kind}): J1 = {r.J1:.3f}{spread}, so its mean peak deck acceleration is "
+                   f"{'below' if better_p else 'above'} the passive system's; {vs_paper}"
+                   f"mean peak displacement {1000 * r.peak_rel_disp_m:.1f} mm, {'within' if disp_ok else 'beyond'} the low-friction "
+                   f"passive system's {1000 * lf_disp:.1f} mm; lower peak than passive in {r.J1_win_pct:.0f} % of episodes; "
+                   f"worst record {r.worst_J1_record} (J1 {r.worst_J1:.2f}); stroke exceeded in {r.stroke_exceeded:.1f} episodes "
+                   f"(low-friction passive: {s.loc['passive-lowfriction', 'stroke_exceeded']:.0f}). It {verdict}.")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=OUT)
+    ap.add_argument("--models", default=MODELS, help="root of <algo>/seed<S>/ model directories")
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
+    ap.add_argument("--quick", action="store_true", help="3 records, 1 seed, one model per algorithm (for the tests)")
+    args = ap.parse_args(argv)
+    seeds = [0] if args.quick else args.seeds
+    n_records = 3 if args.quick else None
+    os.makedirs(args.out, exist_ok=True)
+    t0 = time.time()
+    df, kinds = run_all(seeds, args.models, n_records, 1 if args.quick else None)
+    summary, per_model = summarize(df, kinds)
+    n_rec = df.record.nunique()
+    df.drop(columns=[c for c in ("history",) if c in df]).to_csv(os.path.join(args.out, "episodes.csv"), index=False)
+    summary.to_csv(os.path.join(args.out, "summary.csv"), index=False)
+    per_model.to_csv(os.path.join(args.out, "per_model.csv"), index=False)
+    df.groupby(["controller", "record"], sort=False).J1.mean().unstack(0).to_csv(os.path.join(args.out, "per_record.csv"))
+    table = summary_markdown(summary, n_rec, seeds)
+    with open(os.path.join(args.out, "summary.md"), "w") as f:
+        f.write(table)
+    plot_bars(summary, os.path.join(args.out, "bars.png"))
+    plot_history(args.models, os.path.join(args.out, "time_history.png"))
+    write_results(os.path.join(args.out, "RESULTS.md"), summary, per_model, table, n_rec, seeds, args.models, by_suite_markdown(df))
+    print(table)
+    print(f"compare: {len(df)} episodes in {time.time() - t0:.0f} s -> {args.out}")
+    return 0
+
+
+def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, table: str, n_rec: int, seeds: list[int], models_root: str,
+                  suites: str) -> None:
+    metas = []
+    for algo, dirs in model_dirs(models_root).items():
+        for d in dirs:
+            with open(os.path.join(d, "meta.json")) as f:
+                metas.append(json.load(f))
+    budget = [f"- {m['algo'].upper()} seed {m['seed']}: {m['timesteps_done']:,} env steps in {m['wall_time_s'] / 60:.1f} min "
+              f"({m['machine']['cpus']} CPUs, {m['machine']['torch_threads']} torch thread), kept checkpoint at "
+              f"{m['kept_checkpoint'].get('timesteps', 0):,} steps (validation J1 {m['kept_checkpoint'].get('val_peak_accel_ratio', float('nan')):.3f})"
+              for m in metas]
+    pm = ["| model | J1 | J2 | J3 | peak accel / predictor | peak disp (mm) | peak force (% W) | worst J1 (record) |", "|---|---|---|---|---|---|---|---|"]
+    for _, r in per_model.iterrows():
+        if r.group in BASELINE_NAMES:
+            continue
+        pm.append(f"| {r.controller} | {r.J1:.3f} | {r.J2:.3f} | {r.J3:.3f} | {r.J1_vs_predictor:.3f} | {r.peak_rel_disp_m * 1000:.1f} | {r.peak_force_pct_w:.1f} | "
+                  f"{r.worst_J1:.2f} ({r.worst_J1_record}) |")
+    text = [
+        "# Controller comparison on the test split",
+        "",
+        "Generated by `experiments/compare/compare.py` (`make compare`); every number below comes from this run.",
+        f"Episodes: the {n_rec} test records (earthquakes never used in training or tuning) x seeds {seeds}; each episode's PGA, "
+        "friction and delay are drawn from its seed as in training (PGA 0.2-0.6 g, fmax 0.17-0.22, df 0.16-0.19, delay 40-56 ms). "
+        "Every controller meets the same episodes.",
+        "",
+        "## Who wins where",
+        "",
+        "The aim: under the delay, lower peak deck acceleration than both the passive system and the paper's law, "
+        "with no more mean peak displacement than the low-friction passive system.",
+        "",
+        *verdicts(summary),
+        "",
+        "## Summary",
+        "",
+        table,
+        "## By suite of origin",
+        "",
+        suites,
+        "## Every trained model",
+        "",
+        *pm,
+        "",
+        "## Training budget",
+        "",
+        *(budget or ["- no trained models found"]),
+        "",
+        "Design study (what was tried before these settings): `baselines/README.md`.",
+        "",
+    ]
+    with open(path, "w") as f:
+        f.write("\n".join(text))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

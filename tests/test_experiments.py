@@ -70,3 +70,18 @@ def test_paper_reproduction_quick(tmp_path):
         assert (tmp_path / fig).stat().st_size > 10_000, fig
     text = (tmp_path / "REPRODUCTION.md").read_text()
     assert "Where the model agrees" in text and "stand-in" in text
+
+
+def test_tuned_classical_gains_reproduce():
+    r = subprocess.run([sys.executable, str(ROOT / "baselines/tune_classical.py"), "--check"], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr + r.stdout
+    assert "reproduce" in r.stdout
+
+
+def test_design_table_is_built_from_the_runs(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "experiments/compare/designs.py"), "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    text = (tmp_path / "DESIGNS.md").read_text()
+    for cfg in (ROOT / "baselines" / "designs").glob("*.yml"):
+        assert f"| {cfg.stem} |" in text
+    assert "not run" not in text  # every design listed has its curve

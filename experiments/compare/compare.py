@@ -17,7 +17,12 @@ Writes into ``experiments/results/compare/`` (or ``--out``):
 
 J criteria, per episode and then averaged (benchmark style, relative to the passive system on the same
 episode): J1 peak |deck accel|, J2 RMS deck accel, J3 peak |displacement|; J4 is the peak force as a
-fraction of the weight (not a ratio). "Worst J1" is the largest per-record mean J1.
+fraction of the weight (not a ratio). "Worst J1" is the largest per-record mean J1. "peak accel /
+predictor" is the per-episode ratio to the classical ``predictor`` on the same episode (the base the
+learned residual policies start from); for each model, RESULTS.md gives its paired 95 % interval.
+Summary columns: ``controller, kind, models, episodes``, the metric means above and their ``_std``
+across training seeds, ``J1_episode_std`` (spread over episodes), ``worst_J1(_record)``,
+``J1_win_pct`` (episodes with J1 < 1) and ``stroke_exceeded`` (episodes ended past the stroke).
 """
 
 from __future__ import annotations
@@ -119,10 +124,15 @@ def summarize(df: pd.DataFrame, kinds: dict[str, str]) -> tuple[pd.DataFrame, pd
     per_model["worst_J1"] = per_record.groupby(["group", "controller"], sort=False).max()
     per_model["worst_J1_record"] = per_record.groupby(["group", "controller"], sort=False).idxmax().map(lambda t: t[2].split(" ")[0])
     per_model["J1_win_pct"] = 100 * df.assign(win=df.J1 < 1).groupby(["group", "controller"], sort=False).win.mean()
+    g = df.groupby(["group", "controller"], sort=False)
+    per_model["J1_episode_std"] = g.J1.std(ddof=1)
+    # paired against the predictor, episode by episode: the mean ratio's 95 % half-width, and how often lower
+    per_model["vs_predictor_ci95"] = 1.96 * g.J1_vs_predictor.std(ddof=1) / np.sqrt(g.size())
+    per_model["vs_predictor_lower_pct"] = 100 * df.assign(low=df.J1_vs_predictor < 1).groupby(["group", "controller"], sort=False).low.mean()
     rows = []
     for group, sub in per_model.groupby(level="group", sort=False):
         row: dict[str, object] = {"controller": group, "kind": kinds[group], "models": len(sub), "episodes": int(sub.episodes.iloc[0])}
-        for c in cols + ["worst_J1", "J1_win_pct", "stroke_exceeded"]:
+        for c in cols + ["worst_J1", "J1_win_pct", "stroke_exceeded", "J1_episode_std"]:
             row[c] = float(sub[c].mean())
             row[c + "_std"] = float(sub[c].std(ddof=1)) if len(sub) > 1 else float("nan")
         row["worst_J1_record"] = sub.worst_J1_record.iloc[int(np.argmax(sub.worst_J1.to_numpy()))]
@@ -135,7 +145,7 @@ def fmt(v: float, s: float, digits: int) -> str:
 
 
 def summary_markdown(summary: pd.DataFrame, n_records: int, seeds: list[int]) -> str:
-    heads = ["controller", "models"] + [METRICS[c][0] for c in METRICS] + ["worst J1 (record)", "episodes J1 < 1 (%)", "stroke exceeded"]
+    heads = ["controller", "models"] + [METRICS[c][0] for c in METRICS] + ["J1 std over episodes", "worst J1 (record)", "episodes J1 < 1 (%)", "stroke exceeded"]
     lines = [f"Test split: {n_records} records x seeds {seeds}. Learned rows: mean ± std across training seeds; "
              "baselines: means over the episodes.", "",
              "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
@@ -144,6 +154,7 @@ def summary_markdown(summary: pd.DataFrame, n_records: int, seeds: list[int]) ->
         for c, (_, scale) in METRICS.items():
             digits = 3 if c.startswith(("J", "peak_abs", "rms")) else 1
             cells.append(fmt(r[c] * scale, r[c + "_std"] * scale, digits))
+        cells.append(f"{r.J1_episode_std:.3f}")
         cells.append(f"{r.worst_J1:.2f} ({r.worst_J1_record})")
         cells.append(fmt(r.J1_win_pct, r.J1_win_pct_std, 0))
         cells.append(fmt(r.stroke_exceeded, r.stroke_exceeded_std, 1))
@@ -306,11 +317,13 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
               f"({m['machine']['cpus']} CPUs, {m['machine']['torch_threads']} torch thread), kept checkpoint at "
               f"{m['kept_checkpoint'].get('timesteps', 0):,} steps (validation J1 {m['kept_checkpoint'].get('val_peak_accel_ratio', float('nan')):.3f})"
               for m in metas]
-    pm = ["| model | J1 | J2 | J3 | peak accel / predictor | peak disp (mm) | peak force (% W) | worst J1 (record) |", "|---|---|---|---|---|---|---|---|"]
+    pm = ["| model | J1 | J2 | J3 | peak accel / predictor (95 % CI, paired) | episodes below predictor (%) | peak disp (mm) | peak force (% W) | worst J1 (record) |",
+          "|---|---|---|---|---|---|---|---|---|"]
     for _, r in per_model.iterrows():
         if r.group in BASELINE_NAMES:
             continue
-        pm.append(f"| {r.controller} | {r.J1:.3f} | {r.J2:.3f} | {r.J3:.3f} | {r.J1_vs_predictor:.3f} | {r.peak_rel_disp_m * 1000:.1f} | {r.peak_force_pct_w:.1f} | "
+        pm.append(f"| {r.controller} | {r.J1:.3f} | {r.J2:.3f} | {r.J3:.3f} | {r.J1_vs_predictor:.4f} ± {r.vs_predictor_ci95:.4f} | "
+                  f"{r.vs_predictor_lower_pct:.0f} | {r.peak_rel_disp_m * 1000:.1f} | {r.peak_force_pct_w:.1f} | "
                   f"{r.worst_J1:.2f} ({r.worst_J1_record}) |")
     text = [
         "# Controller comparison on the test split",
@@ -340,6 +353,8 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "## Training budget",
         "",
         *(budget or ["- no trained models found"]),
+        *([f"- Total: {sum(m['wall_time_s'] for m in metas) / 60:.1f} min of training (wall time of each run, measured while "
+           "`baselines/train_all.py` ran two at a time on the 2 cores, one PyTorch thread each)."] if metas else []),
         "",
         "Design study (what was tried before these settings): `baselines/README.md`.",
         "",

@@ -301,6 +301,7 @@ def train(
 
     out = os.fspath(out_dir) if out_dir is not None else os.path.join("runs", algo, f"seed{seed}")
     os.makedirs(out, exist_ok=True)
+    revision = _git_revision()  # at the start: the code this run imported
     torch.set_num_threads(threads)
     set_random_seed(seed)
     t0 = time.time()
@@ -375,7 +376,7 @@ def train(
         "residual": residual_spec,
         "normalize_obs": bool(norm) and bool(getattr(venv, "norm_obs", False)),
         "config_source": source,
-        "git_revision": _git_revision(),
+        "git_revision": revision,
         "versions": {"isobridge": __version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
                      "numpy": np.__version__, "python": platform.python_version()},
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": threads},

@@ -136,15 +136,20 @@ def cmd_params(args: argparse.Namespace) -> None:
             print(f"{k:<{width}}  {v:.6g}")
 
 
+def _print_episode(out: dict[str, Any], as_json: bool) -> None:
+    """One episode's metrics, as JSON or as a table (``params`` only in the JSON)."""
+    if as_json:
+        print(json.dumps(out, indent=2))
+        return
+    for k, v in out.items():
+        if k != "params":
+            print(f"{k:<24} {v:.6g}" if isinstance(v, float) else f"{k:<24} {v}")
+
+
 def cmd_simulate(args: argparse.Namespace) -> None:
     params = make_params(_set_pairs(args.set))
     out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed, dt=args.dt)
-    if args.json:
-        print(json.dumps(out, indent=2))
-    else:
-        for k, v in out.items():
-            if k != "params":
-                print(f"{k:<24} {v:.6g}" if isinstance(v, float) else f"{k:<24} {v}")
+    _print_episode(out, args.json)
 
 
 def _mean_std(xs: Sequence[float]) -> str:
@@ -224,12 +229,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     out.update(record=m.name, controller=ctrl.name, gain_kg=gain, seed=args.seed, params=p)
     if ctrl.q22 is not None:
         out.update(q22=ctrl.q22, r=1.0)
-    if args.json:
-        print(json.dumps(out, indent=2))
-    else:
-        for k, v in out.items():
-            if k != "params":
-                print(f"{k:<24} {v:.6g}" if isinstance(v, float) else f"{k:<24} {v}")
+    _print_episode(out, args.json)
 
 
 def _plain(v: Any) -> Any:

@@ -1,4 +1,4 @@
-# Design U: R with stop_at_stroke off in training: R learned to push the deck past the stroke, which ended the episode and its costs. This run stopped at 50k steps on a core bug it exposed (a diverging step leaked infinities into the metrics; fixed).
+# Design U: R with stop_at_stroke off in training: R learned to push the deck past the stroke, which ended the episode and its costs. Its first run stopped on a core bug it exposed (a diverging step leaked infinities into the metrics; fixed); this is the rerun: the policy drove the deck metres past the stroke, where nothing physical stops it.
 isobridge/SlidingBridge-v0:
   batch_size: 512
   clip_range: 0.2

@@ -26,14 +26,14 @@ ALGOS = ("ppo", "sac", "td3")
 class LearnedPolicy:
     """A loaded SB3 model with its normalization; ``policy(obs)`` or ``policy.predict(obs)``."""
 
-    def __init__(self, model: Any, obs_rms: Any | None, clip_obs: float, epsilon: float, meta: dict[str, Any], path: str,
+    def __init__(self, model: Any, normalizer: Any | None, meta: dict[str, Any], path: str,
                  base: Any | None = None, residual_scale: float = 1.0):
         self.model = model
+        # SB3's VecNormalize (live or unpickled): its normalize_obs applies the statistics, or passes
+        # the observations through if it does not normalize them; None: no normalization.
+        self.normalizer = normalizer
         self.base = base
         self.residual_scale = float(residual_scale)
-        self.obs_rms = obs_rms
-        self.clip_obs = float(clip_obs)
-        self.epsilon = float(epsilon)
         self.meta = meta
         self.path = path
         shape = model.observation_space.shape
@@ -46,10 +46,7 @@ class LearnedPolicy:
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
-        if self.obs_rms is None:
-            return obs
-        z = (obs - self.obs_rms.mean) / np.sqrt(self.obs_rms.var + self.epsilon)
-        return np.clip(z, -self.clip_obs, self.clip_obs).astype(np.float32)
+        return obs if self.normalizer is None else np.asarray(self.normalizer.normalize_obs(obs), dtype=np.float32)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
@@ -107,17 +104,15 @@ def load_model(path: str | os.PathLike[str]) -> LearnedPolicy:
             errors.append(f"{cls.__name__}: {e}")
     if model is None:
         raise ValueError(f"{zip_path}: could not load as an SB3 model ({'; '.join(errors)})")
-    obs_rms, clip_obs, eps = None, 10.0, 1e-8
+    normalizer = None
     norm_path = os.path.join(d, "vecnormalize.pkl")
     if os.path.isfile(norm_path):
         with open(norm_path, "rb") as f:
-            vn = pickle.load(f)
-        if getattr(vn, "norm_obs", False):
-            obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+            normalizer = pickle.load(f)
     elif meta.get("normalize_obs"):
         raise ValueError(f"{d}: meta.json says the model was trained on normalized observations, but vecnormalize.pkl is missing")
     spec = meta.get("residual")
-    return LearnedPolicy(model, obs_rms, clip_obs, eps, meta, os.fspath(path), residual_base(spec, meta_path),
+    return LearnedPolicy(model, normalizer, meta, os.fspath(path), residual_base(spec, meta_path),
                          float(spec.get("scale", 1.0)) if isinstance(spec, dict) else 1.0)
 
 

@@ -55,7 +55,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import ENV_ID, __version__
+from . import ENV_ID, __version__, _core
 from .baselines import LOW_FRICTION
 from .policies import ALGOS
 
@@ -215,9 +215,7 @@ def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_fre
             self.first_step: int | None = None
 
         def _evaluate(self) -> None:
-            norm = venv if isinstance(venv, VecNormalize) and venv.norm_obs else None
-            policy = LearnedPolicy(self.model, norm.obs_rms if norm else None, norm.clip_obs if norm else 10.0,
-                                   norm.epsilon if norm else 1e-8, {}, "(training)", base,
+            policy = LearnedPolicy(self.model, venv if isinstance(venv, VecNormalize) else None, {}, "(training)", base,
                                    residual_spec["scale"] if residual_spec else 1.0)
             v = tracker(policy)
             ep = [e["r"] for e in self.model.ep_info_buffer] if self.model.ep_info_buffer else []
@@ -295,7 +293,7 @@ def train(
     eval_seeds = list(resolved.get("eval_seeds", [0]))
     threads = int(resolved.get("torch_threads", 1))
     algo_kwargs = {k: v for k, v in resolved.items() if k not in ISOBRIDGE_KEYS}
-    policy = algo_kwargs.pop("policy", resolved.get("policy", "MlpPolicy"))
+    policy = resolved.get("policy", "MlpPolicy")
     if "policy_kwargs" in algo_kwargs:
         algo_kwargs["policy_kwargs"] = _policy_kwargs(algo_kwargs["policy_kwargs"])
 
@@ -343,12 +341,10 @@ def train(
         v = resolved["init_log_std"]
         if algo != "sac" or resolved.get("use_sde", False) or isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ValueError(f"{source}: `init_log_std` is a number, for SAC without use_sde only (got {v!r} with {algo})")
-        import torch
-
         with torch.no_grad():
             model.actor.log_std.weight.zero_()
             model.actor.log_std.bias.fill_(float(v))
-    n_pending = int(raw.observation_space.shape[0]) - 6
+    n_pending = int(raw.observation_space.shape[0]) - _core.OBS_MEASURED
     tracker = ValidationTracker(env_kwargs, eval_seeds, n_pending)
     callback = _make_callback(tracker, venv, out, eval_freq, base, residual_spec, t0)
     model.learn(total_timesteps=n_timesteps, callback=callback, progress_bar=progress_bar, tb_log_name=algo)

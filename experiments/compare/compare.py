@@ -39,9 +39,8 @@ import numpy as np
 import pandas as pd
 
 import isobridge
-from isobridge.baselines import BASELINE_NAMES, baseline
+from isobridge.baselines import BASELINE_NAMES, baseline, controller
 from isobridge.evaluation import evaluate
-from isobridge.policies import load_model
 from isobridge.splits import split_motions
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -100,8 +99,8 @@ def run_all(seeds: list[int], models_root: str, n_records: int | None, max_model
         kinds[name] = "baseline"
     for algo, dirs in model_dirs(models_root).items():
         for d in dirs[:max_models]:
-            pol = load_model(d)
-            df = evaluate(pol, suite=motions, seeds=seeds, env_kwargs={"n_pending": pol.n_pending}, progress=False, name=f"{algo}/{os.path.basename(d)}")
+            c = controller(d)
+            df = evaluate(c.controller, suite=motions, seeds=seeds, env_kwargs=c.env_kwargs, progress=False, name=f"{algo}/{os.path.basename(d)}")
             df["group"] = algo
             frames.append(df)
             kinds[algo] = "learned"
@@ -204,12 +203,9 @@ def plot_history(models_root: str, path: str) -> None:
     m = isobridge.resolve(HISTORY_RECORD).scaled_to_pga(HISTORY_PGA)
     fixed = dict(pga_g=None, fmax_range=None, df_range=None, delay_range_s=None)
     runs = []
-    for name in BASELINE_NAMES:
-        b = baseline(name)
-        runs.append((name, b.controller, b.options, dict(fixed, **b.env_kwargs)))
-    for algo, dirs in model_dirs(models_root).items():
-        pol = load_model(dirs[0])
-        runs.append((f"{algo}/{os.path.basename(dirs[0])}", pol, {}, dict(fixed, n_pending=pol.n_pending)))
+    named = [(name, baseline(name)) for name in BASELINE_NAMES]
+    named += [(f"{algo}/{os.path.basename(dirs[0])}", controller(dirs[0])) for algo, dirs in model_dirs(models_root).items()]
+    runs = [(name, c.controller, c.options, dict(fixed, **c.env_kwargs)) for name, c in named]
     hist = {name: evaluate(ctrl, suite=[m], seeds=[0], options=opts, env_kwargs=kw, progress=False, history=True).history[0]
             for name, ctrl, opts, kw in runs}
     t_end = min(30.0, m.duration)

@@ -53,6 +53,7 @@ reproduce: setup
 compare: setup
 	$(PY) experiments/compare/compare.py
 	$(PY) experiments/compare/designs.py
+	$(PY) experiments/compare/jitter.py
 
 # Train the shipped models (PPO and SAC x seeds 0-2, two runs at a time; see baselines/README.md).
 train: setup

@@ -1,16 +1,16 @@
 //! One episode: a ground motion plus a free-vibration tail, advanced one control period at a time.
 //!
 //! Data flow inside [`Episode::step`]:
-//! `action (ZOH over control_dt)` -> `delay line (physics-step resolution)` -> `+ in-loop acceleration
-//! feedback` -> `physics::substep_lanes x n_sub` -> `metrics / cost samples` -> `sensors (+ noise)` ->
-//! `observation`.
+//! `action (ZOH over control_dt)` [+ in-loop law on the measured acceleration, + virtual spring] ->
+//! `delay line (physics-step resolution)` -> `physics::substep_lanes x n_sub` (servo loop, lag, limit,
+//! deck, accelerometer filters) -> `metrics / cost samples` -> `sensors (+ noise)` -> `observation`.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::actuator::DelayLine;
+use crate::actuator::{equivalent_delay_s, DelayLine};
 use crate::controller::Controller;
 use crate::ground::GroundMotion;
 use crate::params::BridgeParams;
@@ -159,6 +159,8 @@ pub struct History {
     pub time: Vec<f64>,
     pub ground_accel: Vec<f64>,
     pub abs_accel: Vec<f64>,
+    /// The deck acceleration as the accelerometer measures it (filtered; equal to `abs_accel` without the filter).
+    pub abs_accel_measured: Vec<f64>,
     pub rel_disp: Vec<f64>,
     pub rel_vel: Vec<f64>,
     pub control_force: Vec<f64>,
@@ -168,8 +170,13 @@ pub struct History {
 /// Episode summary, SI units.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct EpisodeMetrics {
-    /// Peak |z''| over all physics steps, m/s^2.
+    /// Peak |z''| over all physics steps, m/s^2 (the benchmark quantity: the true acceleration).
     pub peak_abs_accel: f64,
+    /// Peak |z''| as the accelerometer measures it (after its filter), m/s^2.
+    pub peak_abs_accel_measured: f64,
+    /// RMS of z'' over the last 5 s of the free-vibration tail (the whole tail if shorter; 0 without
+    /// a tail), m/s^2. A sustained limit cycle or an instability shows up here.
+    pub tail_rms_abs_accel: f64,
     /// RMS of z'' over the duration of the record (tail excluded), m/s^2.
     pub rms_abs_accel: f64,
     /// Peak |x|, m.
@@ -194,8 +201,11 @@ pub struct EpisodeMetrics {
     pub energy_balance_error: f64,
     /// Simulated time, s.
     pub duration: f64,
-    /// The actuator delay actually simulated (rounded to the physics step), s.
+    /// The transport delay actually simulated (rounded to the physics step), s.
     pub delay: f64,
+    /// The equivalent delay of the actuator chain (phase slope over 0.5-5 Hz, with the control
+    /// period's hold), s: see [`crate::actuator::equivalent_delay_s`].
+    pub equivalent_delay: f64,
     /// |x| exceeded the stroke limit at some time.
     pub stroke_exceeded: bool,
     /// The integration produced a non-finite or unbounded state; the run stopped there.
@@ -217,6 +227,9 @@ pub struct StepResult {
 #[derive(Clone, Copy, Debug, Default)]
 struct Accum {
     peak_accel: f64,
+    peak_accel_measured: f64,
+    tail_sum_sq: f64,
+    n_tail: u64,
     sum_sq_accel: f64,
     n_rms: u64,
     peak_disp: f64,
@@ -247,12 +260,19 @@ pub struct Episode {
     n_steps: usize,
     record_steps: f64,
     residual_from: u64,
+    /// First physics step of the tail window of `tail_rms_abs_accel`.
+    tail_from: u64,
+    /// The actuator chain's equivalent delay, s.
+    equivalent_delay: f64,
     state: State,
     substep: u64,
     step_index: usize,
     action: f64,
     ext_line: DelayLine,
+    /// The *measured* deck acceleration at physics-step boundaries (for the delayed in-loop law).
     acc_line: DelayLine,
+    /// The relative displacement at physics-step boundaries (for the delayed virtual spring).
+    x_line: DelayLine,
     actions: DelayLine,
     left_cmd: f64,
     /// The command-rate cost of the current step (see [`RewardWeights::command_rate`]).
@@ -282,6 +302,9 @@ impl Episode {
         let n_steps = ((total / params.control_dt_s) - 1e-9).ceil().max(1.0) as usize;
         let total_sub = (n_steps * n_sub) as u64;
         let last_second = (1.0 / dt).round() as u64;
+        let record_steps = motion.duration() / dt;
+        let tail_window = (params.tail_s.min(5.0) / dt).round() as u64;
+        let tail_from = total_sub.saturating_sub(tail_window).max(record_steps.ceil() as u64);
         let noise = if params.accel_noise_m_s2 > 0.0 || params.disp_noise_m > 0.0 || params.vel_noise_m_s > 0.0 {
             let n = |s: f64| Normal::new(0.0, s).map_err(|e| e.to_string());
             Some((n(params.accel_noise_m_s2)?, n(params.disp_noise_m)?, n(params.vel_noise_m_s)?))
@@ -290,7 +313,7 @@ impl Episode {
         };
         let history = config.record_history.then(|| {
             let mut h = History::default();
-            for v in [&mut h.time, &mut h.ground_accel, &mut h.abs_accel, &mut h.rel_disp, &mut h.rel_vel, &mut h.control_force, &mut h.wen_y] {
+            for v in [&mut h.time, &mut h.ground_accel, &mut h.abs_accel, &mut h.abs_accel_measured, &mut h.rel_disp, &mut h.rel_vel, &mut h.control_force, &mut h.wen_y] {
                 v.reserve_exact(n_steps + 1);
             }
             h
@@ -303,14 +326,17 @@ impl Episode {
             n_sub,
             n_delay,
             n_steps,
-            record_steps: motion.duration() / dt,
+            record_steps,
             residual_from: total_sub.saturating_sub(last_second),
+            tail_from,
+            equivalent_delay: equivalent_delay_s(&params),
             state: State::default(),
             substep: 0,
             step_index: 0,
             action: 0.0,
             ext_line: DelayLine::new(n_delay),
             acc_line: DelayLine::new(n_delay),
+            x_line: DelayLine::new(n_delay),
             actions: DelayLine::new(config.obs.n_pending),
             left_cmd: 0.0,
             rate_cost: 0.0,
@@ -399,9 +425,15 @@ impl Episode {
     /// Samples at the start of physics step `j` (state before it, outputs from it) into the metrics
     /// and the cost; returns the cost sample.
     #[inline(always)]
-    fn sample(&mut self, j: u64, x: f64, v: f64, accel: f64, force: f64, saturated: bool) -> f64 {
+    #[allow(clippy::too_many_arguments)] // the samples of one substep
+    fn sample(&mut self, j: u64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) -> f64 {
         let a = &mut self.acc;
         a.peak_accel = a.peak_accel.max(accel.abs());
+        a.peak_accel_measured = a.peak_accel_measured.max(measured.abs());
+        if j >= self.tail_from {
+            a.tail_sum_sq += accel * accel;
+            a.n_tail += 1;
+        }
         if (j as f64) < self.record_steps {
             a.sum_sq_accel += accel * accel;
             a.n_rms += 1;
@@ -462,6 +494,7 @@ impl Episode {
             h.time.push(self.substep as f64 * self.dt);
             h.ground_accel.push(self.motion.at(self.substep as f64 * self.dt));
             h.abs_accel.push(self.true_out.abs_accel);
+            h.abs_accel_measured.push(self.true_out.accel_measured);
             h.rel_disp.push(s.rel_disp);
             h.rel_vel.push(s.rel_vel);
             h.control_force.push(self.true_out.control_force);
@@ -471,16 +504,18 @@ impl Episode {
     }
 
     /// Sensor reading at the current instant: the left limit, before a new command takes effect.
+    /// The accelerometers read through their filter (when it is on).
     fn read_sensors(&mut self) {
         let ag = self.motion.at(self.substep as f64 * self.dt);
-        let gain = if self.n_delay == 0 { self.gain } else { 0.0 };
+        let (gain, spring) = if self.n_delay == 0 { (self.gain, self.model.virtual_stiffness) } else { (0.0, 0.0) };
         let cmd = if self.substep == 0 { 0.0 } else { self.left_cmd };
-        self.true_out = physics::outputs(&self.model, &self.state, ag, cmd, gain);
+        self.true_out = physics::outputs(&self.model, &self.state, ag, cmd, gain, spring);
+        let filtered = self.model.filtered();
         let mut s = Sensors {
-            abs_accel: self.true_out.abs_accel,
+            abs_accel: self.true_out.accel_measured,
             rel_disp: self.state.rel_disp,
             rel_vel: self.state.rel_vel,
-            ground_accel: ag,
+            ground_accel: if filtered { self.state.ground_measured } else { ag },
             control_force: self.true_out.control_force,
         };
         if let Some((na, nd, nv)) = self.noise {
@@ -509,7 +544,7 @@ impl Episode {
         out[2] = (s.rel_vel / c.vel_scale_m_s) as f32;
         out[3] = (s.ground_accel / G) as f32;
         out[4] = if self.model.force_limit > 0.0 { (s.control_force / self.model.force_limit) as f32 } else { 0.0 };
-        out[5] = (self.params.effective_delay_s() / c.delay_scale_s) as f32;
+        out[5] = (self.equivalent_delay / c.delay_scale_s) as f32;
         for (o, hi) in out.iter_mut().zip(OBS_HIGH) {
             *o = o.clamp(-hi, hi);
         }
@@ -538,8 +573,11 @@ impl Episode {
         let stored = self.state.stored_energy(&self.model);
         let imbalance = stored + e.friction + e.damping - e.input - e.control;
         let residual = if a.n_residual > 0 { a.residual_sum / a.n_residual as f64 } else { self.state.rel_disp };
+        let peak_measured = a.peak_accel_measured.max(self.true_out.accel_measured.abs());
         EpisodeMetrics {
             peak_abs_accel: peak_accel,
+            peak_abs_accel_measured: peak_measured,
+            tail_rms_abs_accel: if a.n_tail > 0 { (a.tail_sum_sq / a.n_tail as f64).sqrt() } else { 0.0 },
             rms_abs_accel: if a.n_rms > 0 { (a.sum_sq_accel / a.n_rms as f64).sqrt() } else { 0.0 },
             peak_rel_disp: peak_disp,
             peak_rel_vel: a.peak_vel.max(self.state.rel_vel.abs()),
@@ -553,6 +591,7 @@ impl Episode {
             energy_balance_error: imbalance.abs() / e.input.abs().max(1e-12),
             duration: self.time(),
             delay: self.params.effective_delay_s(),
+            equivalent_delay: self.equivalent_delay,
             stroke_exceeded: self.stroke_exceeded,
             diverged: self.diverged,
             steps: self.step_index,
@@ -573,6 +612,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
     let mut before = [State::default(); L];
     let mut acc_before = [Accum::default(); L];
     let mut inst = [0.0; L];
+    let mut inst_spring = [0.0; L];
     for i in 0..L {
         let e = &mut *eps[i];
         let a = actions[i].clamp(-1.0, 1.0);
@@ -583,38 +623,62 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
         ext[i] = a * e.model.force_limit;
         before[i] = e.state;
         acc_before[i] = e.acc;
-        inst[i] = if e.n_delay == 0 { e.gain } else { 0.0 };
+        if e.n_delay == 0 {
+            inst[i] = e.gain;
+            inst_spring[i] = e.model.virtual_stiffness;
+        }
     }
     let model = ModelLanes::gather(std::array::from_fn(|i| &eps[i].model));
     let mut st = StateLanes::gather(std::array::from_fn(|i| &eps[i].state));
-    let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1);
+    // The delayed law reads the measured acceleration at step boundaries. Filtered, it is a state,
+    // known at the start of a step; unfiltered, it is z'' at the start of the step, which a delay of
+    // one step needs before the step is taken (evaluated up front).
+    let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1 && !eps[i].model.filtered());
     let any_now = needs_now.iter().any(|b| *b);
     let mut cost = [0.0; L];
     let mut d = DriveLanes::default();
-    d.set_instant_gain(&model, Lanes(inst));
+    d.set_instant(&model, Lanes(inst), Lanes(inst_spring));
     // The end of one substep is the start of the next: (j + 1.0) and ((j + 1) + 0.0) are the same
     // float for j < 2^53, so the table acceleration there is reused bit for bit.
     let mut ag_start: [f64; L] = std::array::from_fn(|i| eps[i].ground(eps[i].substep, 0.0));
     for _ in 0..n_sub {
         let mut cmd0 = [0.0; L];
         let mut a0s = [0.0; L];
+        let mut spring_terms = [[0.0; 3]; L];
         for i in 0..L {
             let e = &mut *eps[i];
             let j = e.substep;
+            let n = e.n_delay;
             e.ext_line.push(ext[i]);
-            let ext_d = e.ext_line.get(e.n_delay);
+            let ext_d = e.ext_line.get(n);
             let ga = [ag_start[i], e.ground(j, 0.5), e.ground(j, 1.0)];
             ag_start[i] = ga[2];
             let mut cmd = [ext_d; 3];
-            if e.gain > 0.0 && e.n_delay > 0 {
-                // u(t) = -gain z''(t - tau): z'' at boundaries j - n_delay and j - n_delay + 1, lerp'd.
-                let a0 = e.acc_line.get(e.n_delay - 1);
+            if n > 0 && e.gain > 0.0 {
+                // u(t) = -gain a_m(t - tau): the measured z'' at boundaries j - n and j - n + 1, lerp'd.
+                let (a0, a1) = if e.model.filtered() {
+                    e.acc_line.push(st.af.0[i]);
+                    (e.acc_line.get(n), Some(e.acc_line.get(n - 1)))
+                } else {
+                    (e.acc_line.get(n - 1), if n >= 2 { Some(e.acc_line.get(n - 2)) } else { None })
+                };
                 a0s[i] = a0;
                 cmd0[i] = ext_d - e.gain * a0;
-                if e.n_delay >= 2 {
-                    let a1 = e.acc_line.get(e.n_delay - 2);
+                if let Some(a1) = a1 {
                     cmd = [ext_d - e.gain * a0, ext_d - e.gain * 0.5 * (a0 + a1), ext_d - e.gain * a1];
                 }
+            }
+            if n > 0 && e.model.virtual_stiffness > 0.0 {
+                // The virtual spring -k x(t - tau), through the same delay.
+                let k = e.model.virtual_stiffness;
+                e.x_line.push(st.x.0[i]);
+                let (x0, x1) = (e.x_line.get(n), e.x_line.get(n - 1));
+                let terms = [k * x0, k * 0.5 * (x0 + x1), k * x1];
+                cmd0[i] -= terms[0];
+                for (c, t) in cmd.iter_mut().zip(terms) {
+                    *c -= t;
+                }
+                spring_terms[i] = terms;
             }
             for k in 0..3 {
                 d.ground_accel[k].0[i] = ga[k];
@@ -623,7 +687,9 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
         }
         if any_now {
             // One step of delay: z''(t_j) is needed before this step, so evaluate it now.
-            let now = physics::outputs_lanes(&model, &st, d.ground_accel[0], Lanes(cmd0), Lanes::splat(0.0)).abs_accel;
+            let mut d0 = DriveLanes::default();
+            d0.set_instant(&model, Lanes::splat(0.0), Lanes::splat(0.0));
+            let now = physics::outputs_lanes(&model, &st, d.ground_accel[0], Lanes(cmd0), &d0).abs_accel;
             for i in 0..L {
                 if needs_now[i] {
                     let e = &mut *eps[i];
@@ -632,7 +698,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                     e.acc_line.push(a1);
                     let c = [ext_d - e.gain * a0, ext_d - e.gain * 0.5 * (a0 + a1), ext_d - e.gain * a1];
                     for k in 0..3 {
-                        d.command[k].0[i] = c[k];
+                        d.command[k].0[i] = c[k] - spring_terms[i][k];
                     }
                 }
             }
@@ -641,11 +707,11 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
         let out = physics::substep_lanes(&model, &mut st, &d, dt);
         for i in 0..L {
             let e = &mut *eps[i];
-            if !needs_now[i] {
+            if !needs_now[i] && !e.model.filtered() {
                 e.acc_line.push(out.abs_accel.0[i]);
             }
             let j = e.substep;
-            cost[i] += e.sample(j, x.0[i], v.0[i], out.abs_accel.0[i], out.control_force.0[i], out.saturated[i]);
+            cost[i] += e.sample(j, x.0[i], v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i]);
             e.substep += 1;
         }
     }

@@ -42,11 +42,29 @@ pub struct BridgeParams {
     pub incline_deg: f64,
     /// Actuator force limit, N (default: 24465.2 = 5500 lbf, the paper's 24.46 kN).
     pub force_limit_n: f64,
-    /// Pure delay between the controller's command and the actuator, s (default: 0.048, as measured).
-    /// Rounded to the nearest multiple of `physics_dt_s`.
+    /// Transport (pure) delay between the controller's command and the actuator's force loop, s
+    /// (default: CAL_DELAY_S, calibrated; see docs/MODEL.md). Rounded to the nearest multiple of
+    /// `physics_dt_s`. The paper's 48 ms is the *equivalent* delay of the whole chain (this delay, the
+    /// servo loop, the lag and the computer's zero-order hold), as a white-noise test identifies it:
+    /// see [`crate::actuator::equivalent_delay_s`].
     pub delay_s: f64,
-    /// Time constant of an optional first-order actuator lag, s (default: 0.0 = no lag).
+    /// Natural frequency of the second-order servo / force loop that follows the transport delay, Hz
+    /// (default: CAL_SERVO_FREQ_HZ, calibrated). 0 disables the loop: the force is then the delayed
+    /// command itself (the harder "pure delay" variant).
+    pub servo_freq_hz: f64,
+    /// Damping ratio of the servo / force loop, dimensionless (default: CAL_SERVO_DAMPING, calibrated).
+    pub servo_damping_ratio: f64,
+    /// Time constant of an optional first-order actuator lag after the servo loop, s (default: 0.0 = no lag).
     pub actuator_lag_s: f64,
+    /// 1: the recentering spring is virtual, as on the shake table ("implemented through the
+    /// actuator"): its force `-k x` is added to the command, passes through the same delay and
+    /// dynamics and counts against the force limit. 0: a physical spring acts on the deck directly
+    /// (default: CAL_SPRING_THROUGH_ACTUATOR, calibrated).
+    pub spring_through_actuator: f64,
+    /// Cut-off of the accelerometers' low-pass filter (second-order Butterworth) on the *measured*
+    /// deck and table accelerations, Hz (default: CAL_ACCEL_FILTER_HZ, calibrated; 0 = no filter).
+    /// The observation and the in-loop law read the filtered signals; the benchmark's peak is the raw one.
+    pub accel_filter_hz: f64,
     /// Integration step of the physics (fixed-step RK4), s (default: 0.0001).
     pub physics_dt_s: f64,
     /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).
@@ -79,8 +97,12 @@ impl Default for BridgeParams {
             wen_beta: 0.1,
             incline_deg: -0.55,
             force_limit_n: 5500.0 * LBF,
-            delay_s: 0.048,
+            delay_s: CAL_DELAY_S,
+            servo_freq_hz: CAL_SERVO_FREQ_HZ,
+            servo_damping_ratio: CAL_SERVO_DAMPING,
             actuator_lag_s: 0.0,
+            spring_through_actuator: CAL_SPRING_THROUGH_ACTUATOR,
+            accel_filter_hz: CAL_ACCEL_FILTER_HZ,
             physics_dt_s: 1.0e-4,
             control_dt_s: 0.01,
             tail_s: 10.0,
@@ -91,6 +113,19 @@ impl Default for BridgeParams {
         }
     }
 }
+
+// The actuator and sensors as calibrated to the experiment (Table 1 and Fig. 6 of the paper, under the
+// 48 ms identification constraint): `experiments/paper/calibrate_actuator.py`, docs/MODEL.md.
+/// Calibrated transport delay, s.
+pub const CAL_DELAY_S: f64 = 0.015;
+/// Calibrated servo-loop natural frequency, Hz.
+pub const CAL_SERVO_FREQ_HZ: f64 = 9.0;
+/// Calibrated servo-loop damping ratio.
+pub const CAL_SERVO_DAMPING: f64 = 1.0;
+/// Calibrated spring path (1 = virtual spring through the actuator).
+pub const CAL_SPRING_THROUGH_ACTUATOR: f64 = 1.0;
+/// Calibrated accelerometer filter cut-off, Hz (0 = none).
+pub const CAL_ACCEL_FILTER_HZ: f64 = 0.0;
 
 /// A parameter that failed validation: which field, its value and why.
 #[derive(Clone, Debug, PartialEq)]
@@ -117,7 +152,7 @@ pub const MAX_DELAY_S: f64 = 10.0;
 
 impl BridgeParams {
     /// Every field as (name, value), in declaration order. Used for validation and reporting.
-    pub fn fields(&self) -> [(&'static str, f64); 20] {
+    pub fn fields(&self) -> [(&'static str, f64); 24] {
         [
             ("weight_n", self.weight_n),
             ("period_s", self.period_s),
@@ -131,7 +166,11 @@ impl BridgeParams {
             ("incline_deg", self.incline_deg),
             ("force_limit_n", self.force_limit_n),
             ("delay_s", self.delay_s),
+            ("servo_freq_hz", self.servo_freq_hz),
+            ("servo_damping_ratio", self.servo_damping_ratio),
             ("actuator_lag_s", self.actuator_lag_s),
+            ("spring_through_actuator", self.spring_through_actuator),
+            ("accel_filter_hz", self.accel_filter_hz),
             ("physics_dt_s", self.physics_dt_s),
             ("control_dt_s", self.control_dt_s),
             ("tail_s", self.tail_s),
@@ -169,7 +208,10 @@ impl BridgeParams {
             ("friction_rate_s_per_m", self.friction_rate_s_per_m),
             ("force_limit_n", self.force_limit_n),
             ("delay_s", self.delay_s),
+            ("servo_freq_hz", self.servo_freq_hz),
+            ("servo_damping_ratio", self.servo_damping_ratio),
             ("actuator_lag_s", self.actuator_lag_s),
+            ("accel_filter_hz", self.accel_filter_hz),
             ("tail_s", self.tail_s),
             ("accel_noise_m_s2", self.accel_noise_m_s2),
             ("disp_noise_m", self.disp_noise_m),
@@ -205,6 +247,27 @@ impl BridgeParams {
         if self.actuator_lag_s > MAX_DELAY_S {
             return Err(bad("actuator_lag_s", self.actuator_lag_s, format!("must be <= {MAX_DELAY_S} s")));
         }
+        if self.spring_through_actuator != 0.0 && self.spring_through_actuator != 1.0 {
+            return Err(bad("spring_through_actuator", self.spring_through_actuator, "must be 0 (physical spring) or 1 (virtual spring through the actuator)"));
+        }
+        // RK4 integrates the servo loop and the filter with the physics: their poles must be resolved
+        // by the step (|lambda| dt well inside RK4's stability region, and accurate).
+        let nyquist_guard = 0.05 / self.physics_dt_s;
+        if self.servo_freq_hz > nyquist_guard {
+            return Err(bad("servo_freq_hz", self.servo_freq_hz, format!("must be <= {nyquist_guard} Hz (0.05 / physics_dt_s) to be integrated accurately")));
+        }
+        if self.accel_filter_hz > nyquist_guard {
+            return Err(bad("accel_filter_hz", self.accel_filter_hz, format!("must be <= {nyquist_guard} Hz (0.05 / physics_dt_s) to be integrated accurately")));
+        }
+        if self.servo_freq_hz > 0.0 && !(self.servo_damping_ratio > 0.0 && self.servo_damping_ratio <= 10.0) {
+            return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be in (0, 10] when the servo loop is on"));
+        }
+        if self.servo_damping_ratio > 10.0 {
+            return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be <= 10"));
+        }
+        if self.actuator_lag_s > 0.0 && self.actuator_lag_s < 2.0 * self.physics_dt_s {
+            return Err(bad("actuator_lag_s", self.actuator_lag_s, format!("must be 0 or >= 2 physics_dt_s = {} s to be integrated accurately", 2.0 * self.physics_dt_s)));
+        }
         if self.tail_s > 3600.0 {
             return Err(bad("tail_s", self.tail_s, "must be <= 3600 s"));
         }
@@ -231,6 +294,18 @@ impl BridgeParams {
         self.delay_steps() as f64 * self.physics_dt_s
     }
 
+    /// Today's default physics with the ideal actuator of the paper's analytical model (Table 2): no
+    /// delay, no servo loop, no lag, a physical spring, unfiltered accelerometers.
+    pub fn analytical() -> Self {
+        BridgeParams { delay_s: 0.0, ..BridgeParams::pure_delay() }
+    }
+
+    /// The pure 48 ms transport delay and nothing else (no servo loop, no lag, a physical spring,
+    /// unfiltered accelerometers): the harder variant that was the default before the calibration.
+    pub fn pure_delay() -> Self {
+        BridgeParams { delay_s: 0.048, servo_freq_hz: 0.0, actuator_lag_s: 0.0, spring_through_actuator: 0.0, accel_filter_hz: 0.0, ..BridgeParams::default() }
+    }
+
     /// Parse from JSON, rejecting unknown fields, then validate.
     pub fn from_json(text: &str) -> Result<Self, String> {
         let p: BridgeParams = serde_json::from_str(text).map_err(|e| format!("bridge parameters: {e}"))?;
@@ -251,7 +326,8 @@ mod tests {
         assert!((p.force_limit_n - 24465.2).abs() < 0.1);
         assert!((p.wen_y_m - 0.000254).abs() < 1e-12);
         assert_eq!(p.substeps_per_control(), 100);
-        assert_eq!(p.delay_steps(), 480);
+        assert_eq!(BridgeParams::pure_delay().delay_steps(), 480);
+        assert_eq!(BridgeParams::analytical().delay_steps(), 0);
     }
 
     #[test]
@@ -267,6 +343,11 @@ mod tests {
         assert_eq!(field(BridgeParams { control_dt_s: 0.01005, ..d() }), "control_dt_s");
         assert_eq!(field(BridgeParams { physics_dt_s: 0.0, ..d() }), "physics_dt_s");
         assert_eq!(field(BridgeParams { incline_deg: 60.0, ..d() }), "incline_deg");
+        assert_eq!(field(BridgeParams { spring_through_actuator: 0.5, ..d() }), "spring_through_actuator");
+        assert_eq!(field(BridgeParams { servo_freq_hz: -1.0, ..d() }), "servo_freq_hz");
+        assert_eq!(field(BridgeParams { servo_freq_hz: 1000.0, ..d() }), "servo_freq_hz");
+        assert_eq!(field(BridgeParams { servo_freq_hz: 9.0, servo_damping_ratio: 0.0, ..d() }), "servo_damping_ratio");
+        assert_eq!(field(BridgeParams { accel_filter_hz: -3.0, ..d() }), "accel_filter_hz");
     }
 
     #[test]

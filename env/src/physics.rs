@@ -8,12 +8,13 @@
 //! mu(v) = fmax - df exp(-a |v|)                            (15)
 //! Y y'  = v - gamma |v| y |y| - beta v y^2                 (3)
 //! x''   = z'' - x0''
-//! T f'  = clamp(command) - f                               (optional actuator lag)
 //! ```
 //!
+//! and the actuator and sensor states of [`crate::actuator`] (servo loop, lag, accelerometer filters).
 //! The state also carries the work integrals (input, friction, damping, control), integrated by the same
 //! RK4 stages as the motion, so the energy balance checks the integrator itself.
 
+use crate::actuator;
 use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
 
@@ -24,8 +25,12 @@ pub struct Model {
     pub mass: f64,
     /// 1 / mass, 1/kg.
     pub inv_mass: f64,
-    /// Recentering spring stiffness, N/m.
+    /// Stiffness of the physical recentering spring acting on the deck, N/m (0 when the spring is
+    /// virtual, through the actuator).
     pub stiffness: f64,
+    /// Stiffness of the virtual spring the controller adds to the actuator command, N/m (0 when the
+    /// spring is physical).
+    pub virtual_stiffness: f64,
     /// Viscous damping coefficient, N s/m.
     pub damping: f64,
     /// Normal force on the bearings, `W cos(theta)`, N.
@@ -44,6 +49,12 @@ pub struct Model {
     pub force_limit: f64,
     /// 1 / lag time constant, 1/s; 0 means no lag (force follows the command at once).
     pub inv_lag: f64,
+    /// Servo loop: natural frequency squared, 1/s^2, and `2 zeta omega`, 1/s (both 0: no loop).
+    pub servo_w2: f64,
+    pub servo_2zw: f64,
+    /// Accelerometer filter: natural frequency squared, 1/s^2, and `2 zeta omega`, 1/s (both 0: none).
+    pub filter_w2: f64,
+    pub filter_2zw: f64,
 }
 
 impl Model {
@@ -51,10 +62,15 @@ impl Model {
         let mass = p.mass_kg();
         let omega = 2.0 * std::f64::consts::PI / p.period_s;
         let theta = p.incline_deg.to_radians();
+        let k = mass * omega * omega;
+        let virtual_spring = p.spring_through_actuator == 1.0;
+        let (servo_w2, servo_2zw) = actuator::second_order(p.servo_freq_hz, p.servo_damping_ratio);
+        let (filter_w2, filter_2zw) = actuator::second_order(p.accel_filter_hz, actuator::BUTTERWORTH_DAMPING);
         Model {
             mass,
             inv_mass: 1.0 / mass,
-            stiffness: mass * omega * omega,
+            stiffness: if virtual_spring { 0.0 } else { k },
+            virtual_stiffness: if virtual_spring { k } else { 0.0 },
             damping: 2.0 * p.damping_ratio * omega * mass,
             normal_force: p.weight_n * theta.cos(),
             incline_force: p.weight_n * theta.sin(),
@@ -66,7 +82,21 @@ impl Model {
             beta: p.wen_beta,
             force_limit: p.force_limit_n,
             inv_lag: if p.actuator_lag_s > 0.0 { 1.0 / p.actuator_lag_s } else { 0.0 },
+            servo_w2,
+            servo_2zw,
+            filter_w2,
+            filter_2zw,
         }
+    }
+
+    /// Whether the actuator force is a state (servo loop or lag) rather than the delayed command itself.
+    pub fn force_is_state(&self) -> bool {
+        self.servo_w2 > 0.0 || self.inv_lag > 0.0
+    }
+
+    /// Whether the accelerometers are filtered.
+    pub fn filtered(&self) -> bool {
+        self.filter_w2 > 0.0
     }
 }
 
@@ -94,6 +124,16 @@ pub struct State {
     pub wen_y: f64,
     /// Actuator force (state of the lag filter; unused without lag), N.
     pub actuator_force: f64,
+    /// Force of the servo loop (its output, before the lag), N; unused without the loop.
+    pub servo_force: f64,
+    /// Rate of the servo loop's force, N/s.
+    pub servo_rate: f64,
+    /// Measured (filtered) absolute deck acceleration, m/s^2, and its rate; unused without the filter.
+    pub accel_measured: f64,
+    pub accel_measured_rate: f64,
+    /// Measured (filtered) table acceleration, m/s^2, and its rate; unused without the filter.
+    pub ground_measured: f64,
+    pub ground_measured_rate: f64,
     pub energy: Energy,
 }
 
@@ -103,13 +143,20 @@ impl State {
             && self.rel_vel.is_finite()
             && self.wen_y.is_finite()
             && self.actuator_force.is_finite()
+            && self.servo_force.is_finite()
+            && self.servo_rate.is_finite()
+            && self.accel_measured.is_finite()
+            && self.accel_measured_rate.is_finite()
+            && self.ground_measured.is_finite()
+            && self.ground_measured_rate.is_finite()
             && self.energy.input.is_finite()
             && self.energy.friction.is_finite()
             && self.energy.damping.is_finite()
             && self.energy.control.is_finite()
     }
 
-    /// Kinetic + spring + gravity potential energy (relative frame), J.
+    /// Kinetic + (physical) spring + gravity potential energy (relative frame), J. A virtual spring's
+    /// work is the actuator's, in `energy.control`.
     pub fn stored_energy(&self, m: &Model) -> f64 {
         0.5 * m.mass * self.rel_vel * self.rel_vel
             + 0.5 * m.stiffness * self.rel_disp * self.rel_disp
@@ -128,6 +175,8 @@ pub struct Outputs {
     pub friction_force: f64,
     /// True when the demanded force reached or exceeded the limit.
     pub saturated: bool,
+    /// Absolute deck acceleration as the accelerometer measures it (filtered), m/s^2.
+    pub accel_measured: f64,
 }
 
 // ---- The equations, on L environments at once ----------------------------------------------------
@@ -151,7 +200,15 @@ pub struct ModelLanes<const L: usize> {
     pub beta: Lanes<L>,
     pub force_limit: Lanes<L>,
     pub inv_lag: Lanes<L>,
+    pub servo_w2: Lanes<L>,
+    pub servo_2zw: Lanes<L>,
+    pub filter_w2: Lanes<L>,
+    pub filter_2zw: Lanes<L>,
     pub lagged: Mask<L>,
+    pub servoed: Mask<L>,
+    /// The force is the delayed command itself (no servo loop, no lag).
+    pub direct: Mask<L>,
+    pub filtered: Mask<L>,
 }
 
 impl<const L: usize> ModelLanes<L> {
@@ -172,7 +229,14 @@ impl<const L: usize> ModelLanes<L> {
             beta: f(|m| m.beta),
             force_limit: f(|m| m.force_limit),
             inv_lag: f(|m| m.inv_lag),
+            servo_w2: f(|m| m.servo_w2),
+            servo_2zw: f(|m| m.servo_2zw),
+            filter_w2: f(|m| m.filter_w2),
+            filter_2zw: f(|m| m.filter_2zw),
             lagged: models.map(|m| m.inv_lag > 0.0),
+            servoed: models.map(|m| m.servo_w2 > 0.0),
+            direct: models.map(|m| !m.force_is_state()),
+            filtered: models.map(|m| m.filtered()),
         }
     }
 }
@@ -184,10 +248,38 @@ pub struct StateLanes<const L: usize> {
     pub v: Lanes<L>,
     pub y: Lanes<L>,
     pub f: Lanes<L>,
+    pub sf: Lanes<L>,
+    pub sr: Lanes<L>,
+    pub af: Lanes<L>,
+    pub ar: Lanes<L>,
+    pub gf: Lanes<L>,
+    pub gr: Lanes<L>,
     pub e_in: Lanes<L>,
     pub e_fric: Lanes<L>,
     pub e_damp: Lanes<L>,
     pub e_ctrl: Lanes<L>,
+}
+
+/// Apply `$e` to every field of [`StateLanes`] (the motion, the actuator and sensor states, the work).
+macro_rules! each_state {
+    (|$f:ident| $e:expr) => {
+        StateLanes {
+            x: { let $f = |s: &StateLanes<L>| s.x; $e },
+            v: { let $f = |s: &StateLanes<L>| s.v; $e },
+            y: { let $f = |s: &StateLanes<L>| s.y; $e },
+            f: { let $f = |s: &StateLanes<L>| s.f; $e },
+            sf: { let $f = |s: &StateLanes<L>| s.sf; $e },
+            sr: { let $f = |s: &StateLanes<L>| s.sr; $e },
+            af: { let $f = |s: &StateLanes<L>| s.af; $e },
+            ar: { let $f = |s: &StateLanes<L>| s.ar; $e },
+            gf: { let $f = |s: &StateLanes<L>| s.gf; $e },
+            gr: { let $f = |s: &StateLanes<L>| s.gr; $e },
+            e_in: { let $f = |s: &StateLanes<L>| s.e_in; $e },
+            e_fric: { let $f = |s: &StateLanes<L>| s.e_fric; $e },
+            e_damp: { let $f = |s: &StateLanes<L>| s.e_damp; $e },
+            e_ctrl: { let $f = |s: &StateLanes<L>| s.e_ctrl; $e },
+        }
+    };
 }
 
 impl<const L: usize> StateLanes<L> {
@@ -198,6 +290,12 @@ impl<const L: usize> StateLanes<L> {
             v: f(|s| s.rel_vel),
             y: f(|s| s.wen_y),
             f: f(|s| s.actuator_force),
+            sf: f(|s| s.servo_force),
+            sr: f(|s| s.servo_rate),
+            af: f(|s| s.accel_measured),
+            ar: f(|s| s.accel_measured_rate),
+            gf: f(|s| s.ground_measured),
+            gr: f(|s| s.ground_measured_rate),
             e_in: f(|s| s.energy.input),
             e_fric: f(|s| s.energy.friction),
             e_damp: f(|s| s.energy.damping),
@@ -211,22 +309,19 @@ impl<const L: usize> StateLanes<L> {
             rel_vel: self.v.0[i],
             wen_y: self.y.0[i],
             actuator_force: self.f.0[i],
+            servo_force: self.sf.0[i],
+            servo_rate: self.sr.0[i],
+            accel_measured: self.af.0[i],
+            accel_measured_rate: self.ar.0[i],
+            ground_measured: self.gf.0[i],
+            ground_measured_rate: self.gr.0[i],
             energy: Energy { input: self.e_in.0[i], friction: self.e_fric.0[i], damping: self.e_damp.0[i], control: self.e_ctrl.0[i] },
         }
     }
 
     #[inline(always)]
     fn advance(&self, r: &StateLanes<L>, h: Lanes<L>) -> StateLanes<L> {
-        StateLanes {
-            x: self.x + h * r.x,
-            v: self.v + h * r.v,
-            y: self.y + h * r.y,
-            f: self.f + h * r.f,
-            e_in: self.e_in + h * r.e_in,
-            e_fric: self.e_fric + h * r.e_fric,
-            e_damp: self.e_damp + h * r.e_damp,
-            e_ctrl: self.e_ctrl + h * r.e_ctrl,
-        }
+        each_state!(|get| get(self) + h * get(r))
     }
 }
 
@@ -237,25 +332,37 @@ pub struct OutputsLanes<const L: usize> {
     pub control_force: Lanes<L>,
     pub friction_force: Lanes<L>,
     pub saturated: Mask<L>,
+    pub accel_measured: Lanes<L>,
 }
 
 /// What drives one substep of L environments: the table acceleration and the (delayed) actuator
-/// command at the start, middle and end of the step, and the gain of an instantaneous (undelayed)
-/// absolute-acceleration feedback, whose algebraic loop is solved exactly in every RK stage.
+/// command at the start, middle and end of the step, and the undelayed parts of an in-loop law (zero
+/// delay): a gain on the absolute acceleration and the virtual spring on the displacement, evaluated
+/// at every RK stage. On the true acceleration with the force direct, that gain is an algebraic loop,
+/// solved exactly; on a filtered measurement (a state) it is not.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct DriveLanes<const L: usize> {
     pub ground_accel: [Lanes<L>; 3],
     pub command: [Lanes<L>; 3],
+    /// Undelayed gain on the true z'' (unfiltered lanes), kg.
     pub instant_gain: Lanes<L>,
-    /// `1 / (mass + instant_gain)`, 1/kg (set by [`DriveLanes::set_instant_gain`]).
+    /// Undelayed gain on the filtered measurement of z'' (filtered lanes), kg.
+    pub measured_gain: Lanes<L>,
+    /// Undelayed virtual spring stiffness, N/m.
+    pub instant_spring: Lanes<L>,
+    /// `1 / (mass + instant_gain)`, 1/kg (set by [`DriveLanes::set_instant`]).
     pub inv_mass_plus_gain: Lanes<L>,
 }
 
 impl<const L: usize> DriveLanes<L> {
-    /// Set the instantaneous feedback gain and the reciprocal the algebraic loop needs.
-    pub fn set_instant_gain(&mut self, m: &ModelLanes<L>, gain: Lanes<L>) {
-        self.instant_gain = gain;
-        self.inv_mass_plus_gain = Lanes::splat(1.0) / (m.mass + gain);
+    /// Set the undelayed law (acceleration gain, kg; virtual spring, N/m) and the reciprocal the
+    /// algebraic loop needs.
+    pub fn set_instant(&mut self, m: &ModelLanes<L>, gain: Lanes<L>, spring: Lanes<L>) {
+        let zero = Lanes::splat(0.0);
+        self.instant_gain = Lanes::select(m.filtered, zero, gain);
+        self.measured_gain = Lanes::select(m.filtered, gain, zero);
+        self.instant_spring = spring;
+        self.inv_mass_plus_gain = Lanes::splat(1.0) / (m.mass + self.instant_gain);
     }
 }
 
@@ -284,61 +391,87 @@ fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
     r
 }
 
-/// State derivative and instantaneous outputs at state `s` with table acceleration `ag`, command
-/// `cmd` (N) and instantaneous acceleration-feedback gain `gain` (kg).
+/// State derivative and instantaneous outputs at state `s` with table acceleration `ag` and command
+/// `cmd` (N), under the undelayed law of `d`.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise
-fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, gain: Lanes<L>, inv_mg: Lanes<L>) -> (StateLanes<L>, OutputsLanes<L>) {
+fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, d: &DriveLanes<L>) -> (StateLanes<L>, OutputsLanes<L>) {
     let v = s.v;
     let y = s.y;
     let friction = mu(m, v) * m.normal_force * y;
     // Every force on the deck but the actuator's.
     let rest = -(m.damping * v) - m.stiffness * s.x - friction - m.incline_force;
     let lim = m.force_limit;
-    // With a lag the force is a state and the command (with feedback on the current acceleration)
-    // only drives it. Without, u = clamp(cmd - gain z''), z'' = (rest + u)/m: the unique root.
+    let zero = Lanes::splat(0.0);
     // Where every lane takes the same path the other is skipped: each lane's select would pick the
     // same value, so the result is identical either way.
-    let any_lag = m.lagged.iter().any(|l| *l);
-    let all_lag = m.lagged.iter().all(|l| *l);
+    let mut cmd = cmd;
+    if d.instant_spring.0.iter().any(|k| *k != 0.0) {
+        cmd = cmd - d.instant_spring * s.x;
+    }
+    if d.measured_gain.0.iter().any(|g| *g != 0.0) {
+        cmd = cmd - d.measured_gain * s.af;
+    }
+    let gain = d.instant_gain;
     let no_gain = gain.0.iter().all(|g| *g == 0.0);
-    let (mut u, mut lag_input, mut saturated) = (s.f, Lanes::splat(0.0), [false; L]);
-    if !all_lag {
-        let free = if no_gain { cmd } else { Lanes::select(gain.eq(Lanes::splat(0.0)), cmd, (m.mass * cmd - gain * rest) * inv_mg) };
-        let u_direct = free.clamp_sym(lim);
-        u = Lanes::select(m.lagged, s.f, u_direct);
-        lag_input = u_direct;
+    let any_direct = m.direct.iter().any(|l| *l);
+    let all_direct = m.direct.iter().all(|l| *l);
+    let (mut u, mut demand_c, mut saturated) = (zero, zero, [false; L]);
+    if any_direct {
+        // The force is the command: u = clamp(cmd - gain z''), z'' = (rest + u)/m, the unique root.
+        let free = if no_gain { cmd } else { Lanes::select(gain.eq(zero), cmd, (m.mass * cmd - gain * rest) * d.inv_mass_plus_gain) };
+        u = free.clamp_sym(lim);
+        demand_c = u;
         saturated = saturates(free, lim);
     }
-    if any_lag {
-        let demand = if no_gain { cmd } else { cmd - gain * (rest + s.f) * m.inv_mass };
-        lag_input = Lanes::select(m.lagged, demand.clamp_sym(lim), lag_input);
-        let sat_lag = saturates(demand, lim);
+    if !all_direct {
+        // The force is a state (servo loop and/or lag); the command only drives it.
+        let u_state = Lanes::select(m.lagged, s.f, s.sf.clamp_sym(lim));
+        let demand = if no_gain { cmd } else { cmd - gain * (rest + u_state) * m.inv_mass };
+        let sat_state = saturates(demand, lim);
+        u = Lanes::select(m.direct, u, u_state);
+        demand_c = Lanes::select(m.direct, demand_c, demand.clamp_sym(lim));
         for i in 0..L {
-            if m.lagged[i] {
-                saturated[i] = sat_lag[i];
+            if !m.direct[i] {
+                saturated[i] = sat_state[i];
             }
         }
     }
     let abs_accel = (rest + u) * m.inv_mass;
+    // Servo loop: sf'' + 2 zeta w sf' + w^2 sf = w^2 demand; then the lag on its (limited) output.
+    let (dsf, dsr) = if m.servoed.iter().any(|l| *l) { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
+    let df = if m.lagged.iter().any(|l| *l) { m.inv_lag * (Lanes::select(m.servoed, s.sf.clamp_sym(lim), demand_c) - s.f) } else { zero };
+    // Accelerometers: second-order low-pass of the deck's and the table's absolute accelerations.
+    let filtered = m.filtered.iter().any(|l| *l);
+    let (daf, dar, dgf, dgr) = if filtered {
+        (s.ar, m.filter_w2 * (abs_accel - s.af) - m.filter_2zw * s.ar, s.gr, m.filter_w2 * (ag - s.gf) - m.filter_2zw * s.gr)
+    } else {
+        (zero, zero, zero, zero)
+    };
+    let accel_measured = if filtered { Lanes::select(m.filtered, s.af, abs_accel) } else { abs_accel };
     let r = StateLanes {
         x: v,
         v: abs_accel - ag,
         y: m.inv_wen_y * (v - m.gamma * v.abs() * y * y.abs() - m.beta * v * y * y),
-        f: m.inv_lag * (lag_input - u),
+        f: df,
+        sf: dsf,
+        sr: dsr,
+        af: daf,
+        ar: dar,
+        gf: dgf,
+        gr: dgr,
         e_in: -(m.mass * ag * v),
         e_fric: friction * v,
         e_damp: m.damping * v * v,
         e_ctrl: u * v,
     };
-    (r, OutputsLanes { abs_accel, control_force: u, friction_force: friction, saturated })
+    (r, OutputsLanes { abs_accel, control_force: u, friction_force: friction, saturated, accel_measured })
 }
 
 /// Outputs at `s` without advancing (a sensor reading).
 #[inline(always)]
-pub fn outputs_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, gain: Lanes<L>) -> OutputsLanes<L> {
-    let inv_mg = Lanes::splat(1.0) / (m.mass + gain);
-    rates(m, s, ag, cmd, gain, inv_mg).1
+pub fn outputs_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, d: &DriveLanes<L>) -> OutputsLanes<L> {
+    rates(m, s, ag, cmd, d).1
 }
 
 /// Advance `s` by one step `dt` with the classical fourth-order Runge-Kutta scheme.
@@ -348,22 +481,12 @@ pub fn outputs_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: L
 #[inline(always)]
 pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> OutputsLanes<L> {
     let half = Lanes::splat(0.5 * dt);
-    let (g, ig) = (d.instant_gain, d.inv_mass_plus_gain);
-    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], g, ig);
-    let (k2, _) = rates(m, &s.advance(&k1, half), d.ground_accel[1], d.command[1], g, ig);
-    let (k3, _) = rates(m, &s.advance(&k2, half), d.ground_accel[1], d.command[1], g, ig);
-    let (k4, _) = rates(m, &s.advance(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], g, ig);
+    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d);
+    let (k2, _) = rates(m, &s.advance(&k1, half), d.ground_accel[1], d.command[1], d);
+    let (k3, _) = rates(m, &s.advance(&k2, half), d.ground_accel[1], d.command[1], d);
+    let (k4, _) = rates(m, &s.advance(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d);
     let two = Lanes::splat(2.0);
-    let sum = StateLanes {
-        x: k1.x + two * (k2.x + k3.x) + k4.x,
-        v: k1.v + two * (k2.v + k3.v) + k4.v,
-        y: k1.y + two * (k2.y + k3.y) + k4.y,
-        f: k1.f + two * (k2.f + k3.f) + k4.f,
-        e_in: k1.e_in + two * (k2.e_in + k3.e_in) + k4.e_in,
-        e_fric: k1.e_fric + two * (k2.e_fric + k3.e_fric) + k4.e_fric,
-        e_damp: k1.e_damp + two * (k2.e_damp + k3.e_damp) + k4.e_damp,
-        e_ctrl: k1.e_ctrl + two * (k2.e_ctrl + k3.e_ctrl) + k4.e_ctrl,
-    };
+    let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
     *s = s.advance(&sum, Lanes::splat(dt / 6.0));
     out
 }
@@ -371,10 +494,20 @@ pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d
 // ---- One environment ------------------------------------------------------------------------------
 
 fn one(o: &OutputsLanes<1>) -> Outputs {
-    Outputs { abs_accel: o.abs_accel.0[0], control_force: o.control_force.0[0], friction_force: o.friction_force.0[0], saturated: o.saturated[0] }
+    Outputs {
+        abs_accel: o.abs_accel.0[0],
+        control_force: o.control_force.0[0],
+        friction_force: o.friction_force.0[0],
+        saturated: o.saturated[0],
+        accel_measured: o.accel_measured.0[0],
+    }
 }
 
-/// Outputs at state `s` under `ag`, `cmd`, `gain` without advancing (a sensor reading).
-pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64) -> Outputs {
-    one(&outputs_lanes(&ModelLanes::gather([m]), &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), Lanes([gain])))
+/// Outputs at state `s` under `ag`, `cmd` and an undelayed law (`gain` on the acceleration, kg;
+/// virtual `spring`, N/m) without advancing (a sensor reading).
+pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64, spring: f64) -> Outputs {
+    let ml = ModelLanes::gather([m]);
+    let mut d = DriveLanes::default();
+    d.set_instant(&ml, Lanes([gain]), Lanes([spring]));
+    one(&outputs_lanes(&ml, &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), &d))
 }

@@ -72,7 +72,7 @@ fn run(p: &BridgeParams, q22: f64) -> (Row, EpisodeMetrics) {
 #[test]
 fn table2_pacoima_analytical() {
     // The paper's analytical model: no delay. Table 2: hybrid 0.166 g / 0.965 in, passive 0.254 g.
-    let p = BridgeParams { delay_s: 0.0, ..BridgeParams::default() };
+    let p = BridgeParams::analytical();
     let (hybrid, hm) = run(&p, 100.62);
     let (passive, _) = run(&p, 0.0);
     let low = BridgeParams { fmax: 0.12, df: 0.11, ..p.clone() };
@@ -92,7 +92,7 @@ fn table2_pacoima_analytical() {
 
 #[test]
 fn delay_48ms_destabilizes_large_gains() {
-    let p = BridgeParams::default();
+    let p = BridgeParams::pure_delay();
     assert!((p.delay_s - 0.048).abs() < 1e-12);
     let (_, low) = run(&p, 100.62);
     let (_, high) = run(&p, 217.88);
@@ -114,7 +114,7 @@ fn delayed_acceleration_feedback_boundary_is_alpha_over_m_one() {
     // alpha/m < 1 at any delay, unstable above. The isolation mode is damped (zeta = 0.3) so that only
     // the delay can keep it going: after a short pulse and a 15 s tail, alpha/m = 0.6 and 0.95 have
     // died out and 1.3 has grown to the force limit.
-    let p = BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, damping_ratio: 0.3, tail_s: 15.0, stroke_limit_m: 10.0, ..BridgeParams::default() };
+    let p = BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, damping_ratio: 0.3, tail_s: 15.0, stroke_limit_m: 10.0, ..BridgeParams::pure_delay() };
     let pulse = GroundMotion::new("pulse", 0.01, vec![0.0, 1.0, 0.0]).unwrap();
     let m = p.mass_kg();
     for (ratio, grows) in [(0.6, false), (0.95, false), (1.3, true)] {

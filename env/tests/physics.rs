@@ -5,7 +5,7 @@
 use isobridge_env::*;
 
 fn linear_params() -> BridgeParams {
-    BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, delay_s: 0.0, tail_s: 0.0, stroke_limit_m: 10.0, ..BridgeParams::default() }
+    BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, tail_s: 0.0, stroke_limit_m: 10.0, ..BridgeParams::analytical() }
 }
 
 fn run(p: &BridgeParams, m: &GroundMotion, c: Controller) -> (EpisodeMetrics, History) {
@@ -63,7 +63,7 @@ fn zero_delay_law_is_exact_equivalent_mass() {
     // With delay 0, u = -alpha z'' gives (m + alpha) z'' = -k x - c v - F_f exactly, i.e. a passive
     // bridge of weight W (1 + r), friction mu / (1 + r), period T sqrt(1 + r), damping zeta / sqrt(1 + r)
     // (r = alpha / m). Only an exactly solved algebraic loop reproduces it to round-off.
-    let p = BridgeParams { incline_deg: 0.0, delay_s: 0.0, tail_s: 2.0, ..BridgeParams::default() };
+    let p = BridgeParams { incline_deg: 0.0, tail_s: 2.0, ..BridgeParams::analytical() };
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 3).unwrap();
     let c = Controller::paper(100.62, 1.0, p.weight_n).unwrap();
     let r = c.gain_kg() / p.mass_kg();
@@ -94,7 +94,7 @@ fn tiny_delay_is_continuous_with_zero_delay() {
     // One and two physics steps of delay take the special and general delay paths; both must stay
     // close to the undelayed loop (the law is stable for alpha/m < 1).
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 5).unwrap();
-    let base = BridgeParams { delay_s: 0.0, tail_s: 1.0, ..BridgeParams::default() };
+    let base = BridgeParams { tail_s: 1.0, ..BridgeParams::analytical() };
     let c = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
     let (m0, _) = run(&base, &m, c);
     for steps in [1.0, 2.0] {
@@ -153,19 +153,29 @@ fn force_limit_and_lag() {
 fn energy_balances() {
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 11).unwrap();
     for (delay, q22, lag) in [(0.0, 0.0, 0.0), (0.0, 100.62, 0.0), (0.048, 100.62, 0.0), (0.048, 217.88, 0.0), (0.048, 100.62, 0.01)] {
-        let p = BridgeParams { delay_s: delay, actuator_lag_s: lag, ..BridgeParams::default() };
+        let p = BridgeParams { delay_s: delay, actuator_lag_s: lag, ..BridgeParams::pure_delay() };
         let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
         assert!(r.energy.input > 0.0);
         assert!(r.energy.friction > 0.0 && r.energy.damping > 0.0);
         assert!(r.energy_balance_error < 0.01, "delay {delay} q22 {q22}: balance error {}", r.energy_balance_error);
+    }
+    // The calibrated actuator: servo loop, virtual spring (its work is the actuator's), filter, lag;
+    // stable gains must balance as tightly as the pure delay does.
+    let cal = BridgeParams::default();
+    for (q22, extra, tol) in [(0.0, BridgeParams::default(), 1e-6), (100.62, BridgeParams::default(), 1e-6),
+                              (100.62, BridgeParams { accel_filter_hz: 20.0, actuator_lag_s: 0.005, ..cal.clone() }, 1e-6),
+                              (100.62, BridgeParams { delay_s: 0.0, ..cal.clone() }, 1e-6), (217.88, BridgeParams::default(), 1e-2)] {
+        let (r, _) = simulate(&extra, &m, Controller::paper(q22, 1.0, extra.weight_n).unwrap(), 0, false).unwrap();
+        assert!(r.energy.control != 0.0, "the virtual spring works through the actuator");
+        assert!(r.energy_balance_error < tol, "calibrated q22 {q22}: balance error {}", r.energy_balance_error);
     }
 }
 
 #[test]
 fn converges_as_the_step_halves() {
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 2).unwrap().scaled_to_pga(0.8).unwrap();
-    for (delay, q22) in [(0.0, 0.0), (0.0, 100.62), (0.048, 100.62)] {
-        let p = BridgeParams { delay_s: delay, ..BridgeParams::default() };
+    for (delay, q22, servo) in [(0.0, 0.0, false), (0.0, 100.62, false), (0.048, 100.62, false), (0.0, 100.62, true), (0.015, 100.62, true)] {
+        let p = if servo { BridgeParams { delay_s: delay, accel_filter_hz: 25.0, ..BridgeParams::default() } } else { BridgeParams { delay_s: delay, ..BridgeParams::pure_delay() } };
         let half = BridgeParams { physics_dt_s: p.physics_dt_s / 2.0, ..p.clone() };
         let c = Controller::paper(q22, 1.0, p.weight_n).unwrap();
         let (a, _) = simulate(&p, &m, c, 0, false).unwrap();
@@ -201,7 +211,7 @@ fn rest_stays_at_rest_and_friction_holds_the_deck() {
 #[test]
 fn divergence_is_flagged_not_nan() {
     // A step far too coarse for the Wen stiffness at high speed: must stop with a flag and finite state.
-    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, delay_s: 0.0, fmax: 0.05, df: 0.04, ..BridgeParams::default() };
+    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, fmax: 0.05, df: 0.04, ..BridgeParams::analytical() };
     let rec: Vec<f64> = (0..2000).map(|i| 9.0 * (i as f64 * 0.01 * 2.0).sin()).collect();
     let m = GroundMotion::new("violent", 0.01, rec).unwrap();
     let mut ep = Episode::new(p, m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();
@@ -330,4 +340,111 @@ fn diverged_episode_metrics_stay_finite() {
     let json = serde_json::to_string(&metrics).unwrap();
     assert!(!json.contains("null"), "{json}");
     assert!(metrics.peak_abs_accel.is_finite() && metrics.peak_rel_disp.is_finite() && metrics.energy_balance_error.is_finite());
+}
+
+#[test]
+fn pure_delay_reproduces_the_former_default_bit_for_bit() {
+    // Peak accel, RMS accel, peak displacement and control work, as bits, from the code before the
+    // servo loop, the virtual spring and the filter existed (commit 467b003, its default actuator).
+    let golden: [(f64, f64, f64, u64, u64, u64, u64); 5] = [
+        (0.048, 100.62, 0.0, 0x40104e70ccaef701, 0x3ffdd1766cf84c3d, 0x3fab9c8a8a6a6488, 0x4094cc8a60e2e7d9),
+        (0.0, 100.62, 0.0, 0x3ffd4a8b7a59c41f, 0x3feb2cad52d56d4e, 0x3fb19c8179b184b9, 0x408ba8fd7c9555bc),
+        (0.048, 0.0, 0.0, 0x4003f5bb7ae6ca77, 0x3ff17500d514a66b, 0x3f9995348f5f4b44, 0x0000000000000000),
+        (0.018, 100.62, 0.03, 0x4006902e4fed5ebb, 0x3fed6f0a85285895, 0x3fac567bfbb4590a, 0x407f4035b0f69f5f),
+        (0.0001, 100.62, 0.0, 0x3ffd4a1411b3becd, 0x3feb2a4d78b99fb7, 0x3fb19b4c4fd46498, 0x408ba0307384f2d1),
+    ];
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 7).unwrap();
+    for (delay, q22, lag, a, rms, x, w) in golden {
+        let p = BridgeParams { delay_s: delay, actuator_lag_s: lag, tail_s: 3.0, ..BridgeParams::pure_delay() };
+        let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
+        let got = (r.peak_abs_accel.to_bits(), r.rms_abs_accel.to_bits(), r.peak_rel_disp.to_bits(), r.energy.control.to_bits());
+        assert_eq!(got, (a, rms, x, w), "delay {delay} q22 {q22} lag {lag}");
+    }
+}
+
+#[test]
+fn servo_loop_step_response_is_the_closed_form() {
+    // Quiet table, a step command: after the transport delay the force is the second-order step
+    // response. Critically damped: 1 - (1 + w t) e^{-w t}; underdamped: the textbook formula.
+    let dt = 1e-4;
+    for (fn_hz, zeta) in [(9.0, 1.0), (12.0, 0.4)] {
+        let p = BridgeParams { physics_dt_s: dt, control_dt_s: 0.001, delay_s: 0.01, servo_freq_hz: fn_hz, servo_damping_ratio: zeta,
+                               spring_through_actuator: 0.0, accel_filter_hz: 0.0, tail_s: 0.0, ..linear_params() };
+        let m = GroundMotion::new("quiet", 0.01, vec![0.0; 50]).unwrap();
+        let cfg = EpisodeConfig { record_history: true, stop_at_stroke: false, ..EpisodeConfig::default() };
+        let mut ep = Episode::new(p.clone(), m, Controller::Passive, cfg, 0).unwrap();
+        while !ep.is_done() {
+            ep.step(0.5).unwrap();
+        }
+        let h = ep.history().unwrap();
+        let w = 2.0 * std::f64::consts::PI * fn_hz;
+        let mut worst: f64 = 0.0;
+        for (t, u) in h.time.iter().zip(&h.control_force) {
+            let s = t - 0.01;
+            let unit = if s <= 0.0 {
+                0.0
+            } else if zeta == 1.0 {
+                1.0 - (1.0 + w * s) * (-w * s).exp()
+            } else {
+                let wd = w * (1.0 - zeta * zeta).sqrt();
+                1.0 - (-zeta * w * s).exp() * ((wd * s).cos() + zeta * w / wd * (wd * s).sin())
+            };
+            worst = worst.max((u - 0.5 * p.force_limit_n * unit).abs());
+        }
+        assert!(worst < 1e-6 * p.force_limit_n, "servo {fn_hz} Hz zeta {zeta}: max error {worst} N");
+    }
+}
+
+#[test]
+fn accelerometer_filter_is_a_butterworth_low_pass() {
+    // The deck stuck by friction: the measured table acceleration of a sine is the Butterworth
+    // response, amplitude 1 / sqrt(1 + (f / fc)^4), in steady state.
+    let dt = 1e-4;
+    let (fc, f) = (10.0, 7.0);
+    let p = BridgeParams { physics_dt_s: dt, control_dt_s: 0.001, accel_filter_hz: fc, fmax: 0.5, df: 0.0, tail_s: 0.0, ..BridgeParams::analytical() };
+    let rec: Vec<f64> = (0..4000).map(|i| 0.5 * (2.0 * std::f64::consts::PI * f * i as f64 * 5e-4).sin()).collect();
+    let m = GroundMotion::new("sine", 5e-4, rec).unwrap();
+    let mut ep = Episode::new(p, m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();
+    let mut obs = vec![0.0f32; ep.config().obs.size()];
+    let mut late: f64 = 0.0;
+    while !ep.is_done() {
+        ep.step(0.0).unwrap();
+        ep.observe(&mut obs).unwrap();
+        if ep.time() > 1.0 {
+            late = late.max((obs[3] as f64 * 9.80665).abs());
+        }
+    }
+    let expect = 0.5 / (1.0 + (f / fc).powi(4)).sqrt();
+    assert!((late / expect - 1.0).abs() < 2e-3, "{late} vs {expect}");
+}
+
+#[test]
+fn mixed_actuators_share_a_lane_group_bit_for_bit() {
+    // Four rows of one lane group with different actuators (pure delay, servo + virtual spring,
+    // filter + in-loop law at delay 0, lag + servo): each must compute exactly what it does alone.
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 4).unwrap();
+    let base = BridgeParams { tail_s: 0.5, ..BridgeParams::default() };
+    let params = [
+        BridgeParams::pure_delay(),
+        base.clone(),
+        BridgeParams { delay_s: 0.0, accel_filter_hz: 20.0, ..base.clone() },
+        BridgeParams { actuator_lag_s: 0.004, delay_s: 0.0001, accel_filter_hz: 15.0, ..base.clone() },
+    ];
+    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+    let make = |p: &BridgeParams| Episode::new(p.clone(), m.clone(), gain, EpisodeConfig::default(), 0).unwrap();
+    let mut alone: Vec<Episode> = params.iter().map(make).collect();
+    let mut group: Vec<Episode> = params.iter().map(make).collect();
+    let mut k = 0u32;
+    while !alone[0].is_done() && !alone[1].is_done() {
+        let a = 0.1 * (f64::from(k) * 0.37).sin();
+        let single: Vec<StepResult> = alone.iter_mut().map(|e| e.step(a).unwrap()).collect();
+        let [g0, g1, g2, g3] = &mut group[..] else { unreachable!() };
+        let together = episode::step_lanes::<4>([g0, g1, g2, g3], [a; 4]);
+        for i in 0..4 {
+            assert_eq!(single[i].reward.to_bits(), together[i].reward.to_bits(), "row {i} step {k}");
+            assert_eq!(alone[i].state(), group[i].state(), "row {i} step {k}");
+        }
+        k += 1;
+    }
+    assert!(k > 100);
 }

@@ -49,6 +49,7 @@ fn history_dict<'py>(py: Python<'py>, h: &core::History) -> PyResult<Bound<'py, 
         ("time", &h.time),
         ("ground_accel", &h.ground_accel),
         ("abs_accel", &h.abs_accel),
+        ("abs_accel_measured", &h.abs_accel_measured),
         ("rel_disp", &h.rel_disp),
         ("rel_vel", &h.rel_vel),
         ("control_force", &h.control_force),
@@ -81,6 +82,14 @@ fn default_config_json() -> PyResult<String> {
 #[pyfunction]
 fn paper_gain_kg(q22: f64, r: f64, weight_n: f64) -> PyResult<f64> {
     core::paper_gain_kg(q22, r, weight_n).map_err(value_err)
+}
+
+/// Equivalent delay of the actuator chain for parameters given as JSON, s: the phase slope of the
+/// command-to-force response over 0.5-5 Hz, with the control period's hold (what a white-noise
+/// identification measures).
+#[pyfunction]
+fn equivalent_delay_s(params_json: &str) -> PyResult<f64> {
+    Ok(core::actuator::equivalent_delay_s(&params_from(params_json)?))
 }
 
 /// Read a PEER AT2 file: (accel m/s^2, dt s, name). Errors name the file and line.
@@ -336,6 +345,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(paper_gain_kg, m)?)?;
+    m.add_function(wrap_pyfunction!(equivalent_delay_s, m)?)?;
     m.add_function(wrap_pyfunction!(read_at2, m)?)?;
     m.add_function(wrap_pyfunction!(read_table, m)?)?;
     m.add_function(wrap_pyfunction!(default_synthetic_json, m)?)?;

@@ -1,7 +1,7 @@
 """Tune the classical baselines for the delay, on the validation split only.
 
-- ``paper-retuned``: the paper's law (eq. 14, in the physics loop, with the randomized ~48 ms delay)
-  over a grid of Q22;
+- ``paper-retuned``: the paper's law (eq. 14, sampled at the control period like every contender,
+  with the incline cancelled, through the randomized actuator) over a grid of Q22;
 - ``predictor``: :class:`isobridge.controllers.StiffnessPredictor` over a grid of beta.
 
 Criterion (the same as the learned policies' model selection): the lowest mean ratio of peak deck
@@ -26,13 +26,13 @@ import sys
 import numpy as np
 
 from isobridge.baselines import LOW_FRICTION
-from isobridge.controllers import StiffnessPredictor
+from isobridge.controllers import PaperLaw, StiffnessPredictor
 from isobridge.evaluation import evaluate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_JSON = os.path.join(ROOT, "python", "isobridge", "data", "tuned_baselines.json")
 OUT_MD = os.path.join(ROOT, "experiments", "results", "compare", "tuning.md")
-Q22_GRID = (0.0, 2.5, 5.0, 10.0, 15.0, 20.0, 30.0, 50.0, 100.62)
+Q22_GRID = (0.0, 5.0, 10.0, 20.0, 30.0, 50.0, 70.0, 100.62, 130.0)
 BETA_GRID = tuple(round(b, 2) for b in np.arange(0.0, 1.41, 0.1))
 
 
@@ -55,7 +55,7 @@ def tune(seeds: list[int]) -> dict:
     passive = evaluate("passive", **kw)
     lowfric = evaluate("passive", options=LOW_FRICTION, **kw)
     limit = float(lowfric.peak_rel_disp_m.mean())
-    paper = [{"q22": q, **score(evaluate(f"paper:{q}" if q else "passive", **kw), passive, limit)} for q in Q22_GRID]
+    paper = [{"q22": q, **score(evaluate(PaperLaw(q, cancel_incline=True), **kw), passive, limit)} for q in Q22_GRID]
     pred = [{"beta": b, **score(evaluate(StiffnessPredictor(b), **kw), passive, limit)} for b in BETA_GRID]
     return {
         "paper_retuned_q22": pick(paper)["q22"],

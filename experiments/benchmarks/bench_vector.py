@@ -81,7 +81,9 @@ def rss_mb() -> float:
 
 
 def fixed_kwargs(motions: list[Any]) -> dict[str, Any]:
-    return dict(suite=motions, pga_g=0.4, fmax_range=None, df_range=None, delay_range_s=None)
+    from isobridge.env import NO_RANDOMIZATION
+
+    return dict(suite=motions, pga_g=0.4, **NO_RANDOMIZATION)
 
 
 def make_vec_stepper(n: int, **kw: Any) -> Callable[[], int]:

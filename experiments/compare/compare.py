@@ -40,6 +40,7 @@ import pandas as pd
 
 import isobridge
 from isobridge.baselines import BASELINE_NAMES, baseline, controller
+from isobridge.env import NO_RANDOMIZATION
 from isobridge.evaluation import evaluate
 from isobridge.splits import split_motions
 
@@ -201,7 +202,7 @@ def plot_history(models_root: str, path: str) -> None:
     import matplotlib.pyplot as plt
 
     m = isobridge.resolve(HISTORY_RECORD).scaled_to_pga(HISTORY_PGA)
-    fixed = dict(pga_g=None, fmax_range=None, df_range=None, delay_range_s=None)
+    fixed = dict(pga_g=None, **NO_RANDOMIZATION)
     runs = []
     named = [(name, baseline(name)) for name in BASELINE_NAMES]
     named += [(f"{algo}/{os.path.basename(dirs[0])}", controller(dirs[0])) for algo, dirs in model_dirs(models_root).items()]

@@ -4,13 +4,19 @@ Every baseline is evaluated on the *same* episodes as the others: it changes onl
 where its definition says so, fixes parts of each drawn episode through reset options (which keeps
 the draws paired: a fixed value replaces the drawn one, it does not shift the random stream).
 
+Every contender runs as the shake table's computer ran the paper's law: an ``obs -> action`` policy
+sampled at the control period (10 ms) from the measured signals, its command held over the period
+and passed through the actuator. Only ``paper-ideal`` runs in the physics loop (at 0.1 ms, with the
+ideal actuator): it is the paper's analytical model, a reference that no real controller can reach,
+and it is kept out of the ranking (``Controller.in_loop``).
+
 | name                  | controller                                                   | episode changes     |
 |-----------------------|--------------------------------------------------------------|---------------------|
 | `passive`             | no command (high-friction bearings, friction drawn as usual) |                     |
 | `passive-lowfriction` | no command                                                   | fmax 0.12, df 0.11  |
-| `paper-ideal`         | eq. (14), Q22 = 100.62, in the physics loop                  | delay 0             |
-| `paper`               | eq. (14), Q22 (default 100.62), in the loop, with the delay  |                     |
-| `paper-retuned`       | eq. (14) with Q22 re-tuned for the delay on the validation split |                 |
+| `paper-ideal`         | eq. (14), Q22 = 100.62, in the physics loop (reference)      | ideal actuator      |
+| `paper`               | eq. (14), Q22 (default 100.62), sampled, with the actuator   |                     |
+| `paper-retuned`       | eq. (14) with Q22 re-tuned on the validation split, incline cancelled |            |
 | `predictor`           | :class:`~isobridge.controllers.StiffnessPredictor`, beta tuned likewise |          |
 
 The tuned constants live in ``isobridge/data/tuned_baselines.json``, written by
@@ -31,9 +37,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .controllers import StiffnessPredictor
+from .controllers import PaperLaw, StiffnessPredictor
 
 LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
+#: The ideal actuator of the paper's analytical model (Table 2): no delay, no servo loop, no lag, a
+#: physical spring, unfiltered accelerometers.
+IDEAL_ACTUATOR = {"delay_s": 0.0, "servo_freq_hz": 0.0, "actuator_lag_s": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
 PAPER_Q22_DEFAULT = 100.62
 
 
@@ -48,6 +57,8 @@ class Controller:
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     description: str = ""
     q22: float | None = None
+    #: Runs in the physics loop (a reference, not a contender: it is not sampled like a computer).
+    in_loop: bool = False
 
 
 @lru_cache(maxsize=1)
@@ -69,15 +80,16 @@ def baseline(name: str, q22: float | None = None) -> Controller:
     if name == "passive-lowfriction":
         return Controller(name, "passive", dict(LOW_FRICTION), description="no command, low-friction bearings (fmax 0.12, df 0.11)")
     if name == "paper-ideal":
-        return Controller(name, f"paper:{PAPER_Q22_DEFAULT}", {"delay_s": 0.0}, description="eq. (14), Q22 = 100.62, no delay", q22=PAPER_Q22_DEFAULT)
+        return Controller(name, f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR), description="eq. (14), Q22 = 100.62, in the physics loop, ideal actuator",
+                          q22=PAPER_Q22_DEFAULT, in_loop=True)
     if name == "paper":
         q = PAPER_Q22_DEFAULT if q22 is None else float(q22)
         if not np.isfinite(q) or q < 0:
             raise ValueError(f"--q22 must be a finite number >= 0, got {q22}")
-        return Controller(name, f"paper:{q}", description=f"eq. (14), Q22 = {q:g}, with the delay", q22=q)
+        return Controller(name, PaperLaw(q), description=f"eq. (14), Q22 = {q:g}, sampled at the control period, through the actuator", q22=q)
     if name == "paper-retuned":
         q = float(tuned()["paper_retuned_q22"])
-        return Controller(name, f"paper:{q}", description=f"eq. (14), Q22 = {q:g} (re-tuned for the delay)", q22=q)
+        return Controller(name, PaperLaw(q, cancel_incline=True), description=f"eq. (14), Q22 = {q:g} (re-tuned for the actuator), incline cancelled", q22=q)
     if name == "predictor":
         beta = float(tuned()["predictor_beta"])
         return Controller(name, StiffnessPredictor(beta), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
@@ -98,4 +110,4 @@ def controller(name_or_path: str, q22: float | None = None) -> Controller:
     raise ValueError(f"controller {name_or_path!r} is neither a known name ({', '.join(BASELINE_NAMES)}) nor an existing model path")
 
 
-__all__ = ["BASELINE_NAMES", "LOW_FRICTION", "Controller", "baseline", "controller", "tuned"]
+__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "Controller", "baseline", "controller", "tuned"]

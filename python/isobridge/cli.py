@@ -26,6 +26,7 @@ from typing import Any, Sequence
 from .controllers import paper_gain_kg
 from .motions import resolve, suite as load_suite
 from .params import default_params, make_params
+from .env import NO_RANDOMIZATION
 from .simulate import CONTROLLERS, simulate
 
 
@@ -219,7 +220,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
         m = m.scaled(args.scale)
     kwargs: dict[str, Any] = dict(pga_g=None, params=params, **ctrl.env_kwargs)
     if not args.randomize:
-        kwargs.update(fmax_range=None, df_range=None, delay_range_s=None)
+        kwargs.update(NO_RANDOMIZATION)
     row = evaluate(ctrl.controller, suite=[m], seeds=[args.seed], env_kwargs=kwargs, options=ctrl.options,
                    n_envs=1, progress=False, name=ctrl.name).iloc[0].to_dict()
     p = dict(params, fmax=float(row["fmax"]), df=float(row["df"]), delay_s=float(row["delay_s"]))

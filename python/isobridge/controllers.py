@@ -7,9 +7,13 @@ units (lb, in, s). ``Q22 = 100.62`` gives ``alpha = 7.77 lb s^2/in = 1360.7 kg =
 Two ways to run the law, one gain function (in Rust):
 
 - in the physics loop, at physics-step resolution (``simulate(..., controller="paper")``): exact, the
-  delay-0 algebraic loop solved; this is the paper's analytical model and the benchmark's baseline;
-- as an ``obs -> action`` policy on the gymnasium env (:class:`PaperLaw`), sampled at the control rate
-  like any learned policy.
+  delay-0 algebraic loop solved; this is the paper's analytical model (Table 2);
+- as an ``obs -> action`` policy on the gymnasium env (:class:`PaperLaw`), sampled at the control
+  period from the measured signals and held over it, as the shake table's computer ran it and as
+  any learned policy runs. The benchmark compares every contender this way (docs/MODEL.md).
+
+The classical laws can cancel the static force of the inclined bearings, ``W sin(theta)``
+(:func:`incline_force_n`), which the designer knows; the paper's published law does not.
 """
 
 from __future__ import annotations
@@ -31,23 +35,32 @@ def paper_gain_kg(q22: float = 100.62, r: float = 1.0, weight_n: float | None = 
     return _core.paper_gain_kg(float(q22), float(r), float(w))
 
 
+def incline_force_n(params: Mapping[str, float] | None = None) -> float:
+    """The gravity force of the inclined bearings on the deck's equation, ``W sin(theta)``, N: a
+    command of this value cancels it (docs/MODEL.md: ``m z'' = ... - W sin(theta) + u``)."""
+    p = dict(default_params(), **(params or {}))
+    return float(p["weight_n"] * np.sin(np.radians(p["incline_deg"])))
+
+
 class PaperLaw:
-    """The paper's law as a policy on ``SlidingBridge-v0`` observations: ``u = -alpha * measured z''``.
+    """The paper's law as a policy on ``SlidingBridge-v0`` observations: ``u = -alpha * measured z''``
+    (plus, with ``cancel_incline``, the constant :func:`incline_force_n`).
 
     Usable as ``policy(obs)`` or SB3-style ``policy.predict(obs)``; works on one observation or a batch.
     """
 
-    def __init__(self, q22: float = 100.62, r: float = 1.0, params: Mapping[str, float] | None = None):
+    def __init__(self, q22: float = 100.62, r: float = 1.0, params: Mapping[str, float] | None = None, cancel_incline: bool = False):
         p = dict(default_params(), **(params or {}))
         self.gain_kg = paper_gain_kg(q22, r, p["weight_n"])
         self.force_limit_n = p["force_limit_n"]
+        self.offset_n = incline_force_n(p) if cancel_incline else 0.0
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         accel = obs[..., 0:1].astype(np.float64) * G  # observation 0 is z''/g
         if self.force_limit_n == 0:
             return np.zeros_like(accel, dtype=np.float32)
-        return np.clip(-self.gain_kg * accel / self.force_limit_n, -1.0, 1.0).astype(np.float32)
+        return np.clip((self.offset_n - self.gain_kg * accel) / self.force_limit_n, -1.0, 1.0).astype(np.float32)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return self(obs), None
@@ -74,11 +87,12 @@ class StiffnessPredictor:
     The spring and damper forces are smooth, so this law keeps only them and predicts them over the
     delay:
 
-        u(t) = beta (k x^ + c v^),   x^ = x + v tau + a_rel tau^2 / 2,   v^ = v + a_rel tau,
+        u(t) = beta (k x^ + c v^) + W sin(theta),   x^ = x + v tau + a_rel tau^2 / 2,   v^ = v + a_rel tau,
 
-    with ``tau`` = the observed delay + half a control period (the command is held over the period),
-    ``a_rel`` = measured deck acceleration minus table acceleration, and ``k``, ``c`` the nominal
-    spring and damper. ``beta`` is tuned on the validation split (``baselines/tune_classical.py``).
+    with ``tau`` = the observed equivalent delay (which includes the half control period the command
+    is held), ``a_rel`` = measured deck acceleration minus table acceleration, ``k``, ``c`` the nominal
+    spring and damper, and ``W sin(theta)`` the inclined bearings' static force (cancelled).
+    ``beta`` is tuned on the validation split (``baselines/tune_classical.py``).
     """
 
     def __init__(self, beta: float, params: Mapping[str, float] | None = None):
@@ -91,7 +105,7 @@ class StiffnessPredictor:
         self.c = 2 * p["damping_ratio"] * np.sqrt(self.k * m)
         self.force_limit_n = p["force_limit_n"]
         self.stroke_m = p["stroke_limit_m"]
-        self.half_period_s = 0.5 * p["control_dt_s"]
+        self.offset_n = incline_force_n(p)
         obs = json.loads(_core.default_config_json())["obs"]
         self.vel_scale = obs["vel_scale_m_s"]
         self.delay_scale = obs["delay_scale_s"]
@@ -101,10 +115,10 @@ class StiffnessPredictor:
         x = o[..., 1] * self.stroke_m
         v = o[..., 2] * self.vel_scale
         a_rel = (o[..., 0] - o[..., 3]) * G
-        tau = o[..., 5] * self.delay_scale + self.half_period_s
+        tau = o[..., 5] * self.delay_scale
         x_hat = x + v * tau + 0.5 * a_rel * tau**2
         v_hat = v + a_rel * tau
-        u = self.beta * (self.k * x_hat + self.c * v_hat)
+        u = self.beta * (self.k * x_hat + self.c * v_hat) + self.offset_n
         if self.force_limit_n == 0:
             return np.zeros(o.shape[:-1] + (1,), dtype=np.float32)
         return np.clip(u / self.force_limit_n, -1.0, 1.0)[..., None].astype(np.float32)

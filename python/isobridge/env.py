@@ -18,6 +18,12 @@ from .simulate import summarize
 
 Range = tuple[float, float]
 
+#: Band of the low-velocity friction coefficient ``fmax - df`` of the paper's Teflon bearings.
+FMIN_RANGE = (0.01, 0.06)
+#: Per-episode bands of the servo loop around its calibration (docs/MODEL.md).
+SERVO_FREQ_RANGE_HZ = (6.5, 9.5)
+SERVO_DAMPING_RANGE = (0.75, 1.05)
+
 #: Upper ends of the measured observations (accel g, disp/stroke, vel/0.5 m/s, table g, force, delay/0.1 s);
 #: the Rust core clips readings to them.
 OBS_HIGH = tuple(_core.OBS_HIGH)
@@ -25,6 +31,21 @@ OBS_HIGH = tuple(_core.OBS_HIGH)
 #: The Rust core's physical signals (``_core.SIGNALS``, in its order) and their ``info`` keys, SI units.
 INFO_SIGNALS: dict[str, str] = dict(zip(_core.SIGNALS, ("time_s", "abs_accel_m_s2", "rel_disp_m", "rel_vel_m_s", "ground_accel_m_s2",
                                                         "control_force_n", "friction_force_n", "wen_y"), strict=True))
+
+
+#: The per-episode draws reported in ``info`` (and as columns by :func:`isobridge.evaluate`), in order.
+DRAW_KEYS = ("record", "pga_g", "fmax", "df", "delay_s", "equivalent_delay_s", "servo_freq_hz", "servo_damping_ratio")
+
+#: Environment arguments that switch every per-episode randomization off (each episode then uses
+#: ``params`` as given; the record and its PGA still come from ``suite`` and ``pga_g``/``scale``).
+NO_RANDOMIZATION: dict[str, None] = dict(fmax_range=None, fmin_range=None, df_range=None, equivalent_delay_range_s=None,
+                                         delay_range_s=None, servo_freq_range_hz=None, servo_damping_range=None)
+
+
+def equivalent_delay_s(params: Mapping[str, float]) -> float:
+    """The equivalent delay of the actuator chain for ``params``, s: what a white-noise identification
+    through this env measures (phase slope over 0.5-5 Hz, with the control period's hold)."""
+    return _core.equivalent_delay_s(params_json(params))
 
 
 class EpisodeSpec(NamedTuple):
@@ -54,16 +75,21 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     isolation period), shaken by a real or synthetic earthquake, with a servo-hydraulic actuator in
     parallel: the hybrid-isolated shake-table bridge of Nagarajaiah, Riley & Reinhorn (1993). Friction
     is velocity dependent, ``mu = fmax - df exp(-a|v|)``, with Wen hysteresis for stick-slip. The
-    actuator has a pure delay (measured: 48 ms), a force limit (24.46 kN) and an optional lag. The
-    goal is the paper's: low absolute deck acceleration (the force passed to the piers) without large
-    sliding displacement, under a delay that makes the paper's simple law amplify stick-slip spikes.
-    The physics runs in Rust (RK4, 0.1 ms step); one env step is one control period (10 ms).
+    actuator is the table's, as calibrated to the experiment (docs/MODEL.md): a transport delay, a
+    second-order servo / force loop, a force limit (24.46 kN) and an optional lag, together 48 ms of
+    equivalent delay as a white-noise test identifies it; the recentering spring is virtual, its force
+    passing through the actuator, and the accelerometers are low-pass filtered. The goal is the
+    paper's: low absolute deck acceleration (the force passed to the piers) without large sliding
+    displacement, under a delay that makes the paper's simple law amplify stick-slip spikes. The
+    physics runs in Rust (RK4, 0.1 ms step); one env step is one control period (10 ms): the
+    computer's sampling period, over which a command is held (see docs/MODEL.md, "control period").
 
     ## Action Space
 
     ``Box(-1, 1, (1,), float32)``: the actuator command as a fraction of the force limit. Values
     outside [-1, 1] are clipped; NaN or infinite actions raise ``ValueError``. The command is held over
-    the control period and reaches the deck ``delay_s`` later (at physics-step resolution).
+    the control period, enters the actuator ``delay_s`` later (at physics-step resolution), with the
+    virtual spring's ``-k x`` added when ``spring_through_actuator = 1``, and drives the servo loop.
 
     ## Observation Space
 
@@ -72,17 +98,17 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
 
     | Num | Observation                                     | Unit                 | Min  | Max |
     |-----|-------------------------------------------------|----------------------|------|-----|
-    | 0   | absolute deck acceleration (accelerometer)      | g                    | -10  | 10  |
+    | 0   | absolute deck acceleration (accelerometer, filtered) | g               | -10  | 10  |
     | 1   | deck displacement relative to the table         | stroke limit (0.3 m) | -2   | 2   |
     | 2   | deck velocity relative to the table             | 0.5 m/s              | -10  | 10  |
-    | 3   | table (ground) acceleration                     | g                    | -10  | 10  |
+    | 3   | table (ground) acceleration (filtered)          | g                    | -10  | 10  |
     | 4   | actuator force now (load cells)                 | force limit          | -1   | 1   |
-    | 5   | actuator delay of this episode                  | 0.1 s                | 0    | 100 |
+    | 5   | equivalent actuator delay of this episode       | 0.1 s                | 0    | 100 |
     | 6+k | command issued k+1 steps ago (k < n_pending)    | force limit          | -1   | 1   |
 
     ``n_pending = ceil(max delay / control period)`` (5 by default), so every command still in the
-    delay line is observed and the state is Markov with respect to the delay. Friction (fmax, df, the
-    Wen variable) is not observed. Sensor noise is optional (``params``: ``accel_noise_m_s2``, ...).
+    transport delay line is observed. Friction (fmax, df, the Wen variable) and the servo loop's
+    internal state are not observed. Sensor noise is optional (``params``: ``accel_noise_m_s2``, ...).
 
     ## Rewards
 
@@ -98,10 +124,15 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Starting State
 
     At rest: zero displacement, velocity, hysteretic variable and force. Each reset draws, from the
-    env's seeded generator: a record from the suite, a PGA (uniform in ``pga_g``), ``fmax`` and ``df``
-    (uniform in their measured ranges; ``df`` is capped at ``fmax``), and the delay (uniform in
-    ``delay_range_s``). ``reset(options=...)`` fixes any of them: ``record`` (index, name or Motion),
-    ``pga_g``, ``scale``, ``fmax``, ``df``, ``delay_s``, or any other parameter by name.
+    env's seeded generator, in this order: a record from the suite, a PGA (uniform in ``pga_g``),
+    ``fmax`` (uniform in its measured range), the low-velocity coefficient ``fmax - df`` (uniform in
+    ``fmin_range``, the band of the paper's Teflon bearings, so there is always friction at rest), the
+    equivalent delay, the servo loop's frequency and damping (uniform in their bands), and the
+    transport delay that makes the chain's equivalent delay the drawn one. The equivalent delay is
+    uniform in ``equivalent_delay_range_s`` with its lower end raised, where the drawn loop is slow,
+    to what the loop alone gives (the transport delay cannot be negative); ``info`` reports it. ``reset(options=...)`` fixes any of them: ``record`` (index, name or Motion), ``pga_g``,
+    ``scale``, ``fmax``, ``df``, ``delay_s``, ``servo_freq_hz``, ... or any other parameter by name; a
+    fixed ``delay_s`` overrides the equivalent-delay draw.
 
     ## Episode End
 
@@ -117,8 +148,14 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
       ``"artificial"``, or a sequence of Motions / record specs.
     - ``pga_g``: target PGA, a number or (low, high) range in g (default (0.2, 0.6)); ``None`` keeps the
       records as recorded. ``scale``: a factor or range instead.
-    - ``fmax_range`` (default (0.17, 0.22)), ``df_range`` ((0.16, 0.19)), ``delay_range_s``
-      ((0.040, 0.056)): ``None`` keeps the value in ``params``.
+    - ``fmax_range`` (default (0.17, 0.22), measured); ``fmin_range`` (default (0.01, 0.06)): the
+      low-velocity coefficient ``fmax - df``; ``df_range`` (default ``None``): draw ``df`` directly
+      instead (its upper end must not exceed ``fmax_range``'s lower end). ``None`` keeps ``params``.
+    - ``equivalent_delay_range_s`` (default (0.040, 0.056): 48 ms +- 1/6, the identified delay);
+      ``delay_range_s`` (default ``None``): draw the transport delay directly instead;
+      ``servo_freq_range_hz`` and ``servo_damping_range`` (defaults: the calibrated band, see
+      docs/MODEL.md; ignored when ``params`` turns the servo loop off with ``servo_freq_hz = 0``).
+      ``NO_RANDOMIZATION`` (this module) holds the arguments that switch every draw off.
     - ``params``: overrides of the physical parameters (see ``isobridge params``).
     - ``reward_weights``: ``accel``, ``disp``, ``force``, ``termination_per_step``, ``peak_accel``,
       ``peak_disp``.
@@ -133,7 +170,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    - v0: initial release.
+    - v0: initial release. The calibrated actuator (servo loop, virtual spring, filter) and the
+      friction band replaced the pure 48 ms delay and the capped df draw as defaults (issue 9).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
@@ -144,8 +182,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         pga_g: float | Sequence[float] | None = (0.2, 0.6),
         scale: float | Sequence[float] | None = None,
         fmax_range: Sequence[float] | None = (0.17, 0.22),
-        df_range: Sequence[float] | None = (0.16, 0.19),
-        delay_range_s: Sequence[float] | None = (0.040, 0.056),
+        fmin_range: Sequence[float] | None = FMIN_RANGE,
+        df_range: Sequence[float] | None = None,
+        equivalent_delay_range_s: Sequence[float] | None = (0.040, 0.056),
+        delay_range_s: Sequence[float] | None = None,
+        servo_freq_range_hz: Sequence[float] | None = SERVO_FREQ_RANGE_HZ,
+        servo_damping_range: Sequence[float] | None = SERVO_DAMPING_RANGE,
         params: Mapping[str, float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         inloop_q22: float = 0.0,
@@ -170,13 +212,15 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         self.pga_range = _range("pga_g", pga_g)
         self.scale_range = _range("scale", scale, lo_ok=-math.inf)
         self.fmax_range = _range("fmax_range", fmax_range)
+        self.fmin_range = _range("fmin_range", fmin_range)
         self.df_range = _range("df_range", df_range)
+        self.equivalent_delay_range = _range("equivalent_delay_range_s", equivalent_delay_range_s)
         self.delay_range = _range("delay_range_s", delay_range_s)
         self.base_params = make_params(params)
-        for name, rng in (("fmax", self.fmax_range), ("df", self.df_range), ("delay_s", self.delay_range)):
-            if rng is not None:  # validate both ends now, not at the first reset
-                for v in rng:
-                    make_params(self.base_params, **{name: v, **({"df": 0.0} if name == "fmax" else {})})
+        servo_on = self.base_params["servo_freq_hz"] > 0
+        self.servo_freq_range = _range("servo_freq_range_hz", servo_freq_range_hz) if servo_on else None
+        self.servo_damping_range = _range("servo_damping_range", servo_damping_range) if servo_on else None
+        self._check_draws()
         self.inloop_gain = paper_gain_kg(inloop_q22, 1.0, self.base_params["weight_n"]) if inloop_q22 else 0.0
         cfg = json.loads(_core.default_config_json())
         for k, v in (reward_weights or {}).items():
@@ -186,6 +230,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         if n_pending is None:
             max_delay = self.delay_range[1] if self.delay_range else self.base_params["delay_s"]
             n_pending = int(math.ceil(max_delay / self.base_params["control_dt_s"] - 1e-9))
+            if self.equivalent_delay_range is not None:  # the transport delay stays below the equivalent one
+                n_pending = max(n_pending, int(math.ceil(self.equivalent_delay_range[1] / self.base_params["control_dt_s"] - 1e-9)))
         elif isinstance(n_pending, bool) or not isinstance(n_pending, (int, np.integer)) or not 0 <= n_pending <= 10_000:
             raise ValueError(f"`n_pending` must be a whole number in 0..10000, got {n_pending!r}")
         cfg["obs"]["n_pending"] = int(n_pending)
@@ -240,8 +286,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         pga = self._uniform(self.pga_range)
         scale = self._uniform(self.scale_range)
         fmax = self._uniform(self.fmax_range)
+        fmin = self._uniform(self.fmin_range)
         df = self._uniform(self.df_range)
+        eq_u = self._uniform((0.0, 1.0) if self.equivalent_delay_range is not None else None)
         delay = self._uniform(self.delay_range)
+        servo_f = self._uniform(self.servo_freq_range)
+        servo_z = self._uniform(self.servo_damping_range)
         noise_seed = int(self.np_random.integers(0, 2**63))
         if "pga_g" in opts and "scale" in opts:
             raise ValueError("options: give either pga_g or scale, not both")
@@ -254,16 +304,61 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         elif scale is not None:
             motion = motion.scaled(float(scale))
         p = dict(self.base_params)
-        for name, v in (("fmax", fmax), ("df", df), ("delay_s", delay)):
+        for name, v in (("fmax", fmax), ("servo_freq_hz", servo_f), ("servo_damping_ratio", servo_z), ("delay_s", delay)):
             if v is not None:
                 p[name] = v
-        for k in list(opts):
-            if k not in p:
-                raise ValueError(f"unknown reset option `{k}`; known: record, pga_g, scale, and the parameters {', '.join(p)}")
-            p[k] = float(opts.pop(k))
+        fixed = {k: float(opts.pop(k)) for k in list(opts) if k in p}
+        if opts:
+            k = next(iter(opts))
+            raise ValueError(f"unknown reset option `{k}`; known: record, pga_g, scale, and the parameters {', '.join(p)}")
+        p.update({k: v for k, v in fixed.items() if k not in ("df", "delay_s")})
+        # The friction pair: a fixed df wins, then a drawn df, then the low-velocity coefficient.
+        if "df" in fixed:
+            p["df"] = fixed["df"]
+        elif df is not None:
+            p["df"] = df
+        elif fmin is not None:
+            p["df"] = p["fmax"] - fmin
         if p["df"] > p["fmax"]:
-            p["df"] = p["fmax"]
+            raise ValueError(f"df = {p['df']} exceeds fmax = {p['fmax']}: the friction at rest fmax - df would be negative")
+        # The delay: a fixed transport delay wins, then a drawn one, then the equivalent delay.
+        if "delay_s" in fixed:
+            p["delay_s"] = fixed["delay_s"]
+        elif delay is None and eq_u is not None:
+            p["delay_s"] = self._transport_delay(p, eq_u)
         return EpisodeSpec(make_params(p), motion, noise_seed)
+
+    def _transport_delay(self, p: Mapping[str, float], u: float) -> float:
+        """The transport delay that gives the actuator chain of ``p`` an equivalent delay at the
+        fraction ``u`` of ``equivalent_delay_range_s``, the range's lower end raised to what the loop,
+        lag and hold of ``p`` alone give (a slow loop leaves no room for the shortest delays)."""
+        lo, hi = self.equivalent_delay_range  # type: ignore[misc]
+        rest = equivalent_delay_s(dict(p, delay_s=0.0))
+        if rest > hi:
+            raise ValueError(f"`equivalent_delay_range_s` upper end {hi * 1000:.1f} ms is below what the servo loop, lag and hold of "
+                             f"{dict(servo_freq_hz=p['servo_freq_hz'], servo_damping_ratio=p['servo_damping_ratio'], actuator_lag_s=p['actuator_lag_s'])} "
+                             f"alone give ({rest * 1000:.1f} ms)")
+        lo = max(lo, rest)
+        return lo + u * (hi - lo) - rest
+
+    def _check_draws(self) -> None:
+        """Validate every range against the parameters now, not at the first reset."""
+        if self.df_range is not None and self.fmax_range is not None and self.df_range[1] > self.fmax_range[0]:
+            raise ValueError(f"`df_range` upper end {self.df_range[1]} exceeds `fmax_range` lower end {self.fmax_range[0]}: "
+                             "df could exceed fmax (use `fmin_range` to draw the friction at rest instead)")
+        if self.fmin_range is not None and self.fmax_range is not None and self.fmin_range[1] > self.fmax_range[0]:
+            raise ValueError(f"`fmin_range` upper end {self.fmin_range[1]} exceeds `fmax_range` lower end {self.fmax_range[0]}")
+        if self.delay_range is not None and self.equivalent_delay_range is not None:
+            raise ValueError("give either `delay_range_s` (the transport delay) or `equivalent_delay_range_s`, not both")
+        corners = [{}]
+        for name, rng in (("fmax", self.fmax_range), ("delay_s", self.delay_range), ("servo_freq_hz", self.servo_freq_range),
+                          ("servo_damping_ratio", self.servo_damping_range)):
+            if rng is not None:
+                corners = [dict(c, **{name: v}) for c in corners for v in rng]
+        for c in corners:
+            p = make_params(self.base_params, **c, df=0.0)
+            if self.equivalent_delay_range is not None:
+                self._transport_delay(p, 1.0)
 
     def episode_args(self, spec: EpisodeSpec) -> tuple[Any, ...]:
         """Arguments of ``_core.Episode`` / ``_core.Batch.set`` for ``spec``."""
@@ -273,7 +368,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     @staticmethod
     def episode_info(spec: EpisodeSpec) -> dict[str, Any]:
         p = spec.params
-        return {"record": spec.motion.name, "pga_g": spec.motion.pga_g, "fmax": p["fmax"], "df": p["df"], "delay_s": p["delay_s"]}
+        return {"record": spec.motion.name, "pga_g": spec.motion.pga_g, "fmax": p["fmax"], "df": p["df"], "delay_s": p["delay_s"],
+                "equivalent_delay_s": equivalent_delay_s(p), "servo_freq_hz": p["servo_freq_hz"], "servo_damping_ratio": p["servo_damping_ratio"]}
 
     def reset_rng(self, seed: int | None) -> None:
         """Seed ``np_random`` exactly as ``reset(seed=seed)`` does (used by the vector env's rows)."""

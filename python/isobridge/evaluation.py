@@ -15,10 +15,10 @@ import numpy as np
 import pandas as pd
 
 from . import _core
-from .env import SlidingBridgeEnv
+from .env import DRAW_KEYS, SlidingBridgeEnv
 from .simulate import summarize
 
-DRAW_COLUMNS = ("record", "pga_g", "fmax", "df", "delay_s")
+DRAW_COLUMNS = DRAW_KEYS
 
 
 def _policy(controller: Any) -> tuple[str, Callable[[np.ndarray], np.ndarray] | None, float]:

@@ -1,11 +1,22 @@
 """A pure-NumPy, vectorized implementation of the same model: the reference for the Rust core.
 
-It integrates the same equations (see ``docs/MODEL.md``) with the same RK4 step, actuator delay line,
-in-loop acceleration feedback (with the delay-0 algebraic loop solved) and optional lag, for N
-environments at once, each with its own record, friction and delay. It exists for two reasons: the
-tests cross-check the Rust physics against it, and the benchmark measures what a user would get
-without Rust. It is written for clarity and reasonable NumPy speed (whole-array operations, no
-Python loop over environments), not to mirror the Rust code line by line. It has no sensor noise.
+It integrates the same equations (see ``docs/MODEL.md``) with the same RK4 step for N environments at
+once, each with its own record, friction and actuator. The actuator chain is the Rust core's::
+
+    command (+ virtual spring -k x) --[transport delay]--> demand --[limit]-->
+      servo loop  sf'' + 2 zeta w sf' + w^2 sf = w^2 demand   (servo_freq_hz > 0)
+      --[limit]--> lag  T f' = sf - f                          (actuator_lag_s > 0)  --> force u
+
+with the in-loop acceleration feedback (delayed like the command; at delay 0 with the algebraic loop
+solved when the force is the command itself), the virtual recentering spring through the actuator
+(``spring_through_actuator = 1``) and the accelerometers' second-order Butterworth low pass
+(``accel_filter_hz > 0``) on the deck's and the table's absolute accelerations. The servo loop, the
+lag and the filters are states integrated by the same RK4 stages as the deck.
+
+It exists for two reasons: the tests cross-check the Rust physics against it, and the benchmark
+measures what a user would get without Rust. It is written for clarity and reasonable NumPy speed
+(whole-array operations, no Python loop over environments), not to mirror the Rust code line by
+line. It has no sensor noise and no episode termination.
 """
 
 from __future__ import annotations
@@ -16,6 +27,36 @@ import numpy as np
 
 from .motions import Motion
 from .params import G, make_params
+
+# Rows of the state array (one column per environment).
+X, V, Y, F, SF, SR, AF, AR, GF, GR, E_IN, E_FRIC, E_DAMP, E_CTRL = range(14)
+N_STATE = 14
+
+BUTTERWORTH_DAMPING = np.sqrt(0.5)
+# Clip of the measured observation entries (accel g, disp/stroke, vel/scale, table g, force/limit, delay/scale).
+OBS_HIGH = np.array([10.0, 2.0, 10.0, 10.0, 1.0, 100.0], dtype=np.float32)
+
+
+def second_order(freq_hz: np.ndarray, zeta: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """Coefficients (w^2, 2 zeta w) of second-order stages of natural frequency ``freq_hz`` (0: off)."""
+    w = 2 * np.pi * freq_hz
+    on = freq_hz > 0
+    return np.where(on, w * w, 0.0), np.where(on, 2 * zeta * w, 0.0)
+
+
+def equivalent_delay_s(p: Mapping[str, float]) -> float:
+    """Equivalent delay of the actuator chain, s: minus the least-squares slope (with an intercept) of
+    the command-to-force phase against angular frequency over 0.5-5 Hz, with the control period's
+    zero-order hold, the (rounded) transport delay, the servo loop and the lag."""
+    w = 2 * np.pi * np.linspace(0.5, 5.0, 451)
+    delay = np.rint(p["delay_s"] / p["physics_dt_s"]) * p["physics_dt_s"]
+    phase = -w * (delay + 0.5 * p["control_dt_s"])
+    if p["servo_freq_hz"] > 0:
+        wn = 2 * np.pi * p["servo_freq_hz"]
+        phase -= np.arctan2(2 * p["servo_damping_ratio"] * wn * w, wn * wn - w * w)
+    if p["actuator_lag_s"] > 0:
+        phase -= np.arctan(w * p["actuator_lag_s"])
+    return -float(np.polyfit(w, phase, 1)[0])
 
 
 class NumpyBridgeBatch:
@@ -42,20 +83,37 @@ class NumpyBridgeBatch:
         omega = 2 * np.pi / col("period_s")
         theta = np.radians(col("incline_deg"))
         self.mass, self.inv_mass = mass, 1.0 / mass
-        self.k = mass * omega**2
+        # The recentering spring acts on the deck, or (virtual) through the actuator's command.
+        k = mass * omega**2
+        virtual = col("spring_through_actuator") == 1.0
+        self.k = np.where(virtual, 0.0, k)
+        self.k_virtual = np.where(virtual, k, 0.0)
         self.c = 2 * col("damping_ratio") * omega * mass
         self.normal = col("weight_n") * np.cos(theta)
         self.incline = col("weight_n") * np.sin(theta)
         self.fmax, self.df, self.rate = col("fmax"), col("df"), col("friction_rate_s_per_m")
         self.inv_y, self.gamma, self.beta = 1.0 / col("wen_y_m"), col("wen_gamma"), col("wen_beta")
         self.limit = col("force_limit_n")
+        # Actuator: optional servo loop, optional lag; without either the force is the command.
         lag = col("actuator_lag_s")
         self.has_lag = lag > 0
         self.inv_lag = np.where(self.has_lag, 1.0 / np.where(self.has_lag, lag, 1.0), 0.0)
+        self.has_servo = col("servo_freq_hz") > 0
+        self.servo_w2, self.servo_2zw = second_order(col("servo_freq_hz"), col("servo_damping_ratio"))
+        self.direct = ~(self.has_servo | self.has_lag)
+        # Accelerometers: optional Butterworth low pass of the deck's and the table's accelerations.
+        self.filtered = col("accel_filter_hz") > 0
+        self.filter_w2, self.filter_2zw = second_order(col("accel_filter_hz"), BUTTERWORTH_DAMPING)
         self.weight, self.stroke = col("weight_n"), col("stroke_limit_m")
         self.gain = np.broadcast_to(np.asarray(gain_kg, dtype=float), (n,)).copy()
         self.n_delay = np.rint(col("delay_s") / self.dt).astype(np.int64)
-        self.delay_s = self.n_delay * self.dt
+        self.equivalent_delay = np.array([equivalent_delay_s(p) for p in ps])
+        # The undelayed (delay 0) law, evaluated at every RK stage: a gain on the true z'' (unfiltered;
+        # an algebraic loop when the force is direct), a gain on the filtered measurement (a state), and
+        # the virtual spring on the stage's x.
+        undelayed = self.n_delay == 0
+        self.law_now = self._law(np.where(undelayed, self.gain, 0.0), np.where(undelayed, self.k_virtual, 0.0))
+        self.law_none = self._law(np.zeros(n), np.zeros(n))
         # Records padded with zeros: past the end the table is at rest, as in the Rust core.
         npts = np.array([m.accel.size for m in motions])
         self.rec = np.zeros((n, npts.max() + 2))
@@ -64,15 +122,12 @@ class NumpyBridgeBatch:
         self.samples_per_step = self.dt / np.array([m.dt for m in motions])
         total = np.array([m.duration for m in motions]) + col("tail_s")
         self.n_steps = np.maximum(np.ceil(total / ps[0]["control_dt_s"] - 1e-9), 1).astype(np.int64)
-        # State and histories.
-        self.x = np.zeros(n)
-        self.v = np.zeros(n)
-        self.y = np.zeros(n)
-        self.f = np.zeros(n)
-        self.energy = np.zeros((4, n))  # input, friction, damping, control
+        # State (rows X..E_CTRL) and the histories at physics-step boundaries, newest at column j % width.
+        self.s = np.zeros((N_STATE, n))
         width = int(self.n_delay.max()) + 2
-        self.ext_hist = np.zeros((n, width))  # commands per physics step, newest at column j % width
-        self.acc_hist = np.zeros((n, width))  # z'' at step boundaries
+        self.ext_hist = np.zeros((n, width))  # external commands per physics step
+        self.acc_hist = np.zeros((n, width))  # measured z'' at step boundaries (the filter state, or z'')
+        self.x_hist = np.zeros((n, width))  # x at step boundaries (for the delayed virtual spring)
         self.width = width
         self.j = 0
         self.step_index = 0
@@ -84,6 +139,12 @@ class NumpyBridgeBatch:
         self.rows = np.arange(n)
         self.w_accel, self.w_disp, self.w_force = 1.0, 1.0, 1.0 / 0.6
 
+    def _law(self, gain: np.ndarray, spring: np.ndarray) -> dict[str, np.ndarray]:
+        """An undelayed in-loop law: the gain goes on the true z'' unfiltered, on the filter state filtered."""
+        true_gain = np.where(self.filtered, 0.0, gain)
+        return dict(gain=true_gain, measured_gain=np.where(self.filtered, gain, 0.0), spring=spring,
+                    inv_mass_plus_gain=1.0 / (self.mass + true_gain))
+
     def ground(self, frac: float) -> np.ndarray:
         s = (self.j + frac) * self.samples_per_step
         i = s.astype(np.int64)
@@ -93,23 +154,43 @@ class NumpyBridgeBatch:
         a1 = self.rec[self.rows, i + 1]
         return a0 + w * (a1 - a0)
 
-    def rates(self, x, v, y, f, ag, cmd, gain):
-        u_abs_v = np.abs(v)
-        mu = self.fmax - self.df * np.exp(-self.rate * u_abs_v)
+    def rates(self, s: np.ndarray, ag: np.ndarray, cmd: np.ndarray, law: Mapping[str, np.ndarray]):
+        """State derivative (N_STATE, n) at ``s`` under table acceleration ``ag``, the (delayed) command
+        ``cmd`` and the undelayed ``law``; also the true z'', the measured z'' and the force u."""
+        x, v, y, f, sf, sr, af, ar, gf, gr = s[:E_IN]
+        lim = self.limit
+        abs_v = np.abs(v)
+        mu = self.fmax - self.df * np.exp(-self.rate * abs_v)
         friction = mu * self.normal * y
-        rest = -self.c * v - self.k * x - friction - self.incline
-        free = np.where(gain == 0.0, cmd, (self.mass * cmd - gain * rest) / (self.mass + gain))
-        u_direct = np.clip(free, -self.limit, self.limit)
-        demand = cmd - gain * (rest + f) * self.inv_mass
-        u = np.where(self.has_lag, f, u_direct)
-        lag_in = np.clip(demand, -self.limit, self.limit)
+        rest = -self.c * v - self.k * x - friction - self.incline  # every force on the deck but the actuator's
+        cmd = cmd - law["spring"] * x - law["measured_gain"] * af
+        gain = law["gain"]
+        # Direct force: u = clamp(cmd - gain z''), z'' = (rest + u)/m, the unique root.
+        free = np.where(gain == 0.0, cmd, (self.mass * cmd - gain * rest) * law["inv_mass_plus_gain"])
+        u_direct = np.clip(free, -lim, lim)
+        # Force as a state (servo and/or lag): the command, with the feedback on z'', only drives it.
+        u_state = np.where(self.has_lag, f, np.clip(sf, -lim, lim))
+        demand_state = np.clip(cmd - gain * (rest + u_state) * self.inv_mass, -lim, lim)
+        u = np.where(self.direct, u_direct, u_state)
+        demand = np.where(self.direct, u_direct, demand_state)
         accel = (rest + u) * self.inv_mass
-        dx = v
-        dv = accel - ag
-        dy = self.inv_y * (v - self.gamma * u_abs_v * y * np.abs(y) - self.beta * v * y * y)
-        df = self.inv_lag * (lag_in - u)
-        de = np.stack([-self.mass * ag * v, friction * v, self.c * v * v, u * v])
-        return (dx, dv, dy, df, de), accel, u
+        r = np.empty_like(s)
+        r[X] = v
+        r[V] = accel - ag
+        r[Y] = self.inv_y * (v - self.gamma * abs_v * y * np.abs(y) - self.beta * v * y * y)
+        r[SF] = sr
+        r[SR] = self.servo_w2 * (demand - sf) - self.servo_2zw * sr
+        r[F] = self.inv_lag * (np.where(self.has_servo, np.clip(sf, -lim, lim), demand) - f)
+        r[AF] = ar
+        r[AR] = self.filter_w2 * (accel - af) - self.filter_2zw * ar
+        r[GF] = gr
+        r[GR] = self.filter_w2 * (ag - gf) - self.filter_2zw * gr
+        r[E_IN] = -self.mass * ag * v
+        r[E_FRIC] = friction * v
+        r[E_DAMP] = self.c * v * v
+        r[E_CTRL] = u * v
+        measured = np.where(self.filtered, af, accel)
+        return r, accel, measured, u
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Advance one control period; returns (observations (N, 6 + n_pending) float32, rewards (N,))."""
@@ -117,39 +198,44 @@ class NumpyBridgeBatch:
         self.actions = np.concatenate([a[:, None], self.actions[:, :-1]], axis=1)
         ext = a * self.limit
         nd = self.n_delay
-        inst_gain = np.where(nd == 0, self.gain, 0.0)
-        delayed = (self.gain > 0) & (nd > 0)
-        one_step = bool(((self.gain > 0) & (nd == 1)).any())  # only then is z''(t_j) needed up front
+        delayed_gain = (self.gain > 0) & (nd > 0)
+        delayed_spring = (self.k_virtual > 0) & (nd > 0)
+        # With one step of delay the unfiltered law needs z''(t_j) before the step: computed up front.
+        now_needed = delayed_gain & (nd == 1) & ~self.filtered
+        any_now = bool(now_needed.any())
         cost = np.zeros(self.n)
         h = self.dt
         for _ in range(self.n_sub):
             j = self.j
             col = j % self.width
+            old, new = (j - nd) % self.width, (j - nd + 1) % self.width  # boundaries j - n and j - n + 1
+            s0 = self.s
             self.ext_hist[:, col] = ext
-            ext_d = self.ext_hist[self.rows, (j - nd) % self.width]
+            self.x_hist[:, col] = s0[X]
+            # The filtered measurement is a state, known at the start of the step; z'' is stored after it.
+            self.acc_hist[self.filtered, col] = s0[AF, self.filtered]
+            ext_d = self.ext_hist[self.rows, old]
             ag0, agm, ag1 = self.ground(0.0), self.ground(0.5), self.ground(1.0)
-            # z'' at boundaries j - nd and j - nd + 1 (for nd == 1 the latter is z''(t_j), computed now).
-            acc0 = self.acc_hist[self.rows, (j - nd) % self.width]
-            acc1 = self.acc_hist[self.rows, (j - nd + 1) % self.width]
-            if one_step:
-                _, now, _ = self.rates(self.x, self.v, self.y, self.f, ag0, ext_d - self.gain * acc0, np.zeros(self.n))
-                acc1 = np.where(nd == 1, now, acc1)
-            cmd0 = np.where(delayed, ext_d - self.gain * acc0, ext_d)
-            cmdm = np.where(delayed, ext_d - self.gain * 0.5 * (acc0 + acc1), ext_d)
-            cmd1 = np.where(delayed, ext_d - self.gain * acc1, ext_d)
-            s0 = (self.x, self.v, self.y, self.f, self.energy)
-            k1, acc_j, u_j = self.rates(*s0[:4], ag0, cmd0, inst_gain)
-            adv = lambda s, k, w: tuple(si + w * ki for si, ki in zip(s, k))  # noqa: E731
-            s1 = adv(s0, k1, 0.5 * h)
-            k2, _, _ = self.rates(*s1[:4], agm, cmdm, inst_gain)
-            s2 = adv(s0, k2, 0.5 * h)
-            k3, _, _ = self.rates(*s2[:4], agm, cmdm, inst_gain)
-            s3 = adv(s0, k3, h)
-            k4, _, _ = self.rates(*s3[:4], ag1, cmd1, inst_gain)
-            xj = self.x
-            self.x, self.v, self.y, self.f, self.energy = (
-                si + h / 6.0 * (a1 + 2 * (a2 + a3) + a4) for si, a1, a2, a3, a4 in zip(s0, k1, k2, k3, k4))
-            self.acc_hist[:, col] = acc_j
+            # The delayed law -gain a_m(t - tau) - k x(t - tau), lerp'd between the two boundaries.
+            acc0, acc1 = self.acc_hist[self.rows, old], self.acc_hist[self.rows, new]
+            x0, x1 = self.x_hist[self.rows, old], self.x_hist[self.rows, new]
+            spring0 = np.where(delayed_spring, self.k_virtual * x0, 0.0)
+            springm = np.where(delayed_spring, self.k_virtual * 0.5 * (x0 + x1), 0.0)
+            spring1 = np.where(delayed_spring, self.k_virtual * x1, 0.0)
+            cmd0 = np.where(delayed_gain, ext_d - self.gain * acc0, ext_d) - spring0
+            if any_now:
+                _, now, _, _ = self.rates(s0, ag0, cmd0, self.law_none)
+                acc1 = np.where(now_needed, now, acc1)
+            cmdm = np.where(delayed_gain, ext_d - self.gain * 0.5 * (acc0 + acc1), ext_d) - springm
+            cmd1 = np.where(delayed_gain, ext_d - self.gain * acc1, ext_d) - spring1
+            law = self.law_now
+            k1, acc_j, _, u_j = self.rates(s0, ag0, cmd0, law)
+            k2 = self.rates(s0 + 0.5 * h * k1, agm, cmdm, law)[0]
+            k3 = self.rates(s0 + 0.5 * h * k2, agm, cmdm, law)[0]
+            k4 = self.rates(s0 + h * k3, ag1, cmd1, law)[0]
+            self.s = s0 + h / 6.0 * (k1 + 2 * (k2 + k3) + k4)
+            self.acc_hist[~self.filtered, col] = acc_j[~self.filtered]
+            xj = s0[X]
             self.peak_accel = np.maximum(self.peak_accel, np.abs(acc_j))
             self.peak_disp = np.maximum(self.peak_disp, np.abs(xj))
             cost += self.w_accel * (acc_j / G) ** 2 + self.w_disp * (xj / self.stroke) ** 2 + self.w_force * (u_j / self.weight) ** 2
@@ -159,15 +245,16 @@ class NumpyBridgeBatch:
         return self.observe(), -cost / self.n_sub
 
     def observe(self) -> np.ndarray:
+        """The observation now (the left limit): measured accelerations (filtered when the filter is on)."""
         ag = self.ground(0.0)
-        inst_gain = np.where(self.n_delay == 0, self.gain, 0.0)
-        _, accel, u = self.rates(self.x, self.v, self.y, self.f, ag, self.left_cmd, inst_gain)
+        _, _, measured, u = self.rates(self.s, ag, self.left_cmd, self.law_now)
         obs = np.empty((self.n, 6 + self.n_pending), dtype=np.float32)
-        obs[:, 0] = accel / G
-        obs[:, 1] = self.x / self.stroke
-        obs[:, 2] = self.v / self.vel_scale
-        obs[:, 3] = ag / G
+        obs[:, 0] = measured / G
+        obs[:, 1] = self.s[X] / self.stroke
+        obs[:, 2] = self.s[V] / self.vel_scale
+        obs[:, 3] = np.where(self.filtered, self.s[GF], ag) / G
         obs[:, 4] = np.where(self.limit > 0, u / np.where(self.limit > 0, self.limit, 1.0), 0.0)
-        obs[:, 5] = self.delay_s / self.delay_scale
+        obs[:, 5] = self.equivalent_delay / self.delay_scale
+        obs[:, :6] = np.clip(obs[:, :6], -OBS_HIGH, OBS_HIGH)
         obs[:, 6:] = self.actions
         return obs

@@ -64,6 +64,8 @@ def summarize(raw: Mapping[str, Any]) -> dict[str, Any]:
     return {
         "peak_abs_accel_g": raw["peak_abs_accel"] / G,
         "rms_abs_accel_g": raw["rms_abs_accel"] / G,
+        "peak_abs_accel_measured_g": raw["peak_abs_accel_measured"] / G,
+        "tail_rms_abs_accel_g": raw["tail_rms_abs_accel"] / G,
         "peak_abs_accel_m_s2": raw["peak_abs_accel"],
         "rms_abs_accel_m_s2": raw["rms_abs_accel"],
         "peak_rel_disp_m": raw["peak_rel_disp"],
@@ -86,4 +88,5 @@ def summarize(raw: Mapping[str, Any]) -> dict[str, Any]:
         "diverged": bool(raw["diverged"]),
         "steps": int(raw["steps"]),
         "delay_s": raw["delay"],
+        "equivalent_delay_s": raw["equivalent_delay"],
     }

@@ -19,7 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from .env import INFO_SIGNALS, SlidingBridgeEnv
+from .env import DRAW_KEYS, INFO_SIGNALS, SlidingBridgeEnv
 from .simulate import summarize
 
 SIGNAL_KEYS = tuple(INFO_SIGNALS.values())  # the columns of Batch.signals, as info keys
@@ -31,7 +31,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
     Arguments are those of :class:`~isobridge.env.SlidingBridgeEnv`, plus ``num_envs`` and
     ``autoreset_mode`` (``NEXT_STEP``, the default, ``SAME_STEP`` or ``DISABLED``, as in gymnasium).
     ``info`` is a dict of arrays: the physical signals of every row (SI; views of one fresh array per
-    step), the row's episode draw (``record``, ``pga_g``, ``fmax``, ``df``, ``delay_s``; the same array
+    step), the row's episode draw (``env.DRAW_KEYS``: ``record``, ``pga_g``, ``fmax``, ``df``, ``delay_s``, ...; the same array
     objects from one reset to the next, so treat them as read-only), ``diverged`` and ``stroke_exceeded``, and
     for rows whose episode just ended ``episode_metrics`` with its mask ``_episode_metrics``. With
     ``SAME_STEP`` also ``final_obs`` and ``final_info`` with their masks, as gymnasium's vector envs do.
@@ -69,8 +69,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._autoreset = np.zeros(n, dtype=bool)
         self._any_autoreset = False  # self._autoreset.any(), kept alongside it
         self._skip_dirty = False  # self._skip may hold True entries from the last step
-        self._draw = {"record": np.empty(n, dtype=object), "pga_g": np.zeros(n), "fmax": np.zeros(n), "df": np.zeros(n),
-                      "delay_s": np.zeros(n)}
+        self._draw = {k: np.empty(n, dtype=object) if k == "record" else np.zeros(n) for k in DRAW_KEYS}
         self._draw_copy: dict[str, np.ndarray] | None = None  # handed out until the next reset
         self._ready = False
 

@@ -11,8 +11,8 @@ isobridge/SlidingBridge-v0:
     suite: train
     pga_g: [0.2, 0.6]
     fmax_range: [0.17, 0.22]
-    df_range: [0.16, 0.19]
-    delay_range_s: [0.040, 0.056]
+    fmin_range: [0.01, 0.06]
+    equivalent_delay_range_s: [0.040, 0.056]
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
   residual: predictor

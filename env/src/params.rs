@@ -43,26 +43,27 @@ pub struct BridgeParams {
     /// Actuator force limit, N (default: 24465.2 = 5500 lbf, the paper's 24.46 kN).
     pub force_limit_n: f64,
     /// Transport (pure) delay between the controller's command and the actuator's force loop, s
-    /// (default: CAL_DELAY_S, calibrated; see docs/MODEL.md). Rounded to the nearest multiple of
+    /// (default: 0.0088, calibrated; see docs/MODEL.md). Rounded to the nearest multiple of
     /// `physics_dt_s`. The paper's 48 ms is the *equivalent* delay of the whole chain (this delay, the
     /// servo loop, the lag and the computer's zero-order hold), as a white-noise test identifies it:
     /// see [`crate::actuator::equivalent_delay_s`].
     pub delay_s: f64,
     /// Natural frequency of the second-order servo / force loop that follows the transport delay, Hz
-    /// (default: CAL_SERVO_FREQ_HZ, calibrated). 0 disables the loop: the force is then the delayed
+    /// (default: 8.0, calibrated). 0 disables the loop: the force is then the delayed
     /// command itself (the harder "pure delay" variant).
     pub servo_freq_hz: f64,
-    /// Damping ratio of the servo / force loop, dimensionless (default: CAL_SERVO_DAMPING, calibrated).
+    /// Damping ratio of the servo / force loop, dimensionless (default: 0.9, calibrated).
     pub servo_damping_ratio: f64,
     /// Time constant of an optional first-order actuator lag after the servo loop, s (default: 0.0 = no lag).
     pub actuator_lag_s: f64,
     /// 1: the recentering spring is virtual, as on the shake table ("implemented through the
     /// actuator"): its force `-k x` is added to the command, passes through the same delay and
     /// dynamics and counts against the force limit. 0: a physical spring acts on the deck directly
-    /// (default: CAL_SPRING_THROUGH_ACTUATOR, calibrated).
+    /// (default: 1, calibrated).
     pub spring_through_actuator: f64,
     /// Cut-off of the accelerometers' low-pass filter (second-order Butterworth) on the *measured*
-    /// deck and table accelerations, Hz (default: CAL_ACCEL_FILTER_HZ, calibrated; 0 = no filter).
+    /// deck and table accelerations, Hz (default: 0, calibrated: a filter low enough to change the
+    /// measured peak destabilizes the loop; 0 = no filter).
     /// The observation and the in-loop law read the filtered signals; the benchmark's peak is the raw one.
     pub accel_filter_hz: f64,
     /// Integration step of the physics (fixed-step RK4), s (default: 0.0001).
@@ -117,11 +118,11 @@ impl Default for BridgeParams {
 // The actuator and sensors as calibrated to the experiment (Table 1 and Fig. 6 of the paper, under the
 // 48 ms identification constraint): `experiments/paper/calibrate_actuator.py`, docs/MODEL.md.
 /// Calibrated transport delay, s.
-pub const CAL_DELAY_S: f64 = 0.015;
+pub const CAL_DELAY_S: f64 = 0.0088;
 /// Calibrated servo-loop natural frequency, Hz.
-pub const CAL_SERVO_FREQ_HZ: f64 = 9.0;
+pub const CAL_SERVO_FREQ_HZ: f64 = 8.0;
 /// Calibrated servo-loop damping ratio.
-pub const CAL_SERVO_DAMPING: f64 = 1.0;
+pub const CAL_SERVO_DAMPING: f64 = 0.9;
 /// Calibrated spring path (1 = virtual spring through the actuator).
 pub const CAL_SPRING_THROUGH_ACTUATOR: f64 = 1.0;
 /// Calibrated accelerometer filter cut-off, Hz (0 = none).

@@ -44,8 +44,11 @@ test-python: setup
 stubtest: setup
 	$(PY) -m mypy.stubtest isobridge._core
 
-# The paper's tables and figures, side by side with ours, into experiments/results/paper/ (under a minute).
+# The paper's tables and figures, side by side with ours, into experiments/results/paper/ (a few minutes):
+# the actuator's white-noise identification and calibration first, then the tables, the map and the figures.
 reproduce: setup
+	$(PY) experiments/paper/identify_actuator.py
+	$(PY) experiments/paper/calibrate_actuator.py
 	$(PY) experiments/paper/reproduce.py
 
 # The controller comparison on the test split: baselines and every model under baselines/models/

@@ -9,9 +9,11 @@ import sys
 import pytest
 
 PARAM_KEYS = ["weight_n", "period_s", "damping_ratio", "fmax", "df", "friction_rate_s_per_m", "wen_y_m", "wen_gamma",
-              "wen_beta", "incline_deg", "force_limit_n", "delay_s", "physics_dt_s", "control_dt_s"]
+              "wen_beta", "incline_deg", "force_limit_n", "delay_s", "servo_freq_hz", "servo_damping_ratio", "actuator_lag_s",
+              "spring_through_actuator", "accel_filter_hz", "physics_dt_s", "control_dt_s"]
 SIM_KEYS = ["peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m", "peak_force_n",
-            "peak_force_over_weight", "saturated_fraction", "diverged", "pga_g", "params"]
+            "peak_force_over_weight", "saturated_fraction", "diverged", "pga_g", "params", "peak_abs_accel_measured_g",
+            "tail_rms_abs_accel_g", "equivalent_delay_s"]
 
 
 def cli(*args: str) -> subprocess.CompletedProcess[str]:
@@ -25,7 +27,8 @@ def test_params_json():
     for k in PARAM_KEYS:
         assert isinstance(p[k], float), k
     assert p["weight_n"] == pytest.approx(22241.1, abs=0.1)
-    assert p["period_s"] == 2.0 and p["delay_s"] == 0.048
+    assert p["period_s"] == 2.0 and p["delay_s"] == 0.0088
+    assert (p["servo_freq_hz"], p["servo_damping_ratio"], p["spring_through_actuator"], p["accel_filter_hz"]) == (8.0, 0.9, 1.0, 0.0)
     assert p["friction_rate_s_per_m"] == pytest.approx(6 / 0.0254)
     assert p["force_limit_n"] == pytest.approx(24465.2, abs=0.1)
 
@@ -40,6 +43,7 @@ def test_simulate_json(pacoima):
     assert out["pga_g"] == pytest.approx(0.54)
     assert out["params"]["delay_s"] == 0.0
     assert out["diverged"] is False
+    assert out["equivalent_delay_s"] == pytest.approx(0.0392, abs=5e-4)  # the servo loop and the hold alone
     assert 0 < out["peak_force_over_weight"] < 0.12
 
 
@@ -54,6 +58,8 @@ def test_simulate_fema_and_artificial_and_scale():
 @pytest.mark.parametrize("args, needle", [
     (["simulate", "--record", "missing.AT2"], "no such file"),
     (["simulate", "--record", "artificial", "--set", "delay_s=-1"], "delay_s"),
+    (["simulate", "--record", "artificial", "--set", "spring_through_actuator=2"], "spring_through_actuator"),
+    (["simulate", "--record", "artificial", "--set", "servo_freq_hz=900"], "servo_freq_hz"),
     (["simulate", "--record", "artificial", "--set", "mass=3"], "unknown parameter"),
     (["simulate", "--record", "artificial", "--set", "fmax=abc"], "not a number"),
     (["simulate", "--record", "artificial", "--pga", "nan"], "--pga"),
@@ -94,4 +100,4 @@ def test_compare_prints_table():
     r = cli("compare", "--suite", "artificial", "--set", "tail_s=1")
     assert r.returncode == 0, r.stderr
     lines = [l for l in r.stdout.splitlines() if l.startswith("| ")]
-    assert len(lines) == 4 and "passive" in lines[1] and "48 ms" in lines[3]
+    assert len(lines) == 5 and "passive" in lines[1] and "analytical" in lines[2] and "as on the table" in lines[3] and "48 ms" in lines[4]

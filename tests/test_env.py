@@ -9,7 +9,11 @@ from gymnasium.utils.env_checker import check_env
 
 import isobridge
 from isobridge import PaperLaw
-from isobridge.env import SlidingBridgeEnv
+from isobridge.baselines import IDEAL_ACTUATOR
+from isobridge.env import NO_RANDOMIZATION, SlidingBridgeEnv
+
+#: The former default actuator: a pure transport delay, nothing drawn but the transport delay.
+PURE = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
 
 
 def make(**kw):
@@ -59,14 +63,37 @@ def test_same_seed_same_episode_bit_for_bit():
 def test_reset_draws_randomization_in_ranges():
     env = make()
     seen = []
-    for s in range(20):
+    for s in range(300):
         _, info = env.reset(seed=s)
         assert 0.17 <= info["fmax"] <= 0.22
-        assert 0.16 <= info["df"] <= min(0.19, info["fmax"])
-        assert 0.040 <= info["delay_s"] <= 0.056
+        # The friction at rest, fmax - df, is drawn from the Teflon band: never zero.
+        assert 0.01 <= info["fmax"] - info["df"] <= 0.06
+        assert 0.040 <= info["equivalent_delay_s"] <= 0.056
+        assert 0.0 <= info["delay_s"] <= info["equivalent_delay_s"]
+        assert 6.5 <= info["servo_freq_hz"] <= 9.5 and 0.75 <= info["servo_damping_ratio"] <= 1.05
         assert 0.2 <= info["pga_g"] <= 0.6 + 1e-12
         seen.append((info["record"], info["fmax"], info["delay_s"]))
-    assert len(set(seen)) == 20
+    assert len(set(seen)) == 300
+    fmin = [i["fmax"] - i["df"] for i in (env.reset(seed=s)[1] for s in range(300))]
+    assert min(fmin) < 0.015 and max(fmin) > 0.055  # the whole band is used
+
+
+def test_friction_and_delay_draw_options_are_checked():
+    with pytest.raises(ValueError, match="df_range"):
+        make(df_range=(0.16, 0.19))  # df could exceed fmax (the old capped draw)
+    env = make(df_range=(0.10, 0.12), fmin_range=None)
+    _, info = env.reset(seed=0)
+    assert 0.10 <= info["df"] <= 0.12
+    with pytest.raises(ValueError, match="either `delay_range_s`"):
+        make(delay_range_s=(0.04, 0.05))
+    env = make(delay_range_s=(0.04, 0.05), equivalent_delay_range_s=None, params=PURE)
+    _, info = env.reset(seed=0)
+    assert 0.04 <= info["delay_s"] <= 0.05 and info["equivalent_delay_s"] == pytest.approx(info["delay_s"] + 0.005, abs=1e-4)
+    with pytest.raises(ValueError, match="equivalent_delay_range_s"):
+        make(equivalent_delay_range_s=(0.01, 0.02))  # shorter than the servo loop alone
+    # The servo loop stays off when the params turn it off (the ranges are not applied).
+    _, info = make(params=PURE).reset(seed=0)
+    assert info["servo_freq_hz"] == 0.0
 
 
 def test_reset_options_fix_everything():
@@ -84,7 +111,7 @@ def test_reset_options_fix_everything():
 
 
 def test_observation_is_markov_in_the_delay_line():
-    env = make(delay_range_s=(0.048, 0.048))
+    env = make(delay_range_s=(0.048, 0.048), equivalent_delay_range_s=None, params=PURE)
     assert env.observation_space.shape == (6 + 5,)
     env.reset(seed=0, options={"pga_g": 0.3})
     cmds = [0.1, -0.2, 0.3, -0.4, 0.5, -0.6]
@@ -92,7 +119,7 @@ def test_observation_is_markov_in_the_delay_line():
         obs, *_ = env.step(np.array([c], np.float32))
     # Most recent first, the last five commands.
     np.testing.assert_allclose(obs[6:], cmds[::-1][:5], rtol=0, atol=1e-7)
-    assert obs[5] == pytest.approx(0.48)
+    assert obs[5] == pytest.approx(0.53)  # the equivalent delay: 48 ms + half the 10 ms hold
 
 
 def test_truncation_at_record_plus_tail_and_metrics_in_info():
@@ -166,7 +193,7 @@ def test_non_finite_action_raises(bad):
 
 
 def test_out_of_range_action_is_clipped():
-    env = make(delay_range_s=(0.0, 0.0))
+    env = make(**NO_RANDOMIZATION, params=IDEAL_ACTUATOR)
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([5.0], np.float32))
     assert info["control_force_n"] == pytest.approx(isobridge.default_params()["force_limit_n"])
@@ -185,7 +212,7 @@ def test_bad_constructor_arguments_name_the_problem():
 
 def test_reward_is_minus_paper_cost():
     # Delay 0, passive action 0: reward = -(w_a (a/g)^2 + w_d (x/stroke)^2) averaged over the period.
-    env = make(reward_weights={"accel": 1.0, "disp": 0.0, "force": 0.0}, delay_range_s=(0.0, 0.0))
+    env = make(reward_weights={"accel": 1.0, "disp": 0.0, "force": 0.0}, **NO_RANDOMIZATION, params=IDEAL_ACTUATOR)
     env.reset(seed=0, options={"pga_g": 0.4})
     rs, peaks = [], []
     for _ in range(500):
@@ -217,12 +244,13 @@ def test_render_draws_time_histories():
 
 
 def test_inloop_paper_law_in_env_matches_simulate():
-    env = make(inloop_q22=100.62, delay_range_s=(0.048, 0.048), fmax_range=None, df_range=None, params={"tail_s": 1.0})
-    env.reset(seed=0, options={"record": 0, "pga_g": 0.416})
-    while True:
-        *_, term, trunc, info = env.step(np.zeros(1, np.float32))
-        if term or trunc:
-            break
-    ref = isobridge.simulate(env.unwrapped.motions[0], "paper", pga_g=0.416, params={"tail_s": 1.0, "delay_s": 0.048})
-    assert info["episode_metrics"]["peak_abs_accel_g"] == ref["peak_abs_accel_g"]
-    assert info["episode_metrics"]["peak_rel_disp_m"] == ref["peak_rel_disp_m"]
+    for params in ({"tail_s": 1.0}, {"tail_s": 1.0, "delay_s": 0.048, **PURE}, {"tail_s": 1.0, "accel_filter_hz": 20.0}):
+        env = make(inloop_q22=100.62, **NO_RANDOMIZATION, params=params)
+        env.reset(seed=0, options={"record": 0, "pga_g": 0.416})
+        while True:
+            *_, term, trunc, info = env.step(np.zeros(1, np.float32))
+            if term or trunc:
+                break
+        ref = isobridge.simulate(env.unwrapped.motions[0], "paper", pga_g=0.416, params=params)
+        for k in ("peak_abs_accel_g", "peak_rel_disp_m", "peak_abs_accel_measured_g", "tail_rms_abs_accel_g"):
+            assert info["episode_metrics"][k] == ref[k], (params, k)

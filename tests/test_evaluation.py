@@ -16,15 +16,18 @@ def test_columns_pairing_and_inloop_equivalence():
     p = isobridge.evaluate("passive", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False, n_envs=4)
     h = isobridge.evaluate("paper", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False)
     assert len(p) == len(h) == 6
-    for col in ("controller", "record_index", "seed", "record", "pga_g", "fmax", "df", "delay_s", "peak_abs_accel_g",
+    for col in ("controller", "record_index", "seed", "record", "pga_g", "fmax", "df", "delay_s", "equivalent_delay_s", "servo_freq_hz",
+                "servo_damping_ratio", "peak_abs_accel_g", "peak_abs_accel_measured_g", "tail_rms_abs_accel_g",
                 "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m", "peak_force_over_weight", "saturated_fraction",
                 "energy_balance_error"):
         assert col in p.columns, col
     assert (p[["record", "pga_g", "fmax", "delay_s"]].to_numpy() == h[["record", "pga_g", "fmax", "delay_s"]].to_numpy()).all()
-    assert (p.peak_force_n == 0).all() and (h.peak_force_n > 0).all()
+    # The virtual spring passes through the actuator, so even passive has an actuator force (the spring's).
+    assert (p.peak_force_n > 0).all() and (h.peak_force_n > p.peak_force_n).all()
     # The in-loop law over a batch equals isobridge.simulate of the same draw.
     row = h.iloc[0]
-    ref = isobridge.simulate(SHORT[0], "paper", pga_g=row.pga_g, params={"tail_s": 0.2, "fmax": row.fmax, "df": row.df, "delay_s": row.delay_s})
+    drawn = {k: row[k] for k in ("fmax", "df", "delay_s", "servo_freq_hz", "servo_damping_ratio")}
+    ref = isobridge.simulate(SHORT[0], "paper", pga_g=row.pga_g, params={"tail_s": 0.2, **drawn})
     assert row.peak_abs_accel_g == ref["peak_abs_accel_g"]
 
 

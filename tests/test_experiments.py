@@ -36,7 +36,7 @@ def test_convergence_default_step_within_half_percent(tmp_path):
     run_script("experiments/convergence/convergence.py", tmp_path)
     rows = read_rows(tmp_path / "convergence.csv")
     halved_from_default = [r for r in rows if float(r["physics_dt_s"]) == 5e-5]
-    assert len(halved_from_default) == 3
+    assert len(halved_from_default) == 4  # passive, ideal, calibrated and pure-delay actuators
     for r in halved_from_default:
         assert float(r["max_rel_change_vs_2dt"]) < 0.005, r
 
@@ -56,20 +56,45 @@ def test_vector_benchmark_script_runs(tmp_path):
 def test_paper_reproduction_quick(tmp_path):
     run_script("experiments/paper/reproduce.py", tmp_path)
     t2 = read_rows(tmp_path / "table2.csv")
-    assert list(t2[0]) == ["motion", "system", "table_accel_g", "table_disp_in", "deck_accel_g", "deck_rel_disp_in", "residual_disp_in", "peak_force_lb"]
+    assert list(t2[0]) == ["motion", "system", "table_accel_g", "table_disp_in", "deck_accel_g", "deck_rel_disp_in", "residual_disp_in", "peak_force_lb",
+                           "deck_accel_measured_g", "tail_rms_g"]
     assert len(t2) == 9 and {r["motion"] for r in t2} == {"Pacoima Dam S16E 50%", "Hachinohe EW 100%", "Artificial motion"}
     assert len(read_rows(tmp_path / "table1.csv")) == 6
     lf = read_rows(tmp_path / "lowfriction_search.csv")
     assert len(lf) == 3 and all(0 < float(r["fmax"]) <= 0.22 for r in lf)
     sm = read_rows(tmp_path / "stability_map.csv")
-    assert list(sm[0])[:3] == ["alpha", "delay_s", "stable"]
-    # The neutral-delay boundary: with a delay, alpha/m = 1.3 is unstable and 0.3 is stable.
-    by = {(float(r["alpha"]), float(r["delay_s"])): int(r["stable"]) for r in sm}
-    assert by[(1.3, 0.048)] == 0 and by[(0.3, 0.048)] == 1 and by[(1.3, 0.0)] == 1
+    assert list(sm[0])[:4] == ["alpha", "delay_s", "equivalent_delay_s", "stable"]
+    # Under the calibrated servo: 0.3 stable, the paper's 1.3 oscillating; the describing-function
+    # boundary at the calibrated delay lies between (near the paper's marginal 1.0).
+    by = {(float(r["alpha"]), float(r["delay_s"])): r for r in sm}
+    assert by[(0.3, 0.0088)]["stable"] == "1" and by[(1.3, 0.0088)]["stable"] == "0"
+    assert 0.9 < float(by[(1.3, 0.0088)]["alpha_limit_cycle"]) < 1.2
+    assert float(by[(1.3, 0.0)]["alpha_limit_cycle"]) > 1.3 and by[(1.3, 0.0)]["stable"] == "1"
     for fig in ("fig478_time_histories.png", "fig5_frequency_response.png", "fig6_gains_with_delay.png", "stability_map.png"):
         assert (tmp_path / fig).stat().st_size > 10_000, fig
     text = (tmp_path / "REPRODUCTION.md").read_text()
-    assert "Where the model agrees" in text and "stand-in" in text
+    assert "Where the model agrees" in text and "stand-in" in text and "What the remaining acceleration gap is not" in text
+
+
+def test_identified_delay_of_the_default_actuator_is_48_ms():
+    sys.path.insert(0, str(ROOT / "experiments" / "paper"))
+    from identify_actuator import identify
+
+    r = identify(seconds=120.0)
+    assert abs(r["identified_delay_s"] - 0.048) < 0.003, r["identified_delay_s"]
+    assert abs(r["identified_delay_s"] - r["model_equivalent_delay_s"]) < 0.002
+    lag = identify({"delay_s": 0.018, "actuator_lag_s": 0.03, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}, seconds=60.0)
+    assert abs(lag["identified_delay_s"] - lag["model_equivalent_delay_s"]) < 0.002
+
+
+def test_actuator_calibration_quick(tmp_path):
+    run_script("experiments/paper/calibrate_actuator.py", tmp_path)
+    rows = read_rows(tmp_path / "actuator_calibration.csv")
+    assert len(rows) == 16
+    for r in rows:  # every candidate meets the identification constraint by construction
+        assert float(r["delay_s"]) >= 0
+    assert {"table1_error", "fig6_ok", "tail_100_g", "tail_217_g", "pac_accel_measured_g"} <= set(rows[0])
+    assert "Chosen" in (tmp_path / "actuator_calibration.md").read_text()
 
 
 def test_tuned_classical_gains_reproduce():

@@ -50,6 +50,21 @@ pub fn phase_rad(p: &BridgeParams, w: f64) -> f64 {
     phase
 }
 
+/// Gain of the command-to-force response at angular frequency `w` (rad/s): the hold's
+/// `sinc(w T / 2)`, the servo loop's and the lag's magnitudes (a delay has unit gain).
+pub fn gain(p: &BridgeParams, w: f64) -> f64 {
+    let x = 0.5 * w * p.control_dt_s;
+    let mut g = if x == 0.0 { 1.0 } else { x.sin() / x };
+    if p.servo_freq_hz > 0.0 {
+        let wn = 2.0 * std::f64::consts::PI * p.servo_freq_hz;
+        g *= wn * wn / ((wn * wn - w * w).powi(2) + (2.0 * p.servo_damping_ratio * wn * w).powi(2)).sqrt();
+    }
+    if p.actuator_lag_s > 0.0 {
+        g /= (1.0 + (w * p.actuator_lag_s).powi(2)).sqrt();
+    }
+    g.abs()
+}
+
 /// The equivalent delay of the actuator chain, s: minus the least-squares slope of the phase of the
 /// command-to-force response against angular frequency over [`IDENTIFICATION_BAND_HZ`] (uniform in
 /// frequency, with an intercept), including the zero-order hold of the control period. This is
@@ -136,5 +151,10 @@ mod tests {
         let d = equivalent_delay_s(&servo) - equivalent_delay_s(&pure);
         let expect = 2.0 * 0.7 / (2.0 * std::f64::consts::PI * 30.0);
         assert!((d / expect - 1.0).abs() < 0.02, "{d} vs {expect}");
+        // Gains: 1 at DC; at the loop's natural frequency 1 / (2 zeta) times the hold's sinc.
+        assert_eq!(gain(&servo, 0.0), 1.0);
+        let wn = 2.0 * std::f64::consts::PI * 30.0;
+        let sinc = (0.5 * wn * 0.01).sin() / (0.5 * wn * 0.01);
+        assert!((gain(&servo, wn) - sinc / 1.4).abs() < 1e-12);
     }
 }

@@ -22,6 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import isobridge
+from isobridge.baselines import IDEAL_ACTUATOR
 
 ROOT = Path(__file__).resolve().parents[2]
 PAPER = {"hybrid_accel_g": 0.166, "hybrid_disp_in": 0.965, "passive_accel_g": 0.254}
@@ -29,7 +30,7 @@ RATES = {"6 s/in": 6 / 0.0254, "1/(6 in/s)": 1 / (6 * 0.0254)}
 
 
 def evaluate(record: isobridge.Motion, a_name: str, incline: float, fmax: float, df: float) -> dict:
-    p = {"friction_rate_s_per_m": RATES[a_name], "incline_deg": incline, "fmax": fmax, "df": df, "delay_s": 0.0}
+    p = {"friction_rate_s_per_m": RATES[a_name], "incline_deg": incline, "fmax": fmax, "df": df, **IDEAL_ACTUATOR}
     h = isobridge.simulate(record, "paper", q22=100.62, params=p)
     s = isobridge.simulate(record, "passive", params=p)
     row = {"a": a_name, "a_s_per_m": round(RATES[a_name], 3), "incline_deg": incline, "fmax": fmax, "df": df,

@@ -2,8 +2,11 @@
 
 Every controller meets the same episodes: the test split's records (earthquakes never seen in
 training or tuning; see ``isobridge.splits``) x randomization seeds, each episode's PGA (0.2-0.6 g),
-friction (fmax 0.17-0.22, df 0.16-0.19) and delay (40-56 ms, around the measured 48 ms) drawn from
-its seed exactly as in training. Baselines are those of ``isobridge.baselines``; learned policies are
+friction (fmax 0.17-0.22, friction at rest fmax - df 0.01-0.06) and actuator (identified delay
+40-56 ms around the measured 48 ms, servo loop 6.5-9.5 Hz, damping 0.75-1.05) drawn from its seed
+exactly as in training. Every contender is sampled at the control period from the measured signals,
+as the shake table's computer ran the paper's law; ``paper-ideal`` (the analytical model, in the
+physics loop with the ideal actuator) is a reference and is not ranked. Baselines are those of ``isobridge.baselines``; learned policies are
 every model under ``baselines/models/<algo>/seed<S>/``.
 
 Writes into ``experiments/results/compare/`` (or ``--out``):
@@ -229,7 +232,7 @@ def plot_history(models_root: str, path: str) -> None:
     axes[0][1].set_title("relative displacement (grey: passive)", fontsize=9)
     axes[-1][0].set_xlabel("time (s)")
     axes[-1][1].set_xlabel("time (s)")
-    fig.suptitle(f"{m.name} at {HISTORY_PGA} g, default parameters (48 ms delay; paper-ideal: none)", fontsize=9)
+    fig.suptitle(f"{m.name} at {HISTORY_PGA} g, default parameters (calibrated actuator, 48 ms identified; paper-ideal: ideal actuator)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -239,14 +242,16 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
     """Plain statements, each computed from the summary."""
     s = summary.set_index("controller")
     lf_disp = s.loc["passive-lowfriction", "peak_rel_disp_m"]
-    delayed = s.drop(index=["paper-ideal", "passive-lowfriction"])
+    in_loop = [n for n in s.index if n in BASELINE_NAMES and baseline(n).in_loop]
+    delayed = s.drop(index=in_loop + ["passive-lowfriction"])
     ok = delayed[delayed.peak_rel_disp_m <= lf_disp]
     win = ok.J1.idxmin()
-    out = [f"- **Lowest mean peak deck acceleration under the delay**, within the displacement limit: **{win}** "
-           f"(J1 = {ok.loc[win, 'J1']:.3f}). Ranking by J1: "
+    out = [f"- **Lowest mean peak deck acceleration with the table's actuator**, within the displacement limit: **{win}** "
+           f"(J1 = {ok.loc[win, 'J1']:.3f}). Ranking by J1 (every contender sampled at the control period, through the actuator; "
+           f"{', '.join(in_loop)} not ranked: in the physics loop with the ideal actuator): "
            + ", ".join(f"{n} {v:.3f}" for n, v in delayed.J1.sort_values().items()) + ".",
-           f"- **Without the delay** the paper's law reaches J1 = {s.loc['paper-ideal', 'J1']:.3f}; with it, "
-           f"{s.loc['paper', 'J1']:.3f}. Low-friction bearings alone: {s.loc['passive-lowfriction', 'J1']:.3f} at "
+           f"- **With the ideal actuator** (no delay, the law in the physics loop) the paper's law reaches J1 = {s.loc['paper-ideal', 'J1']:.3f}; "
+           f"on the table's actuator, {s.loc['paper', 'J1']:.3f}. Low-friction bearings alone: {s.loc['passive-lowfriction', 'J1']:.3f} at "
            f"{s.loc['passive-lowfriction', 'J3']:.2f} times the passive displacement.", ""]
     for name, r in s.iterrows():
         if name == "passive":
@@ -256,13 +261,13 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
         vs_paper = "" if name == "paper" else f"{'below' if better_paper else 'above'} the delayed paper law's; "
         disp_ok = r.peak_rel_disp_m <= lf_disp
         spread = f" (± {r.J1_std:.3f} across training seeds)" if r.kind == "learned" and not math.isnan(r.J1_std) else ""
-        verdict = "meets the aim" if (better_p and better_paper and disp_ok and name != "paper-ideal") else "does not meet the aim"
+        verdict = "meets the aim" if (better_p and better_paper and disp_ok and name not in in_loop) else "does not meet the aim"
         if r.kind == "learned":
             vs = r.J1_vs_predictor
             verdict += (f"; against the classical `predictor` it starts from, its peaks are {vs:.3f} times as high "
                         f"({'lower' if vs < 1 else 'higher'}), so {'learning added' if vs < 1 else 'learning did not add'} to the classical law")
-        if name == "paper-ideal":
-            verdict = "is the undelayed reference (not a contender: it has no delay)"
+        if name in in_loop:
+            verdict = "is the analytical reference (not a contender: no delay, no actuator, not sampled)"
         if name == "passive-lowfriction":
             verdict = "is the displacement yardstick"
         out.append(f"- **{name}** ({r.kind}): J1 = {r.J1:.3f}{spread}, so its mean peak deck acceleration is "
@@ -327,12 +332,17 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "",
         "Generated by `experiments/compare/compare.py` (`make compare`); every number below comes from this run.",
         f"Episodes: the {n_rec} test records (earthquakes never used in training or tuning) x seeds {seeds}; each episode's PGA, "
-        "friction and delay are drawn from its seed as in training (PGA 0.2-0.6 g, fmax 0.17-0.22, df 0.16-0.19, delay 40-56 ms). "
-        "Every controller meets the same episodes.",
+        "friction and actuator are drawn from its seed as in training (PGA 0.2-0.6 g, fmax 0.17-0.22, friction at rest fmax - df "
+        "0.01-0.06, identified actuator delay 40-56 ms, servo loop 6.5-9.5 Hz and damping 0.75-1.05; the recentering spring through "
+        "the actuator, as on the shake table: docs/MODEL.md). Every controller meets the same episodes. Every contender runs as the "
+        "table's computer ran the paper's law: sampled every 10 ms from the measured signals, its command held over the period.",
+        "",
+        "The learned models were trained on this actuator (the calibrated default of issue 9), with the settings the design study "
+        "chose under the former pure-delay actuator; the design study itself (`experiments/results/designs/`) was not rerun.",
         "",
         "## Who wins where",
         "",
-        "The aim: under the delay, lower peak deck acceleration than both the passive system and the paper's law, "
+        "The aim: with the table's actuator, lower peak deck acceleration than both the passive system and the paper's law, "
         "with no more mean peak displacement than the low-friction passive system.",
         "",
         *verdicts(summary),

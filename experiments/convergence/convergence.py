@@ -18,12 +18,17 @@ import time
 from pathlib import Path
 
 import isobridge
+from isobridge.baselines import IDEAL_ACTUATOR
 
 ROOT = Path(__file__).resolve().parents[2]
 GM = ROOT.parent / "shared/ground_motions"
 RECORDS = [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 0.8), ("RSN1111_KOBE_NIS000.AT2", 0.6),
            ("RSN752_LOMAP_CAP000.AT2", 0.6)]
-SYSTEMS = [("passive", "passive", 0.0), ("paper, no delay", "paper", 0.0), ("paper, 48 ms", "paper", 0.048)]
+PURE_DELAY = {"delay_s": 0.048, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
+# (name, in-loop controller, parameters): the calibrated actuator (the default), the ideal one of the
+# analytical model, and the pure delay.
+SYSTEMS = [("passive", "passive", {}), ("paper, ideal actuator", "paper", dict(IDEAL_ACTUATOR)), ("paper, calibrated actuator", "paper", {}),
+           ("paper, pure 48 ms", "paper", PURE_DELAY)]
 KEYS = ["peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "peak_force_n"]
 
 
@@ -37,11 +42,11 @@ def main() -> None:
     rows = []
     for fname, pga in records:
         motion = isobridge.read_at2(GM / fname).scaled_to_pga(pga)
-        for sys_name, ctrl, delay in SYSTEMS:
+        for sys_name, ctrl, params in SYSTEMS:
             prev = None
             for dt in steps:
                 t0 = time.perf_counter()
-                r = isobridge.simulate(motion, ctrl, params={"physics_dt_s": dt, "delay_s": delay})
+                r = isobridge.simulate(motion, ctrl, params={**params, "physics_dt_s": dt})
                 wall = time.perf_counter() - t0
                 row = {"record": fname, "pga_g": pga, "system": sys_name, "physics_dt_s": dt,
                        **{k: r[k] for k in KEYS}, "wall_s_per_sim_s": wall / r["duration_s"]}

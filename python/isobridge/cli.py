@@ -4,7 +4,9 @@
 - ``isobridge simulate --record R [--pga G | --scale F] [--controller passive|paper] [--q22 Q] [--r R]
   [--set NAME=VALUE ...] [--seed S] [--dt DT] [--json]``: one episode, its metrics;
 - ``isobridge compare [--suite farfield] [--pga G] [--q22 Q] [--workers N]``: passive vs the paper's
-  law (no delay, and with the measured delay) over a suite, as a table;
+  law over a suite, as a table: the analytical model (ideal actuator, in the physics loop), the law
+  as the shake table's computer ran it (sampled, through the calibrated actuator), and under the
+  pure 48 ms delay (the harder variant);
 - ``isobridge evaluate --controller NAME_OR_MODEL_PATH --record R [--pga G | --scale F] [--q22 Q]
   [--set NAME=VALUE ...] [--seed S] [--randomize] [--json]``: one episode of a named baseline
   (``isobridge.baselines``) or a trained model, the same keys as ``simulate``;
@@ -26,7 +28,7 @@ from typing import Any, Sequence
 from .controllers import paper_gain_kg
 from .motions import resolve, suite as load_suite
 from .params import default_params, make_params
-from .env import NO_RANDOMIZATION
+from .env import NO_RANDOMIZATION, equivalent_delay_s
 from .simulate import CONTROLLERS, simulate
 
 
@@ -161,35 +163,51 @@ def _mean_std(xs: Sequence[float]) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
+    from .baselines import IDEAL_ACTUATOR
+    from .controllers import PaperLaw
+    from .evaluation import evaluate
+
     params = make_params(_set_pairs(args.set))
+    if args.workers < 1:
+        raise CliError(f"--workers must be >= 1, got {args.workers}")
     motions = load_suite(args.suite)
     if args.pga is not None:
         motions = [m.scaled_to_pga(args.pga) for m in motions]
-    systems: list[tuple[str, str, dict[str, float]]] = [
+    eq_ms = 1000 * equivalent_delay_s(params)
+    pure = dict(params, delay_s=0.048, servo_freq_hz=0.0, spring_through_actuator=0.0, accel_filter_hz=0.0, actuator_lag_s=0.0)
+    # (name, in-loop controller or None for the sampled law, params)
+    systems: list[tuple[str, str | None, dict[str, float]]] = [
         ("passive", "passive", params),
-        ("paper, no delay", "paper", dict(params, delay_s=0.0)),
-        (f"paper, {params['delay_s'] * 1000:.0f} ms delay", "paper", params),
+        ("paper, analytical (ideal actuator, in the loop)", "paper", dict(params, **IDEAL_ACTUATOR)),
+        (f"paper, as on the table (sampled, actuator {eq_ms:.0f} ms equivalent)", None, params),
+        ("paper, pure 48 ms delay (in the loop)", "paper", pure),
     ]
-    jobs = [(name, ctrl, p, m) for m in motions for name, ctrl, p in systems]
+    keys = ("pga_g", "peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m", "peak_force_over_weight",
+            "saturated_fraction", "tail_rms_abs_accel_g", "diverged", "stroke_exceeded")
+    jobs = [(name, ctrl, p, m) for m in motions for name, ctrl, p in systems if ctrl is not None]
 
     def run(job: tuple[str, str, dict[str, float], Any]) -> dict[str, Any]:
         name, ctrl, p, m = job
         r = simulate(m, ctrl, q22=args.q22, params=p)
-        return {"system": name, "record": m.name.split(" ")[0], **{k: r[k] for k in (
-            "pga_g", "peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "residual_disp_m",
-            "peak_force_over_weight", "saturated_fraction", "diverged", "stroke_exceeded")}}
+        return {"system": name, "record": m.name.split(" ")[0], **{k: r[k] for k in keys}}
 
-    with ThreadPoolExecutor(max_workers=max(1, args.workers)) as pool:
+    with ThreadPoolExecutor(max_workers=args.workers) as pool:
         rows = list(pool.map(run, jobs))
+    sampled = next(name for name, ctrl, _ in systems if ctrl is None)
+    df = evaluate(PaperLaw(args.q22, params=params), suite=motions, env_kwargs=dict(pga_g=None, params=params, stop_at_stroke=False, **NO_RANDOMIZATION),
+                  progress=False, n_envs=64)
+    rows += [{"system": sampled, "record": r["record"].split(" ")[0], **{k: r[k] for k in keys}} for r in df.to_dict("records")]
     if args.json:
         print(json.dumps(rows, indent=2))
         return
     passive = {r["record"]: r for r in rows if r["system"] == "passive"}
     scaled = f"scaled to {args.pga} g" if args.pga is not None else "as recorded"
     print(f"# Passive vs the paper's law (Q22 = {args.q22}), {args.suite} suite: {len(motions)} records {scaled}")
-    print(f"# fmax {params['fmax']}, df {params['df']}, a {params['friction_rate_s_per_m']:.1f} s/m; mean ± std over records\n")
+    print(f"# fmax {params['fmax']}, df {params['df']}, a {params['friction_rate_s_per_m']:.1f} s/m; actuator: {params['delay_s'] * 1000:.1f} ms "
+          f"+ servo {params['servo_freq_hz']:g} Hz / {params['servo_damping_ratio']:g}, spring through actuator {int(params['spring_through_actuator'])}; "
+          "mean ± std over records\n")
     cols = ["system", "peak accel (g)", "RMS accel (g)", "peak disp (mm)", "|residual| (mm)", "peak force / W",
-            "peak accel / passive", "saturated", "stroke exceeded"]
+            "peak accel / passive", "tail RMS accel (g)", "saturated", "stroke exceeded"]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
     for name, _, _ in systems:
@@ -202,6 +220,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
             _mean_std([1000 * abs(r["residual_disp_m"]) for r in rs]),
             _mean_std([r["peak_force_over_weight"] for r in rs]),
             _mean_std([r["peak_abs_accel_g"] / passive[r["record"]]["peak_abs_accel_g"] for r in rs]),
+            _mean_std([r["tail_rms_abs_accel_g"] for r in rs]),
             f"{sum(r['saturated_fraction'] for r in rs) / len(rs):.1%}",
             f"{sum(r['stroke_exceeded'] for r in rs)}/{len(rs)}",
         ]) + " |")

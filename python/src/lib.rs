@@ -92,6 +92,18 @@ fn equivalent_delay_s(params_json: &str) -> PyResult<f64> {
     Ok(core::actuator::equivalent_delay_s(&params_from(params_json)?))
 }
 
+/// Command-to-force frequency response at `freq_hz` (Hz) for parameters given as JSON: (gain,
+/// phase in radians, continuous), the control period's hold included.
+#[pyfunction]
+fn actuator_response(params_json: &str, freq_hz: f64) -> PyResult<(f64, f64)> {
+    if !(freq_hz.is_finite() && freq_hz >= 0.0) {
+        return Err(value_err(format!("freq_hz = {freq_hz} must be a finite number >= 0")));
+    }
+    let p = params_from(params_json)?;
+    let w = 2.0 * std::f64::consts::PI * freq_hz;
+    Ok((core::actuator::gain(&p, w), core::actuator::phase_rad(&p, w)))
+}
+
 /// Read a PEER AT2 file: (accel m/s^2, dt s, name). Errors name the file and line.
 #[pyfunction]
 fn read_at2<'py>(py: Python<'py>, path: &str) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
@@ -346,6 +358,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(paper_gain_kg, m)?)?;
     m.add_function(wrap_pyfunction!(equivalent_delay_s, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator_response, m)?)?;
     m.add_function(wrap_pyfunction!(read_at2, m)?)?;
     m.add_function(wrap_pyfunction!(read_table, m)?)?;
     m.add_function(wrap_pyfunction!(default_synthetic_json, m)?)?;

@@ -13,10 +13,10 @@ isobridge/SlidingBridge-v0:
     fmax_range:
     - 0.17
     - 0.22
-    df_range:
-    - 0.16
-    - 0.19
-    delay_range_s:
+    fmin_range:
+    - 0.01
+    - 0.06
+    equivalent_delay_range_s:
     - 0.04
     - 0.056
     reward_weights:

@@ -15,6 +15,7 @@ pytest.importorskip("stable_baselines3")
 
 import isobridge  # noqa: E402
 from isobridge.baselines import BASELINE_NAMES, baseline, controller, tuned  # noqa: E402
+from isobridge.env import NO_RANDOMIZATION  # noqa: E402
 from isobridge.controllers import StiffnessPredictor  # noqa: E402
 from isobridge.policies import load_model  # noqa: E402
 from isobridge.sb3 import ResidualActionVecEnv, make_vec_env  # noqa: E402
@@ -73,11 +74,13 @@ def test_predictor_cancels_the_predicted_spring_force():
     obs[0, 1] = 0.1  # x = 0.1 stroke = 30 mm, at rest, no acceleration
     m = p["weight_n"] / 9.80665
     k = m * (2 * np.pi / p["period_s"]) ** 2
-    assert law(obs)[0, 0] == pytest.approx(0.5 * k * 0.03 / p["force_limit_n"], rel=1e-5)
-    obs[0, 2] = 0.1  # + 0.05 m/s: the prediction moves x by v * tau (tau = observed delay + half a period)
+    incline = p["weight_n"] * np.sin(np.radians(p["incline_deg"]))  # cancelled: about -0.0087 of the limit
+    assert incline / p["force_limit_n"] == pytest.approx(-0.0087, abs=2e-4)
+    assert law(obs)[0, 0] == pytest.approx((0.5 * k * 0.03 + incline) / p["force_limit_n"], rel=1e-5)
+    obs[0, 2] = 0.1  # + 0.05 m/s: the prediction moves x by v * tau (tau = the observed equivalent delay, hold included)
     obs[0, 5] = 0.48
-    x_hat = 0.03 + 0.05 * (0.048 + 0.005)
-    assert law(obs)[0, 0] == pytest.approx(0.5 * (k * x_hat + law.c * 0.05) / p["force_limit_n"], rel=1e-5)
+    x_hat = 0.03 + 0.05 * 0.048
+    assert law(obs)[0, 0] == pytest.approx((0.5 * (k * x_hat + law.c * 0.05) + incline) / p["force_limit_n"], rel=1e-5)
 
 
 def test_residual_wrapper_with_zero_correction_is_its_base():
@@ -173,7 +176,7 @@ def test_saved_model_loads_and_evaluates_like_the_cli(short_run, pacoima):
     out = json.loads(r.stdout)
     s = cli("simulate", "--record", str(pacoima), "--pga", "0.3", "--set", "tail_s=1", "--json")
     assert set(out) >= set(json.loads(s.stdout)) - {"q22", "r"}
-    assert out["delay_s"] == pytest.approx(0.048) and out["params"]["fmax"] == 0.22
+    assert out["delay_s"] == pytest.approx(0.0088) and out["equivalent_delay_s"] == pytest.approx(0.048, abs=5e-4) and out["params"]["fmax"] == 0.22
     with pytest.raises(ValueError, match="takes 12 observations"):
         pol(np.zeros((1, 11), np.float32))
 
@@ -217,9 +220,13 @@ def test_evaluate_cli_passive_equals_simulate(pacoima):
     assert set(e) == set(s)
     for k in ("peak_abs_accel_g", "peak_rel_disp_m", "rms_abs_accel_g", "residual_disp_m"):
         assert e[k] == pytest.approx(s[k], rel=1e-12), k
+    # `paper` is the law as the table's computer ran it (sampled), `simulate` runs it in the physics loop.
     p = json.loads(cli("evaluate", "--controller", "paper", "--q22", "50", *args).stdout)
+    m = isobridge.read_at2(pacoima).scaled_to_pga(0.4)
+    ref = isobridge.evaluate(isobridge.PaperLaw(50), suite=[m], env_kwargs=dict(pga_g=None, params={"tail_s": 2}, **NO_RANDOMIZATION), progress=False)
+    assert p["peak_abs_accel_g"] == ref.peak_abs_accel_g[0] and p["q22"] == 50
     sp = json.loads(cli("simulate", "--controller", "paper", "--q22", "50", *args).stdout)
-    assert p["peak_abs_accel_g"] == pytest.approx(sp["peak_abs_accel_g"], rel=1e-12) and p["q22"] == 50
+    assert p["peak_abs_accel_g"] != sp["peak_abs_accel_g"] and p["peak_abs_accel_g"] == pytest.approx(sp["peak_abs_accel_g"], rel=0.2)
     ideal = json.loads(cli("evaluate", "--controller", "paper-ideal", *args).stdout)
     assert ideal["delay_s"] == 0 and ideal["peak_abs_accel_g"] < e["peak_abs_accel_g"]
     lf = json.loads(cli("evaluate", "--controller", "passive-lowfriction", *args).stdout)
@@ -236,7 +243,9 @@ def test_evaluate_cli_errors():
 def test_randomize_draws_friction_and_delay_from_the_seed():
     a = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4", "--json").stdout)
     b = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4", "--json").stdout)
-    assert a == b and 0.17 <= a["params"]["fmax"] <= 0.22 and 0.040 <= a["delay_s"] <= 0.056 and a["delay_s"] != 0.048
+    assert a == b and 0.17 <= a["params"]["fmax"] <= 0.22 and 0.040 <= a["equivalent_delay_s"] <= 0.056
+    assert a["delay_s"] != 0.0088 and 0.01 <= a["params"]["fmax"] - a["params"]["df"] <= 0.06
+    assert 6.5 <= a["params"]["servo_freq_hz"] <= 9.5
 
 
 # -- the shipped models ---------------------------------------------------------------------------

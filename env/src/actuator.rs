@@ -16,7 +16,76 @@
 //! [`equivalent_delay_s`] is the delay a white-noise identification sees: the phase slope of the
 //! command-to-force frequency response over 0.5-5 Hz, as the paper measured its 48 ms.
 
+use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
+use crate::physics::{DriveLanes, ModelLanes, StateLanes};
+
+/// The actuator's force on the deck and the rates of its states at one RK stage, L environments.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceLanes<const L: usize> {
+    /// Force on the deck, N.
+    pub force: Lanes<L>,
+    /// The demand reached or exceeded the limit.
+    pub saturated: Mask<L>,
+    /// d/dt of the servo loop's force and of its rate, N/s and N/s^2 (0 without the loop).
+    pub servo_force_rate: Lanes<L>,
+    pub servo_rate_rate: Lanes<L>,
+    /// d/dt of the lag's force, N/s (0 without the lag).
+    pub lag_rate: Lanes<L>,
+}
+
+/// A demand at or beyond the limit (a zero demand never saturates, even with a zero limit).
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
+fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
+    let mut r = [false; L];
+    for i in 0..L {
+        // `&`, not `&&`: no branch, so the comparison vectorizes.
+        r[i] = (demand.0[i] != 0.0) & (demand.0[i].abs() >= lim.0[i]);
+    }
+    r
+}
+
+/// The actuator at state `s` with the (delayed) command `cmd`, N, and every other force on the deck
+/// `rest`, N: the limit, the servo loop, the lag, and an undelayed gain on the true acceleration
+/// (`d.instant_gain`). Where the force is the command itself (no loop, no lag) that gain is an
+/// algebraic loop, `u = clamp(cmd - gain (rest + u) / m)`, solved exactly (its unique root); where
+/// the force is a state, the command only drives it.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
+pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: Lanes<L>, rest: Lanes<L>, d: &DriveLanes<L>) -> ForceLanes<L> {
+    let lim = m.force_limit;
+    let zero = Lanes::splat(0.0);
+    let gain = d.instant_gain;
+    let no_gain = gain.0.iter().all(|g| *g == 0.0);
+    let any_direct = m.direct.iter().any(|l| *l);
+    let all_direct = m.direct.iter().all(|l| *l);
+    // Where every lane takes the same path the other is skipped (each lane's select would pick the
+    // same value, so the result is identical either way).
+    let (mut u, mut demand_c, mut saturated) = (zero, zero, [false; L]);
+    if any_direct {
+        let free = if no_gain { cmd } else { Lanes::select(gain.eq(zero), cmd, (m.mass * cmd - gain * rest) * d.inv_mass_plus_gain) };
+        u = free.clamp_sym(lim);
+        demand_c = u;
+        saturated = saturates(free, lim);
+    }
+    if !all_direct {
+        let u_state = Lanes::select(m.lagged, s.f, s.sf.clamp_sym(lim));
+        let demand = if no_gain { cmd } else { cmd - gain * (rest + u_state) * m.inv_mass };
+        let sat_state = saturates(demand, lim);
+        u = Lanes::select(m.direct, u, u_state);
+        demand_c = Lanes::select(m.direct, demand_c, demand.clamp_sym(lim));
+        for i in 0..L {
+            if !m.direct[i] {
+                saturated[i] = sat_state[i];
+            }
+        }
+    }
+    // Servo loop: sf'' + 2 zeta w sf' + w^2 sf = w^2 demand; then the lag on its (limited) output.
+    let (dsf, dsr) = if m.servoed.iter().any(|l| *l) { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
+    let df = if m.lagged.iter().any(|l| *l) { m.inv_lag * (Lanes::select(m.servoed, s.sf.clamp_sym(lim), demand_c) - s.f) } else { zero };
+    ForceLanes { force: u, saturated, servo_force_rate: dsf, servo_rate_rate: dsr, lag_rate: df }
+}
 
 /// Damping ratio of a second-order Butterworth low-pass, 1/sqrt(2).
 pub const BUTTERWORTH_DAMPING: f64 = std::f64::consts::FRAC_1_SQRT_2;

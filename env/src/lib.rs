@@ -8,7 +8,8 @@
 //!   [`lanes::Lanes`] so one env and a vector of four run the same code, bit for bit;
 //! - [`lanes`]: L f64 values in lock-step (vectorizable), and the exp they share;
 //! - [`batch`]: many episodes stepped in parallel (rayon), in lane groups;
-//! - [`actuator`]: the pure delay line;
+//! - [`actuator`]: the actuator chain (transport delay line, servo loop, lag, limit, saturation), its
+//!   frequency response and equivalent delay;
 //! - [`controller`]: passive and the paper's absolute-acceleration law (eq. 14);
 //! - [`ground`]: ground-motion records, AT2 / CSV readers, scaling;
 //! - [`synthetic`]: seeded Clough-Penzien motions (the paper's artificial motion);

@@ -379,18 +379,6 @@ pub fn mu<const L: usize>(m: &ModelLanes<L>, v: Lanes<L>) -> Lanes<L> {
     Lanes::select(fast, m.fmax, slow)
 }
 
-/// A demand at or beyond the limit (a zero demand never saturates, even with a zero limit).
-#[inline(always)]
-#[allow(clippy::needless_range_loop)] // lane-wise
-fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
-    let mut r = [false; L];
-    for i in 0..L {
-        // `&`, not `&&`: no branch, so the comparison vectorizes.
-        r[i] = (demand.0[i] != 0.0) & (demand.0[i].abs() >= lim.0[i]);
-    }
-    r
-}
-
 /// State derivative and instantaneous outputs at state `s` with table acceleration `ag` and command
 /// `cmd` (N), under the undelayed law of `d`.
 #[inline(always)]
@@ -401,7 +389,6 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
     let friction = mu(m, v) * m.normal_force * y;
     // Every force on the deck but the actuator's.
     let rest = -(m.damping * v) - m.stiffness * s.x - friction - m.incline_force;
-    let lim = m.force_limit;
     let zero = Lanes::splat(0.0);
     // Where every lane takes the same path the other is skipped: each lane's select would pick the
     // same value, so the result is identical either way.
@@ -412,35 +399,9 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
     if d.measured_gain.0.iter().any(|g| *g != 0.0) {
         cmd = cmd - d.measured_gain * s.af;
     }
-    let gain = d.instant_gain;
-    let no_gain = gain.0.iter().all(|g| *g == 0.0);
-    let any_direct = m.direct.iter().any(|l| *l);
-    let all_direct = m.direct.iter().all(|l| *l);
-    let (mut u, mut demand_c, mut saturated) = (zero, zero, [false; L]);
-    if any_direct {
-        // The force is the command: u = clamp(cmd - gain z''), z'' = (rest + u)/m, the unique root.
-        let free = if no_gain { cmd } else { Lanes::select(gain.eq(zero), cmd, (m.mass * cmd - gain * rest) * d.inv_mass_plus_gain) };
-        u = free.clamp_sym(lim);
-        demand_c = u;
-        saturated = saturates(free, lim);
-    }
-    if !all_direct {
-        // The force is a state (servo loop and/or lag); the command only drives it.
-        let u_state = Lanes::select(m.lagged, s.f, s.sf.clamp_sym(lim));
-        let demand = if no_gain { cmd } else { cmd - gain * (rest + u_state) * m.inv_mass };
-        let sat_state = saturates(demand, lim);
-        u = Lanes::select(m.direct, u, u_state);
-        demand_c = Lanes::select(m.direct, demand_c, demand.clamp_sym(lim));
-        for i in 0..L {
-            if !m.direct[i] {
-                saturated[i] = sat_state[i];
-            }
-        }
-    }
+    let f = actuator::force_lanes(m, s, cmd, rest, d);
+    let (u, saturated) = (f.force, f.saturated);
     let abs_accel = (rest + u) * m.inv_mass;
-    // Servo loop: sf'' + 2 zeta w sf' + w^2 sf = w^2 demand; then the lag on its (limited) output.
-    let (dsf, dsr) = if m.servoed.iter().any(|l| *l) { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
-    let df = if m.lagged.iter().any(|l| *l) { m.inv_lag * (Lanes::select(m.servoed, s.sf.clamp_sym(lim), demand_c) - s.f) } else { zero };
     // Accelerometers: second-order low-pass of the deck's and the table's absolute accelerations.
     let filtered = m.filtered.iter().any(|l| *l);
     let (daf, dar, dgf, dgr) = if filtered {
@@ -453,9 +414,9 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
         x: v,
         v: abs_accel - ag,
         y: m.inv_wen_y * (v - m.gamma * v.abs() * y * y.abs() - m.beta * v * y * y),
-        f: df,
-        sf: dsf,
-        sr: dsr,
+        f: f.lag_rate,
+        sf: f.servo_force_rate,
+        sr: f.servo_rate_rate,
         af: daf,
         ar: dar,
         gf: dgf,

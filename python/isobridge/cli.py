@@ -242,9 +242,10 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
         kwargs.update(NO_RANDOMIZATION)
     row = evaluate(ctrl.controller, suite=[m], seeds=[args.seed], env_kwargs=kwargs, options=ctrl.options,
                    n_envs=1, progress=False, name=ctrl.name).iloc[0].to_dict()
-    p = dict(params, fmax=float(row["fmax"]), df=float(row["df"]), delay_s=float(row["delay_s"]))
+    drawn = ("fmax", "df", "delay_s", "servo_freq_hz", "servo_damping_ratio")
+    p = dict(params, **{k: float(row[k]) for k in drawn})
 
-    out: dict[str, Any] = {k: _plain(v) for k, v in row.items() if k not in ("controller", "record_index", "seed", "record", "fmax", "df")}
+    out: dict[str, Any] = {k: _plain(v) for k, v in row.items() if k not in ("controller", "record_index", "seed", "record", *drawn[:2], *drawn[3:])}
     gain = paper_gain_kg(ctrl.q22, 1.0, p["weight_n"]) if ctrl.q22 is not None else 0.0
     out.update(record=m.name, controller=ctrl.name, gain_kg=gain, seed=args.seed, params=p)
     if ctrl.q22 is not None:

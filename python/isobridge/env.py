@@ -106,7 +106,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     | 5   | equivalent actuator delay of this episode       | 0.1 s                | 0    | 100 |
     | 6+k | command issued k+1 steps ago (k < n_pending)    | force limit          | -1   | 1   |
 
-    ``n_pending = ceil(max delay / control period)`` (5 by default), so every command still in the
+    ``n_pending = ceil(max delay / control period)`` (6 by default), so every command still in the
     transport delay line is observed. Friction (fmax, df, the Wen variable) and the servo loop's
     internal state are not observed. Sensor noise is optional (``params``: ``accel_noise_m_s2``, ...).
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import pytest
 
 import isobridge
-from isobridge.baselines import IDEAL_ACTUATOR
+from isobridge.baselines import IDEAL_ACTUATOR, PURE_DELAY as PURE
 from isobridge.env import NO_RANDOMIZATION
 
-PURE = {"delay_s": 0.048, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
 
 
 def run(pacoima, controller="passive", **params):

@@ -18,13 +18,12 @@ import time
 from pathlib import Path
 
 import isobridge
-from isobridge.baselines import IDEAL_ACTUATOR
+from isobridge.baselines import IDEAL_ACTUATOR, PURE_DELAY
 
 ROOT = Path(__file__).resolve().parents[2]
 GM = ROOT.parent / "shared/ground_motions"
 RECORDS = [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 0.8), ("RSN1111_KOBE_NIS000.AT2", 0.6),
            ("RSN752_LOMAP_CAP000.AT2", 0.6)]
-PURE_DELAY = {"delay_s": 0.048, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
 # (name, in-loop controller, parameters): the calibrated actuator (the default), the ideal one of the
 # analytical model, and the pure delay.
 SYSTEMS = [("passive", "passive", {}), ("paper, ideal actuator", "paper", dict(IDEAL_ACTUATOR)), ("paper, calibrated actuator", "paper", {}),

@@ -27,6 +27,7 @@ import numpy as np
 from scipy import signal
 
 import isobridge
+from isobridge.baselines import PURE_DELAY
 from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, make_params
 
@@ -79,7 +80,7 @@ def identify(params: Mapping[str, float] | None = None, seconds: float = 300.0, 
 
 VARIANTS = {
     "calibrated default": {},
-    "pure 48 ms delay": {"delay_s": 0.048, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0},
+    "pure 48 ms delay": PURE_DELAY,
     "18 ms delay + 30 ms lag": {"delay_s": 0.018, "actuator_lag_s": 0.030, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0},
 }
 

@@ -20,7 +20,7 @@ import numpy as np
 
 import isobridge
 from isobridge import _core
-from isobridge.baselines import IDEAL_ACTUATOR
+from isobridge.baselines import IDEAL_ACTUATOR, PURE_DELAY
 from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, INCH, LBF, make_params, params_json
 
@@ -42,7 +42,6 @@ PAPER = {
                           "low": (0.181, 3.265), "low_friction": (0.07, 0.06), "exp": (0.175, 1.400, 558.0)},
 }
 Q22_PAPER = (100.62, 167.59, 217.88)
-PURE_DELAY = {"delay_s": 0.048, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0, "actuator_lag_s": 0.0}
 # The measured 48 ms, modelled two ways: the former default (a pure transport delay, the law in the
 # physics loop), and the calibrated actuator (docs/MODEL.md) with the law sampled at the control
 # period from the measured signals, as the shake table's computer ran it.

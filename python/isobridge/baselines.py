@@ -43,6 +43,8 @@ LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
 #: The ideal actuator of the paper's analytical model (Table 2): no delay, no servo loop, no lag, a
 #: physical spring, unfiltered accelerometers.
 IDEAL_ACTUATOR = {"delay_s": 0.0, "servo_freq_hz": 0.0, "actuator_lag_s": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
+#: The former default: a pure 48 ms transport delay and nothing else (the harder variant).
+PURE_DELAY = dict(IDEAL_ACTUATOR, delay_s=0.048)
 PAPER_Q22_DEFAULT = 100.62
 
 
@@ -110,4 +112,4 @@ def controller(name_or_path: str, q22: float | None = None) -> Controller:
     raise ValueError(f"controller {name_or_path!r} is neither a known name ({', '.join(BASELINE_NAMES)}) nor an existing model path")
 
 
-__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "Controller", "baseline", "controller", "tuned"]
+__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "Controller", "baseline", "controller", "tuned"]

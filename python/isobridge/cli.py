@@ -163,7 +163,7 @@ def _mean_std(xs: Sequence[float]) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from .baselines import IDEAL_ACTUATOR
+    from .baselines import IDEAL_ACTUATOR, PURE_DELAY
     from .controllers import PaperLaw
     from .evaluation import evaluate
 
@@ -174,7 +174,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     if args.pga is not None:
         motions = [m.scaled_to_pga(args.pga) for m in motions]
     eq_ms = 1000 * equivalent_delay_s(params)
-    pure = dict(params, delay_s=0.048, servo_freq_hz=0.0, spring_through_actuator=0.0, accel_filter_hz=0.0, actuator_lag_s=0.0)
+    pure = dict(params, **PURE_DELAY)
     # (name, in-loop controller or None for the sampled law, params)
     systems: list[tuple[str, str | None, dict[str, float]]] = [
         ("passive", "passive", params),

@@ -349,6 +349,7 @@ mod tests {
         assert_eq!(field(BridgeParams { servo_freq_hz: 1000.0, ..d() }), "servo_freq_hz");
         assert_eq!(field(BridgeParams { servo_freq_hz: 9.0, servo_damping_ratio: 0.0, ..d() }), "servo_damping_ratio");
         assert_eq!(field(BridgeParams { accel_filter_hz: -3.0, ..d() }), "accel_filter_hz");
+        assert_eq!(field(BridgeParams { servo_freq_hz: 0.0, servo_damping_ratio: -1.0, ..d() }), "servo_damping_ratio");
     }
 
     #[test]

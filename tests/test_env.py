@@ -91,6 +91,10 @@ def test_friction_and_delay_draw_options_are_checked():
     assert 0.04 <= info["delay_s"] <= 0.05 and info["equivalent_delay_s"] == pytest.approx(info["delay_s"] + 0.005, abs=1e-4)
     with pytest.raises(ValueError, match="equivalent_delay_range_s"):
         make(equivalent_delay_range_s=(0.01, 0.02))  # shorter than the servo loop alone
+    with pytest.raises(ValueError, match="servo_freq_range_hz"):
+        make(servo_freq_range_hz=(0.0, 9.0))  # 0 would switch the loop off mid-range
+    with pytest.raises(ValueError, match="fmax = 0.005 is below the friction at rest"):
+        make().reset(seed=0, options={"fmax": 0.005})  # below the whole 0.01-0.06 band
     # The servo loop stays off when the params turn it off (the ranges are not applied).
     _, info = make(params=PURE).reset(seed=0)
     assert info["servo_freq_hz"] == 0.0

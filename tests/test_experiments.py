@@ -95,8 +95,12 @@ def test_actuator_calibration_quick(tmp_path):
 
     # the grid points whose loop alone stays within the 48 ms (the others cannot meet the identification)
     assert len(rows) == len(calibrate_actuator.candidates(calibrate_actuator.QUICK_GRID)) >= 8
-    for r in rows:  # every candidate meets the identification constraint by construction
-        assert float(r["delay_s"]) >= 0
+    from isobridge.env import equivalent_delay_s
+    from isobridge.params import make_params
+
+    keys = ("delay_s", "servo_freq_hz", "servo_damping_ratio", "spring_through_actuator", "accel_filter_hz")
+    for r in rows:  # every candidate meets the identification constraint (48 ms, the 0.1 ms step's rounding aside)
+        assert abs(equivalent_delay_s(make_params({k: float(r[k]) for k in keys})) - 0.048) < 1e-4
     assert {"table1_error", "fig6_ok", "tail_100_g", "tail_217_g", "pac_accel_measured_g"} <= set(rows[0])
     assert "Chosen" in (tmp_path / "actuator_calibration.md").read_text()
 

@@ -25,7 +25,7 @@ use crate::physics::{DriveLanes, ModelLanes, StateLanes};
 pub struct ForceLanes<const L: usize> {
     /// Force on the deck, N.
     pub force: Lanes<L>,
-    /// The demand reached or exceeded the limit.
+    /// The demand, or the servo loop's output, reached or exceeded the limit.
     pub saturated: Mask<L>,
     /// d/dt of the servo loop's force and of its rate, N/s and N/s^2 (0 without the loop).
     pub servo_force_rate: Lanes<L>,
@@ -72,7 +72,9 @@ pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: La
     if !all_direct {
         let u_state = Lanes::select(m.lagged, s.f, s.sf.clamp_sym(lim));
         let demand = if no_gain { cmd } else { cmd - gain * (rest + u_state) * m.inv_mass };
-        let sat_state = saturates(demand, lim);
+        // The demand, or the loop's output overshooting it, at the limit.
+        let (sat_demand, sat_loop) = (saturates(demand, lim), saturates(s.sf, lim));
+        let sat_state: Mask<L> = std::array::from_fn(|i| sat_demand[i] | (m.servoed[i] & sat_loop[i]));
         u = Lanes::select(m.direct, u, u_state);
         demand_c = Lanes::select(m.direct, demand_c, demand.clamp_sym(lim));
         for i in 0..L {

@@ -58,7 +58,8 @@ impl ObsConfig {
 
 /// Weights of the instantaneous cost, in the form of the paper's `J(t) = z'^T Q z' + R u^2` on
 /// normalized signals: `w_accel (z''/g)^2 + w_disp (x/stroke)^2 + w_force (u/W)^2`, averaged over the
-/// control period at physics resolution. The reward is minus that cost.
+/// control period at physics resolution, `u` the control force (the actuator's force beyond the
+/// ideal recentering spring `-k x`, when the spring is virtual). The reward is minus that cost.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardWeights {
@@ -450,7 +451,9 @@ impl Episode {
         let w = &self.config.reward;
         let an = accel / G;
         let xn = x / self.params.stroke_limit_m;
-        let un = force / self.params.weight_n;
+        // The control effort is the actuator's force beyond the ideal (undelayed) recentering spring: a
+        // virtual spring's own force is not control, as in the paper's J(t) with a physical spring.
+        let un = (force + self.model.virtual_stiffness * x) / self.params.weight_n;
         let high = if w.accel_high > 0.0 { w.accel_high * (an.abs() / w.accel_high_ref_g).powf(w.accel_high_power) } else { 0.0 };
         w.accel * an * an + w.disp * xn * xn + w.force * un * un + high
     }
@@ -526,10 +529,11 @@ impl Episode {
         self.sensors = s;
     }
 
-    /// The physical signals at the current instant, in [`SIGNALS`] order (SI).
+    /// The physical (true, unfiltered, noise-free) signals at the current instant, in [`SIGNALS`] order (SI).
     pub fn signals(&self) -> [f64; N_SIGNALS] {
         let (st, o) = (&self.state, &self.true_out);
-        [self.time(), o.abs_accel, st.rel_disp, st.rel_vel, self.sensors.ground_accel, o.control_force, o.friction_force, st.wen_y]
+        let ground = self.motion.at(self.time());
+        [self.time(), o.abs_accel, st.rel_disp, st.rel_vel, ground, o.control_force, o.friction_force, st.wen_y]
     }
 
     /// Write the observation (see the gymnasium env's docstring for the table) into `out`.

@@ -148,6 +148,10 @@ fn bad(field: &str, value: f64, reason: impl Into<String>) -> ParamError {
     ParamError { field: field.to_string(), value, reason: reason.into() }
 }
 
+/// Lowest accepted frequency of the servo loop and of the accelerometer filter when on, Hz (slower
+/// is no longer an actuator or a sensor of this bridge).
+pub const MIN_LOOP_HZ: f64 = 0.1;
+
 /// Longest accepted delay or lag, s: beyond this the problem is no longer the bridge's.
 pub const MAX_DELAY_S: f64 = 10.0;
 
@@ -251,14 +255,17 @@ impl BridgeParams {
         if self.spring_through_actuator != 0.0 && self.spring_through_actuator != 1.0 {
             return Err(bad("spring_through_actuator", self.spring_through_actuator, "must be 0 (physical spring) or 1 (virtual spring through the actuator)"));
         }
-        // RK4 integrates the servo loop and the filter with the physics: their poles must be resolved
-        // by the step (|lambda| dt well inside RK4's stability region, and accurate).
-        let nyquist_guard = 0.05 / self.physics_dt_s;
-        if self.servo_freq_hz > nyquist_guard {
-            return Err(bad("servo_freq_hz", self.servo_freq_hz, format!("must be <= {nyquist_guard} Hz (0.05 / physics_dt_s) to be integrated accurately")));
-        }
-        if self.accel_filter_hz > nyquist_guard {
-            return Err(bad("accel_filter_hz", self.accel_filter_hz, format!("must be <= {nyquist_guard} Hz (0.05 / physics_dt_s) to be integrated accurately")));
+        // RK4 integrates the servo loop and the filter with the physics: their fastest pole must be
+        // resolved by the step (|lambda| dt <= 0.3, well inside RK4's stability region, and accurate).
+        // A second-order system's fastest pole is w (zeta + sqrt(zeta^2 - 1)) (w for zeta <= 1).
+        let fastest = |f: f64, z: f64| 2.0 * std::f64::consts::PI * f * (z + (z * z - 1.0).max(0.0).sqrt()).max(1.0);
+        for (name, f, z) in [("servo_freq_hz", self.servo_freq_hz, self.servo_damping_ratio), ("accel_filter_hz", self.accel_filter_hz, crate::actuator::BUTTERWORTH_DAMPING)] {
+            if f > 0.0 && f < MIN_LOOP_HZ {
+                return Err(bad(name, f, format!("must be 0 (off) or >= {MIN_LOOP_HZ} Hz")));
+            }
+            if fastest(f, z) * self.physics_dt_s > 0.3 {
+                return Err(bad(name, f, format!("with damping {z} its fastest pole is too fast for physics_dt_s = {} s (need 2 pi f (zeta + sqrt(zeta^2 - 1)) dt <= 0.3)", self.physics_dt_s)));
+            }
         }
         if self.servo_freq_hz > 0.0 && !(self.servo_damping_ratio > 0.0 && self.servo_damping_ratio <= 10.0) {
             return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be in (0, 10] when the servo loop is on"));
@@ -347,6 +354,11 @@ mod tests {
         assert_eq!(field(BridgeParams { spring_through_actuator: 0.5, ..d() }), "spring_through_actuator");
         assert_eq!(field(BridgeParams { servo_freq_hz: -1.0, ..d() }), "servo_freq_hz");
         assert_eq!(field(BridgeParams { servo_freq_hz: 1000.0, ..d() }), "servo_freq_hz");
+        // Separately accepted frequency and damping whose fast pole RK4 cannot integrate.
+        assert_eq!(field(BridgeParams { servo_freq_hz: 300.0, servo_damping_ratio: 10.0, ..d() }), "servo_freq_hz");
+        assert!(BridgeParams { servo_freq_hz: 300.0, servo_damping_ratio: 1.0, ..d() }.validate().is_ok());
+        assert_eq!(field(BridgeParams { servo_freq_hz: 1e-170, ..d() }), "servo_freq_hz");
+        assert_eq!(field(BridgeParams { accel_filter_hz: 0.01, ..d() }), "accel_filter_hz");
         assert_eq!(field(BridgeParams { servo_freq_hz: 9.0, servo_damping_ratio: 0.0, ..d() }), "servo_damping_ratio");
         assert_eq!(field(BridgeParams { accel_filter_hz: -3.0, ..d() }), "accel_filter_hz");
         assert_eq!(field(BridgeParams { servo_freq_hz: 0.0, servo_damping_ratio: -1.0, ..d() }), "servo_damping_ratio");

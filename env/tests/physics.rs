@@ -406,16 +406,22 @@ fn accelerometer_filter_is_a_butterworth_low_pass() {
     let m = GroundMotion::new("sine", 5e-4, rec).unwrap();
     let mut ep = Episode::new(p, m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();
     let mut obs = vec![0.0f32; ep.config().obs.size()];
-    let mut late: f64 = 0.0;
+    let (mut late, mut late_deck, mut late_true): (f64, f64, f64) = (0.0, 0.0, 0.0);
     while !ep.is_done() {
         ep.step(0.0).unwrap();
         ep.observe(&mut obs).unwrap();
         if ep.time() > 1.0 {
             late = late.max((obs[3] as f64 * 9.80665).abs());
+            late_deck = late_deck.max((obs[0] as f64 * 9.80665).abs());
+            late_true = late_true.max(ep.signals()[4].abs()); // info's table signal stays the true one
         }
     }
     let expect = 0.5 / (1.0 + (f / fc).powi(4)).sqrt();
-    assert!((late / expect - 1.0).abs() < 2e-3, "{late} vs {expect}");
+    assert!((late / expect - 1.0).abs() < 2e-3, "table {late} vs {expect}");
+    // The deck's accelerometer reads through the same filter: the deck is not a closed form here (its
+    // Wen pre-sliding spring rings), so tests/test_reference.py checks that channel against NumPy.
+    assert!(late_deck > 0.0);
+    assert!((late_true / 0.5 - 1.0).abs() < 2e-3, "true table {late_true} vs 0.5");
 }
 
 #[test]
@@ -447,4 +453,40 @@ fn mixed_actuators_share_a_lane_group_bit_for_bit() {
         k += 1;
     }
     assert!(k > 100);
+}
+
+#[test]
+fn servo_overshoot_at_the_limit_counts_as_saturation() {
+    // An underdamped loop driven to 90 % of the limit overshoots it: the force is clamped there, and
+    // the steps it spends clamped count as saturated, though the demand itself never reaches it.
+    let p = BridgeParams { servo_damping_ratio: 0.3, spring_through_actuator: 0.0, tail_s: 0.0, ..linear_params() };
+    let p = BridgeParams { servo_freq_hz: 8.0, delay_s: 0.005, ..p };
+    let m = GroundMotion::new("quiet", 0.01, vec![0.0; 100]).unwrap();
+    let cfg = EpisodeConfig { stop_at_stroke: false, ..EpisodeConfig::default() };
+    let mut ep = Episode::new(p.clone(), m, Controller::Passive, cfg, 0).unwrap();
+    while !ep.is_done() {
+        ep.step(0.9).unwrap();
+    }
+    let r = ep.metrics();
+    assert!((r.peak_force - p.force_limit_n).abs() < 1e-9 * p.force_limit_n, "peak {} vs limit", r.peak_force);
+    assert!(r.saturated_fraction > 0.02 && r.saturated_fraction < 0.5, "saturated {}", r.saturated_fraction);
+}
+
+#[test]
+fn reward_charges_the_control_beyond_the_spring() {
+    // Ideal actuator: a physical spring and a virtual one without delay give the same motion, and
+    // the same reward: the virtual spring's own force is not control effort.
+    let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 6).unwrap();
+    let run = |spring: f64| {
+        let p = BridgeParams { spring_through_actuator: spring, tail_s: 1.0, ..BridgeParams::analytical() };
+        let mut ep = Episode::new(p, m.clone(), Controller::paper(100.62, 1.0, 22241.1).unwrap(), EpisodeConfig::default(), 0).unwrap();
+        let mut total = 0.0;
+        while !ep.is_done() {
+            total += ep.step(0.0).unwrap().reward;
+        }
+        (total, ep.metrics().peak_rel_disp)
+    };
+    let ((r0, x0), (r1, x1)) = (run(0.0), run(1.0));
+    assert!((x0 - x1).abs() < 1e-9 * x0, "{x0} vs {x1}");
+    assert!((r0 - r1).abs() < 1e-9 * r0.abs(), "{r0} vs {r1}");
 }

@@ -267,7 +267,7 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
             verdict += (f"; against the classical `predictor` it starts from, its peaks are {vs:.3f} times as high "
                         f"({'lower' if vs < 1 else 'higher'}), so {'learning added' if vs < 1 else 'learning did not add'} to the classical law")
         if name in in_loop:
-            verdict = "is the analytical reference (not a contender: no delay, no actuator, not sampled)"
+            verdict = "is the analytical reference (not a contender: the ideal actuator, no delay, not sampled)"
         if name == "passive-lowfriction":
             verdict = "is the displacement yardstick"
         out.append(f"- **{name}** ({r.kind}): J1 = {r.J1:.3f}{spread}, so its mean peak deck acceleration is "
@@ -335,7 +335,8 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "friction and actuator are drawn from its seed as in training (PGA 0.2-0.6 g, fmax 0.17-0.22, friction at rest fmax - df "
         "0.01-0.06, identified actuator delay 40-56 ms, servo loop 6.5-9.5 Hz and damping 0.75-1.05; the recentering spring through "
         "the actuator, as on the shake table: docs/MODEL.md). Every controller meets the same episodes. Every contender runs as the "
-        "table's computer ran the paper's law: sampled every 10 ms from the measured signals, its command held over the period.",
+        "table's computer ran the paper's law: sampled every 10 ms from the measured signals, its command held over the period. "
+        "The peak force includes the virtual spring's, which the actuator carries for every controller (passive's is the spring alone).",
         "",
         "The learned models were trained on this actuator (the calibrated default of issue 9), with the settings the design study "
         "chose under the former pure-delay actuator; the design study itself (`experiments/results/designs/`) was not rerun.",

@@ -105,9 +105,9 @@ def run_actuator(m: isobridge.Motion, name: str, q22: float = 100.62, history: b
 
 def row(motion: str, system: str, m: isobridge.Motion, r: dict[str, Any]) -> dict[str, Any]:
     return {"motion": motion, "system": system, "table_accel_g": round(m.pga_g, 4), "table_disp_in": round(table_disp_in(m), 3),
-            "deck_accel_g": round(r["peak_abs_accel_g"], 4), "deck_rel_disp_in": round(r["peak_rel_disp_in"], 3),
+            "deck_accel_g": round(r["peak_abs_accel_g"], 6), "deck_rel_disp_in": round(r["peak_rel_disp_in"], 6),
             "residual_disp_in": round(r["residual_disp_in"], 3), "peak_force_lb": round(r["peak_force_n"] / LBF, 1),
-            "deck_accel_measured_g": round(r["peak_abs_accel_measured_g"], 4), "tail_rms_g": round(r["tail_rms_abs_accel_g"], 5)}
+            "deck_accel_measured_g": round(r["peak_abs_accel_measured_g"], 6), "tail_rms_g": round(r["tail_rms_abs_accel_g"], 6)}
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:

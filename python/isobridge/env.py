@@ -78,7 +78,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     actuator is the table's, as calibrated to the experiment (docs/MODEL.md): a transport delay, a
     second-order servo / force loop, a force limit (24.46 kN) and an optional lag, together 48 ms of
     equivalent delay as a white-noise test identifies it; the recentering spring is virtual, its force
-    passing through the actuator, and the accelerometers are low-pass filtered. The goal is the
+    passing through the actuator; the accelerometers can be low-pass filtered (off by default). The goal is the
     paper's: low absolute deck acceleration (the force passed to the piers) without large sliding
     displacement, under a delay that makes the paper's simple law amplify stick-slip spikes. The
     physics runs in Rust (RK4, 0.1 ms step); one env step is one control period (10 ms): the
@@ -115,7 +115,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     Minus the instantaneous cost in the form of the paper's ``J(t) = z'^T Q z' + R u^2``, averaged over
     the control period at physics resolution:
     ``w_accel (z''/g)^2 + w_disp (x/stroke)^2 + w_force (u/W)^2``, defaults 1, 1 and 1/0.6 (with the
-    last, the undelayed instantaneous optimum is the paper's law at Q22 = 100.62). On early termination
+    last, the undelayed instantaneous optimum is the paper's law at Q22 = 100.62). ``u`` is the control
+    force: the actuator's force beyond the ideal recentering spring (a virtual spring's own force is
+    not control). On early termination
     an extra ``-termination_per_step`` (default 1) per remaining step, so ending early never pays.
     Optional peak terms (default 0): ``-peak_accel`` times each rise of the episode's peak |z''|/g and
     ``-peak_disp`` times each rise of its peak |x|/stroke; the rises sum to the peaks, so the return
@@ -220,6 +222,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         servo_on = self.base_params["servo_freq_hz"] > 0
         self.servo_freq_range = _range("servo_freq_range_hz", servo_freq_range_hz) if servo_on else None
         self.servo_damping_range = _range("servo_damping_range", servo_damping_range) if servo_on else None
+        for name, rng in (("servo_freq_range_hz", self.servo_freq_range), ("servo_damping_range", self.servo_damping_range)):
+            if rng is not None and rng[0] <= 0:
+                raise ValueError(f"`{name}` lower end must be > 0 (the loop is on in `params`), got {rng[0]}")
         self._check_draws()
         self.inloop_gain = paper_gain_kg(inloop_q22, 1.0, self.base_params["weight_n"]) if inloop_q22 else 0.0
         cfg = json.loads(_core.default_config_json())
@@ -318,6 +323,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         elif df is not None:
             p["df"] = df
         elif fmin is not None:
+            if fmin > p["fmax"]:
+                raise ValueError(f"fmax = {p['fmax']} is below the friction at rest drawn from `fmin_range` ({fmin:.4f}): "
+                                 "fix df too, or lower `fmin_range`")
             p["df"] = p["fmax"] - fmin
         if p["df"] > p["fmax"]:
             raise ValueError(f"df = {p['df']} exceeds fmax = {p['fmax']}: the friction at rest fmax - df would be negative")

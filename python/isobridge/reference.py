@@ -238,7 +238,9 @@ class NumpyBridgeBatch:
             xj = s0[X]
             self.peak_accel = np.maximum(self.peak_accel, np.abs(acc_j))
             self.peak_disp = np.maximum(self.peak_disp, np.abs(xj))
-            cost += self.w_accel * (acc_j / G) ** 2 + self.w_disp * (xj / self.stroke) ** 2 + self.w_force * (u_j / self.weight) ** 2
+            # The control effort: the actuator's force beyond the ideal recentering spring.
+            effort = (u_j + self.k_virtual * xj) / self.weight
+            cost += self.w_accel * (acc_j / G) ** 2 + self.w_disp * (xj / self.stroke) ** 2 + self.w_force * effort**2
             self.left_cmd = cmd1
             self.j += 1
         self.step_index += 1

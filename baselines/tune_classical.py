@@ -26,6 +26,7 @@ import sys
 import numpy as np
 
 from isobridge.baselines import LOW_FRICTION
+from isobridge.benchmark import disp_limit, score, select_best
 from isobridge.controllers import PaperLaw, StiffnessPredictor
 from isobridge.evaluation import evaluate
 
@@ -36,30 +37,20 @@ Q22_GRID = (0.0, 5.0, 10.0, 20.0, 30.0, 50.0, 70.0, 100.62, 130.0)
 BETA_GRID = tuple(round(b, 2) for b in np.arange(0.0, 1.41, 0.1))
 
 
-def score(df, passive, disp_limit: float) -> dict[str, float | bool]:
-    ratio = df.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()
-    disp = float(df.peak_rel_disp_m.mean())
-    return {"peak_accel_ratio": float(ratio.mean()), "peak_accel_ratio_std": float(ratio.std(ddof=1)),
-            "peak_disp_m": disp, "admissible": bool(disp <= disp_limit), "stroke_exceeded": int(df.stroke_exceeded.sum())}
-
-
-def pick(rows: list[dict]) -> dict:
-    ok = [r for r in rows if r["admissible"]]
-    if not ok:
-        raise RuntimeError("no setting on the grid keeps the displacement within the low-friction passive system's")
-    return min(ok, key=lambda r: r["peak_accel_ratio"])
+KEEP = ("j1", "j1_std", "mean_peak_disp_m", "admissible", "stroke_exceeded")
 
 
 def tune(seeds: list[int]) -> dict:
     kw = dict(suite="validation", seeds=seeds, progress=False)
     passive = evaluate("passive", **kw)
     lowfric = evaluate("passive", options=LOW_FRICTION, **kw)
-    limit = float(lowfric.peak_rel_disp_m.mean())
-    paper = [{"q22": q, **score(evaluate(PaperLaw(q, cancel_incline=True), **kw), passive, limit)} for q in Q22_GRID]
-    pred = [{"beta": b, **score(evaluate(StiffnessPredictor(b), **kw), passive, limit)} for b in BETA_GRID]
+    limit = disp_limit(lowfric, passive)
+    row = lambda df: {k: v for k, v in score(df, passive, lowfric).items() if k in KEEP}  # noqa: E731
+    paper = [{"q22": q, **row(evaluate(PaperLaw(q, cancel_incline=True), **kw))} for q in Q22_GRID]
+    pred = [{"beta": b, **row(evaluate(StiffnessPredictor(b), **kw))} for b in BETA_GRID]
     return {
-        "paper_retuned_q22": pick(paper)["q22"],
-        "predictor_beta": pick(pred)["beta"],
+        "paper_retuned_q22": select_best(paper)["q22"],
+        "predictor_beta": select_best(pred)["beta"],
         "criterion": "lowest mean peak-accel ratio to passive with mean peak disp <= low-friction passive's",
         "episodes": f"validation split x seeds {seeds}",
         "lowfriction_peak_disp_m": limit,
@@ -79,8 +70,8 @@ def markdown(t: dict) -> str:
     for key, grid in (("q22", t["paper_grid"]), ("beta", t["predictor_grid"])):
         law = "paper, Q22" if key == "q22" else "predictor, beta"
         for r in grid:
-            lines.append(f"| {law} | {r[key]:g} | {r['peak_accel_ratio']:.3f} ± {r['peak_accel_ratio_std']:.3f} | "
-                         f"{1000 * r['peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {r['stroke_exceeded']} |")
+            lines.append(f"| {law} | {r[key]:g} | {r['j1']:.3f} ± {r['j1_std']:.3f} | "
+                         f"{1000 * r['mean_peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {r['stroke_exceeded']} |")
     return "\n".join(lines) + "\n"
 
 

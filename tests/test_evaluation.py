@@ -14,7 +14,7 @@ KW = dict(params={"tail_s": 0.2})
 
 def test_columns_pairing_and_inloop_equivalence():
     p = isobridge.evaluate("passive", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False, n_envs=4)
-    h = isobridge.evaluate("paper", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False)
+    h = isobridge.evaluate("paper:100.62", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False)
     assert len(p) == len(h) == 6
     for col in ("controller", "record_index", "seed", "record", "pga_g", "fmax", "df", "delay_s", "equivalent_delay_s", "servo_freq_hz",
                 "servo_damping_ratio", "peak_abs_accel_g", "peak_abs_accel_measured_g", "tail_rms_abs_accel_g",
@@ -29,6 +29,12 @@ def test_columns_pairing_and_inloop_equivalence():
     drawn = {k: row[k] for k in ("fmax", "df", "delay_s", "servo_freq_hz", "servo_damping_ratio")}
     ref = isobridge.simulate(SHORT[0], "paper", pga_g=row.pga_g, params={"tail_s": 0.2, **drawn})
     assert row.peak_abs_accel_g == ref["peak_abs_accel_g"]
+    # A registered name resolves through the registry: `paper` is the law sampled as on the table.
+    named = isobridge.evaluate("paper", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False)
+    law = isobridge.evaluate(isobridge.PaperLaw(100.62), suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False)
+    assert np.array_equal(named.peak_abs_accel_g.to_numpy(), law.peak_abs_accel_g.to_numpy()) and (named.controller == "paper").all()
+    pred = isobridge.evaluate("predictor", suite=SHORT, seeds=[0], env_kwargs=KW, progress=False)
+    assert (pred.controller == "predictor").all() and (pred.peak_force_n > 0).all()
 
 
 def test_callable_and_model_controllers_and_summary():

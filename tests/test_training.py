@@ -59,7 +59,7 @@ def test_every_baseline_name_resolves_and_tuned_values_come_from_the_grid():
     t = tuned()
     assert t["paper_retuned_q22"] in [r["q22"] for r in t["paper_grid"]]
     assert t["predictor_beta"] in [r["beta"] for r in t["predictor_grid"]]
-    best = min((r for r in t["predictor_grid"] if r["admissible"]), key=lambda r: r["peak_accel_ratio"])
+    best = min((r for r in t["predictor_grid"] if r["admissible"]), key=lambda r: r["j1"])
     assert best["beta"] == t["predictor_beta"]
     with pytest.raises(ValueError, match="unknown controller|neither"):
         controller("magic")

@@ -43,6 +43,7 @@ import pandas as pd
 
 import isobridge
 from isobridge.baselines import BASELINE_NAMES, baseline, controller
+from isobridge.benchmark import paired_ratio, with_j
 from isobridge.env import NO_RANDOMIZATION
 from isobridge.evaluation import evaluate
 from isobridge.splits import split_motions
@@ -77,13 +78,8 @@ def model_dirs(models_root: str) -> dict[str, list[str]]:
 
 
 def add_ratios(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
-    key = ["record_index", "seed"]
-    p = passive.set_index(key)
-    idx = list(map(tuple, df[key].to_numpy()))
-    df = df.copy()
-    df["J1"] = df.peak_abs_accel_g.to_numpy() / p.loc[idx, "peak_abs_accel_g"].to_numpy()
-    df["J2"] = df.rms_abs_accel_g.to_numpy() / p.loc[idx, "rms_abs_accel_g"].to_numpy()
-    df["J3"] = df.peak_rel_disp_m.to_numpy() / p.loc[idx, "peak_rel_disp_m"].to_numpy()
+    """J1-J3 of every controller's episodes against passive, paired by (record, seed) (isobridge.benchmark)."""
+    df = pd.concat([with_j(g, passive) for _, g in df.groupby("controller", sort=False)])
     df["abs_residual_mm"] = 1000 * df.residual_disp_m.abs()
     df["peak_force_pct_w"] = 100 * df.peak_force_over_weight
     df["saturated_pct"] = 100 * df.saturated_fraction
@@ -110,9 +106,8 @@ def run_all(seeds: list[int], models_root: str, n_records: int | None, max_model
             kinds[algo] = "learned"
     df = pd.concat(frames, ignore_index=True)
     df = add_ratios(df, df[df.controller == "passive"])
-    pred = df[df.controller == "predictor"].set_index(["record_index", "seed"])
-    idx = list(map(tuple, df[["record_index", "seed"]].to_numpy()))
-    df["J1_vs_predictor"] = df.peak_abs_accel_g.to_numpy() / pred.loc[idx, "peak_abs_accel_g"].to_numpy()
+    pred = df[df.controller == "predictor"]
+    df["J1_vs_predictor"] = pd.concat([pd.Series(paired_ratio(g, pred, "peak_abs_accel_g"), index=g.index) for _, g in df.groupby("controller", sort=False)])
     df["suite"] = df.record.str.split(":").str[1]
     return df, kinds
 

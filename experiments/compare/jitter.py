@@ -16,6 +16,7 @@ import sys
 import numpy as np
 
 from isobridge.baselines import tuned
+from isobridge.benchmark import paired_ratio
 from isobridge.controllers import StiffnessPredictor
 from isobridge.evaluation import evaluate
 
@@ -44,8 +45,8 @@ def main(argv: list[str] | None = None) -> int:
             return np.clip(base(obs) + sd * rng.standard_normal((len(obs), 1)), -1.0, 1.0)
 
         df = evaluate(noisy, **kw)
-        j1 = df.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()
-        j2 = df.rms_abs_accel_g.to_numpy() / passive.rms_abs_accel_g.to_numpy()
+        j1 = paired_ratio(df, passive, "peak_abs_accel_g")
+        j2 = paired_ratio(df, passive, "rms_abs_accel_g")
         lines.append(f"| {sd:g} | {j1.mean():.3f} ± {j1.std(ddof=1):.3f} | {j2.mean():.3f} ± {j2.std(ddof=1):.3f} |")
     text = "\n".join(lines) + "\n"
     os.makedirs(args.out, exist_ok=True)

@@ -18,6 +18,10 @@ def __getattr__(name: str):  # lazy: pandas is only imported when evaluation is 
         from . import evaluation
 
         return getattr(evaluation, name)
+    if name == "bench":
+        from .benchmark import bench
+
+        return bench
     raise AttributeError(f"module 'isobridge' has no attribute {name!r}")
 
 ENV_ID = "isobridge/SlidingBridge-v0"
@@ -32,6 +36,7 @@ __all__ = [
     "PaperLaw",
     "Passive",
     "artificial",
+    "bench",
     "default_params",
     "evaluate",
     "fema",

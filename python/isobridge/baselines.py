@@ -33,7 +33,7 @@ import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -70,32 +70,45 @@ def tuned() -> dict[str, Any]:
     return json.loads(text)
 
 
-BASELINE_NAMES = ("passive", "passive-lowfriction", "paper-ideal", "paper", "paper-retuned", "predictor")
+def _paper(q22: float | None = None) -> Controller:
+    q = PAPER_Q22_DEFAULT if q22 is None else float(q22)
+    if not np.isfinite(q) or q < 0:
+        raise ValueError(f"--q22 must be a finite number >= 0, got {q22}")
+    return Controller("paper", PaperLaw(q), description=f"eq. (14), Q22 = {q:g}, sampled at the control period, through the actuator", q22=q)
+
+
+def _paper_retuned() -> Controller:
+    q = float(tuned()["paper_retuned_q22"])
+    return Controller("paper-retuned", PaperLaw(q, cancel_incline=True), description=f"eq. (14), Q22 = {q:g} (re-tuned for the actuator), incline cancelled", q22=q)
+
+
+def _predictor() -> Controller:
+    beta = float(tuned()["predictor_beta"])
+    return Controller("predictor", StiffnessPredictor(beta), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
+
+
+#: The named controllers: name -> factory. The CLI's choices, :func:`isobridge.evaluate`,
+#: :func:`isobridge.bench`, the comparison and training's residual base all resolve names here.
+REGISTRY: dict[str, Callable[[], Controller]] = {
+    "passive": lambda: Controller("passive", "passive", description="no command, high-friction bearings"),
+    "passive-lowfriction": lambda: Controller("passive-lowfriction", "passive", dict(LOW_FRICTION),
+                                              description="no command, low-friction bearings (fmax 0.12, df 0.11)"),
+    "paper-ideal": lambda: Controller("paper-ideal", f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR),
+                                      description="eq. (14), Q22 = 100.62, in the physics loop, ideal actuator", q22=PAPER_Q22_DEFAULT, in_loop=True),
+    "paper": _paper,
+    "paper-retuned": _paper_retuned,
+    "predictor": _predictor,
+}
+BASELINE_NAMES = tuple(REGISTRY)
 
 
 def baseline(name: str, q22: float | None = None) -> Controller:
-    """The baseline called ``name`` (see the module table). ``q22`` applies to ``paper`` only."""
+    """The registered controller called ``name`` (see the module table). ``q22`` applies to ``paper`` only."""
     if q22 is not None and name != "paper":
         raise ValueError(f"--q22 applies to the `paper` controller only, not {name!r}")
-    if name == "passive":
-        return Controller(name, "passive", description="no command, high-friction bearings")
-    if name == "passive-lowfriction":
-        return Controller(name, "passive", dict(LOW_FRICTION), description="no command, low-friction bearings (fmax 0.12, df 0.11)")
-    if name == "paper-ideal":
-        return Controller(name, f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR), description="eq. (14), Q22 = 100.62, in the physics loop, ideal actuator",
-                          q22=PAPER_Q22_DEFAULT, in_loop=True)
-    if name == "paper":
-        q = PAPER_Q22_DEFAULT if q22 is None else float(q22)
-        if not np.isfinite(q) or q < 0:
-            raise ValueError(f"--q22 must be a finite number >= 0, got {q22}")
-        return Controller(name, PaperLaw(q), description=f"eq. (14), Q22 = {q:g}, sampled at the control period, through the actuator", q22=q)
-    if name == "paper-retuned":
-        q = float(tuned()["paper_retuned_q22"])
-        return Controller(name, PaperLaw(q, cancel_incline=True), description=f"eq. (14), Q22 = {q:g} (re-tuned for the actuator), incline cancelled", q22=q)
-    if name == "predictor":
-        beta = float(tuned()["predictor_beta"])
-        return Controller(name, StiffnessPredictor(beta), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
-    raise ValueError(f"unknown controller {name!r}: known names are {', '.join(BASELINE_NAMES)}, or give a model path")
+    if name not in REGISTRY:
+        raise ValueError(f"unknown controller {name!r}: known names are {', '.join(BASELINE_NAMES)}, or give a model path")
+    return _paper(q22) if name == "paper" else REGISTRY[name]()
 
 
 def controller(name_or_path: str, q22: float | None = None) -> Controller:
@@ -112,4 +125,4 @@ def controller(name_or_path: str, q22: float | None = None) -> Controller:
     raise ValueError(f"controller {name_or_path!r} is neither a known name ({', '.join(BASELINE_NAMES)}) nor an existing model path")
 
 
-__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "Controller", "baseline", "controller", "tuned"]
+__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]

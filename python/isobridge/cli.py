@@ -10,6 +10,9 @@
 - ``isobridge evaluate --controller NAME_OR_MODEL_PATH --record R [--pga G | --scale F] [--q22 Q]
   [--set NAME=VALUE ...] [--seed S] [--randomize] [--json]``: one episode of a named baseline
   (``isobridge.baselines``) or a trained model, the same keys as ``simulate``;
+- ``isobridge bench --controller SPEC [--split test|validation|train] [--seeds 0-4] [--set NAME=VALUE ...]
+  [--json]``: the official score of one controller (a registered name, a trained-model folder or
+  ``module:attr``) on a split: J1-J3, the displacement limit, admissibility (``isobridge.benchmark``);
 - ``isobridge train --algo {ppo,sac,td3} [--seed S] [--timesteps N] [--config FILE] [--out DIR]``:
   stable-baselines3 training (``isobridge.training``).
 
@@ -70,6 +73,15 @@ def _finite(name: str):
     return parse
 
 
+def _seeds(s: str) -> list[int]:
+    from .benchmark import parse_seeds
+
+    try:
+        return parse_seeds(s)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def _seed(s: str) -> int:
     if not s.isdigit() or int(s) >= 2**64:
         raise argparse.ArgumentTypeError(f"seed must be a whole number in [0, 2**64), got {s!r}")
@@ -117,6 +129,16 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--seed", type=_seed, default=0, help="episode seed: sensor noise, and the draws with --randomize (default 0)")
     pe.add_argument("--randomize", action="store_true", help="draw friction and delay from their measured ranges, as in training")
     pe.add_argument("--json", action="store_true", help="print JSON (default: a table)")
+
+    pb = sub.add_parser("bench", help="the official score of one controller on a split")
+    pb.add_argument("--controller", required=True, metavar="SPEC",
+                    help="a registered name (passive, passive-lowfriction, paper-ideal, paper, paper-retuned, predictor), a trained-model "
+                         "folder or model.zip, or module:attr (a class or factory giving an obs -> action callable or a predict())")
+    pb.add_argument("--split", choices=("test", "validation", "train"), default="test", help="the episodes (default test)")
+    pb.add_argument("--seeds", default="0-4", type=_seeds, help="randomization seeds, e.g. 0-4 or 0,2,5 (default 0-4)")
+    pb.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter's default (repeatable)")
+    pb.add_argument("--json", action="store_true", help="print JSON (default: a table)")
+    pb.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     pt = sub.add_parser("train", help="train a policy with stable-baselines3")
     pt.add_argument("--algo", required=True, choices=("ppo", "sac", "td3"))
@@ -259,6 +281,18 @@ def _plain(v: Any) -> Any:
     return v
 
 
+def cmd_bench(args: argparse.Namespace) -> None:
+    from .benchmark import bench
+
+    r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(dict(r), indent=2))
+        return
+    for k, v in r.items():
+        if k not in ("params", "options"):
+            print(f"{k:<20} {v:.6g}" if isinstance(v, float) else f"{k:<20} {v}")
+
+
 def cmd_train(args: argparse.Namespace) -> None:
     from .training import train
 
@@ -277,7 +311,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         args.argv = argv
         {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare, "evaluate": cmd_evaluate,
-         "train": cmd_train}[args.command](args)
+         "bench": cmd_bench, "train": cmd_train}[args.command](args)
     except (CliError, ValueError, OSError, RuntimeError) as e:
         msg = " ".join(str(e).split())
         print(f"isobridge: error: {msg}", file=sys.stderr)

@@ -26,15 +26,14 @@ def _policy(controller: Any) -> tuple[str, Callable[[np.ndarray], np.ndarray] | 
     if isinstance(controller, str):
         if controller == "passive":
             return "passive", None, 0.0
-        if controller == "paper":
-            return "paper", None, 100.62
         if controller.startswith("paper:"):
             q = controller.partition(":")[2]
             try:
                 return controller, None, float(q)
             except ValueError:
                 raise ValueError(f"controller {controller!r}: expected paper:<Q22>") from None
-        raise ValueError(f"controller must be 'passive', 'paper', 'paper:<Q22>', a callable obs -> action or an object with predict(); got {controller!r}")
+        raise ValueError(f"controller must be a registered name, a model folder, module:attr, 'paper:<Q22>' (in the loop), "
+                         f"a callable obs -> action or an object with predict(); got {controller!r}")
     if hasattr(controller, "predict"):
         name = type(controller).__name__
         return name, lambda obs: np.asarray(controller.predict(obs, deterministic=True)[0]), 0.0
@@ -56,13 +55,23 @@ def evaluate(
 ) -> pd.DataFrame:
     """Run ``controller`` on every record of ``suite`` under every seed; one row per episode.
 
-    ``controller``: ``"passive"``, ``"paper"`` / ``"paper:<Q22>"`` (the paper's law in the physics loop),
-    a callable ``obs (N, d) -> action (N, 1)``, or an SB3 model (its deterministic ``predict``).
+    ``controller``: a registered name (``isobridge.baselines.REGISTRY``: ``"passive"``, ``"predictor"``,
+    ``"paper"`` (the law sampled as on the table), ...; its reset options and env arguments apply), a
+    trained-model folder, ``"module:attr"`` (see :func:`isobridge.benchmark.load_spec`),
+    ``"paper:<Q22>"`` (the paper's law in the physics loop), a callable ``obs (N, d) -> action (N, 1)``,
+    or an SB3 model (its deterministic ``predict``).
     ``env_kwargs`` are ``SlidingBridge-v0`` arguments (ranges, params, ...); ``options`` fix parts of
     every episode as in ``reset(options=...)``. Columns: ``controller, record_index, seed`` and the
     draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``;
     with ``history=True`` also ``history``: each episode's time histories (control rate, SI).
     """
+    if isinstance(controller, str) and controller != "passive" and not controller.startswith("paper:"):
+        from .benchmark import resolve_controller
+
+        c = resolve_controller(controller)
+        controller, name = c.controller, name or c.name
+        options = {**c.options, **(options or {})}
+        env_kwargs = {**c.env_kwargs, **(env_kwargs or {})}
     ctrl_name, policy, q22 = _policy(controller)
     kwargs = dict(env_kwargs or {})
     if "suite" in kwargs:

@@ -57,6 +57,7 @@ import numpy as np
 
 from . import ENV_ID, __version__, _core
 from .baselines import LOW_FRICTION
+from .benchmark import disp_limit, objective, score
 from .policies import ALGOS
 
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
@@ -152,26 +153,23 @@ class ValidationTracker:
         self.seeds = list(seeds)
         self.passive = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
         self.lowfric = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, options=LOW_FRICTION, progress=False)
-        self.disp_limit_m = float(self.lowfric.peak_rel_disp_m.mean())
+        self.disp_limit_m = disp_limit(self.lowfric, self.passive)
 
     def __call__(self, policy: Any) -> dict[str, float]:
         from .evaluation import evaluate
 
         df = evaluate(policy, suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
-        ratio = df.peak_abs_accel_g.to_numpy() / self.passive.peak_abs_accel_g.to_numpy()
-        rms_ratio = df.rms_abs_accel_g.to_numpy() / self.passive.rms_abs_accel_g.to_numpy()
-        disp = float(df.peak_rel_disp_m.mean())
-        admissible = disp <= self.disp_limit_m
+        s = score(df, self.passive, self.lowfric)
         return {
-            "val_peak_accel_ratio": float(ratio.mean()),
-            "val_peak_accel_ratio_max": float(ratio.max()),
-            "val_rms_accel_ratio": float(rms_ratio.mean()),
-            "val_peak_accel_g": float(df.peak_abs_accel_g.mean()),
-            "val_peak_disp_m": disp,
-            "val_disp_limit_m": self.disp_limit_m,
-            "val_stroke_exceeded": int(df.stroke_exceeded.sum()),
-            "val_admissible": bool(admissible),
-            "val_objective": float(ratio.mean()) if admissible else 10.0 + disp / self.disp_limit_m,
+            "val_peak_accel_ratio": s["j1"],
+            "val_peak_accel_ratio_max": s["j1_max"],
+            "val_rms_accel_ratio": s["j2"],
+            "val_peak_accel_g": s["mean_peak_accel_g"],
+            "val_peak_disp_m": s["mean_peak_disp_m"],
+            "val_disp_limit_m": s["disp_limit_m"],
+            "val_stroke_exceeded": s["stroke_exceeded"],
+            "val_admissible": s["admissible"],
+            "val_objective": objective(s),
         }
 
 

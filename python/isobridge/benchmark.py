@@ -1,0 +1,225 @@
+"""The benchmark's arithmetic, written once: paired ratios, J1-J3, the displacement limit, admissibility,
+model selection, and :func:`bench`, the official score of one controller on a split.
+
+Every ratio pairs episodes by ``(record, seed)`` (:data:`EPISODE_KEY`), never by row position: two
+tables of the same episodes in any row order give the same numbers, and a table that does not hold
+exactly the baseline's episodes is refused.
+
+- J1: peak |deck acceleration| over the passive system's, on the same episode;
+- J2: RMS deck acceleration over passive's; J3: peak |relative displacement| over passive's;
+- the displacement limit: the low-friction passive system's mean peak displacement on the same episodes;
+- admissible: a mean peak displacement within that limit; :func:`select_best` picks, among admissible
+  settings, the lowest mean J1.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import os
+import sys
+from typing import Any, Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+#: The columns that identify an episode: the same draw for every controller.
+EPISODE_KEY = ("record", "seed")
+#: J criteria: name -> the metric column whose per-episode ratio to passive it is.
+J_COLUMNS = {"J1": "peak_abs_accel_g", "J2": "rms_abs_accel_g", "J3": "peak_rel_disp_m"}
+#: What :func:`bench` draws, unless told otherwise.
+DEFAULT_SPLIT = "test"
+DEFAULT_SEEDS = (0, 1, 2, 3, 4)
+
+
+def _keys(df: pd.DataFrame, what: str) -> list[tuple[Any, ...]]:
+    missing = [k for k in EPISODE_KEY if k not in df.columns]
+    if missing:
+        raise ValueError(f"{what}: no column {missing[0]!r} to pair episodes by (need {EPISODE_KEY})")
+    keys = list(map(tuple, df[list(EPISODE_KEY)].to_numpy()))
+    if len(set(keys)) != len(keys):
+        dup = next(k for k in keys if keys.count(k) > 1)
+        raise ValueError(f"{what}: episode {dup} appears more than once")
+    return keys
+
+
+def paired_ratio(df: pd.DataFrame, base: pd.DataFrame, column: str) -> np.ndarray:
+    """``df[column] / base[column]`` episode by episode, paired by ``(record, seed)``, in ``df``'s row
+    order. Every episode of ``df`` must be in ``base``."""
+    keys, bkeys = _keys(df, "table"), _keys(base, "baseline")
+    index = dict(zip(bkeys, range(len(bkeys))))
+    missing = [k for k in keys if k not in index]
+    if missing:
+        raise ValueError(f"episode {missing[0]} is not among the baseline's episodes: compare controllers on the same draws")
+    b = base[column].to_numpy(dtype=float)[[index[k] for k in keys]]
+    return df[column].to_numpy(dtype=float) / b
+
+
+def with_j(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
+    """A copy of ``df`` with per-episode J1, J2, J3 against ``passive``."""
+    out = df.copy()
+    for j, col in J_COLUMNS.items():
+        out[j] = paired_ratio(df, passive, col)
+    return out
+
+
+def disp_limit(lowfric: pd.DataFrame, episodes: pd.DataFrame | None = None) -> float:
+    """The low-friction passive system's mean peak displacement, m; with ``episodes``, checked to be
+    the same episodes."""
+    if episodes is not None and set(_keys(lowfric, "low-friction baseline")) != set(_keys(episodes, "table")):
+        raise ValueError("the low-friction baseline is not on the same episodes as the table")
+    return float(lowfric.peak_rel_disp_m.mean())
+
+
+def admissible(df: pd.DataFrame, limit_m: float) -> bool:
+    """A mean peak displacement within the limit (no worse than low-friction passive)."""
+    return bool(float(df.peak_rel_disp_m.mean()) <= limit_m)
+
+
+def score(df: pd.DataFrame, passive: pd.DataFrame, lowfric: pd.DataFrame) -> dict[str, Any]:
+    """The benchmark's numbers for one controller's episodes ``df`` against the baselines on the same episodes."""
+    j = with_j(df, passive)
+    limit = disp_limit(lowfric, df)
+    out: dict[str, Any] = {}
+    for name in J_COLUMNS:
+        v = j[name].to_numpy()
+        out[name.lower()] = float(v.mean())
+        out[f"{name.lower()}_std"] = float(v.std(ddof=1)) if v.size > 1 else float("nan")
+    out.update(j1_max=float(j.J1.max()), mean_peak_accel_g=float(df.peak_abs_accel_g.mean()), mean_peak_disp_m=float(df.peak_rel_disp_m.mean()),
+               disp_limit_m=limit, admissible=admissible(df, limit), stroke_exceeded=int(df.stroke_exceeded.sum()), episodes=int(len(df)))
+    return out
+
+
+def objective(s: Mapping[str, Any]) -> float:
+    """What model selection minimizes: J1 when admissible, else 10 + the displacement over its limit
+    (so that any admissible setting beats any inadmissible one)."""
+    return float(s["j1"]) if s["admissible"] else 10.0 + float(s["mean_peak_disp_m"]) / float(s["disp_limit_m"])
+
+
+def select_best(rows: Iterable[Mapping[str, Any]], strict: bool = True) -> Mapping[str, Any]:
+    """The admissible row (a :func:`score` dict, plus whatever describes the setting) with the lowest J1.
+    With ``strict`` it is an error when none is admissible; otherwise the lowest :func:`objective`."""
+    rows = list(rows)
+    if not rows:
+        raise ValueError("select_best: no rows")
+    ok = [r for r in rows if r["admissible"]]
+    if not ok and strict:
+        raise ValueError("no setting keeps the displacement within the low-friction passive system's")
+    return min(ok or rows, key=objective)
+
+
+# ---- Controllers by specification ------------------------------------------------------------------
+
+
+def load_spec(spec: str) -> Any:
+    """A controller from ``module:attr``: a class or a factory (called with no arguments) giving an
+    ``obs -> action`` callable or an object with a gym-style ``predict``; or such a callable itself.
+    The current directory is importable, as with ``python -m``."""
+    mod_name, _, attr = spec.partition(":")
+    if not mod_name or not attr:
+        raise ValueError(f"controller {spec!r}: expected module:attr")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    try:
+        module = importlib.import_module(mod_name)
+    except ImportError as e:
+        raise ValueError(f"controller {spec!r}: cannot import module {mod_name!r} ({e})") from None
+    obj: Any = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"controller {spec!r}: module {mod_name!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    if inspect.isclass(obj) or (callable(obj) and not hasattr(obj, "predict") and _takes_no_arguments(obj)):
+        obj = obj()
+    if not (hasattr(obj, "predict") or callable(obj)):
+        raise ValueError(f"controller {spec!r} is neither an obs -> action callable nor has predict()")
+    return obj
+
+
+def _takes_no_arguments(f: Callable[..., Any]) -> bool:
+    try:
+        params = inspect.signature(f).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return all(p.default is not p.empty or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params)
+
+
+def resolve_controller(spec: Any) -> Any:
+    """A :class:`isobridge.baselines.Controller` for a registered name, a trained-model folder or
+    ``model.zip``, ``module:attr``, or a controller object (callable or with ``predict``)."""
+    from .baselines import Controller, controller
+
+    if isinstance(spec, Controller):
+        return spec
+    if isinstance(spec, str):
+        if ":" in spec and not os.path.exists(spec) and not spec.startswith("paper:"):
+            obj = load_spec(spec)
+            return Controller(spec, obj, description=f"user controller {spec}")
+        return controller(spec)
+    if hasattr(spec, "predict") or callable(spec):
+        return Controller(getattr(spec, "__name__", type(spec).__name__), spec)
+    raise ValueError(f"controller {spec!r}: expected a registered name, a model folder, module:attr or a controller object")
+
+
+# ---- The official score ------------------------------------------------------------------------------
+
+
+class BenchResult(dict):  # type: ignore[type-arg]
+    """The numbers of :func:`bench` (a dict, as ``isobridge bench --json`` prints them) and, as
+    ``.episodes_table``, one row per episode with J1-J3."""
+
+    episodes_table: pd.DataFrame
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"``, ``"0,2,5"`` or ``"3"`` -> seeds."""
+    out: list[int] = []
+    for part in text.split(","):
+        lo, dash, hi = part.strip().partition("-")
+        if not lo.isdigit() or (dash and not hi.isdigit()):
+            raise ValueError(f"seeds {text!r}: expected e.g. 0-4 or 0,1,2")
+        a, b = int(lo), int(hi) if dash else int(lo)
+        if b < a:
+            raise ValueError(f"seeds {text!r}: {a}-{b} is empty")
+        out += range(a, b + 1)
+    if not out or len(set(out)) != len(out):
+        raise ValueError(f"seeds {text!r}: no seeds, or a seed twice")
+    return out
+
+
+def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
+          progress: bool = True, n_envs: int = 256) -> BenchResult:
+    """The official score of ``controller`` on ``split`` (``test``, ``validation`` or ``train``) over
+    ``seeds``, with the default randomization and ``params`` overriding the defaults. ``controller``:
+    a registered name (``isobridge.baselines.REGISTRY``), a trained-model folder, ``module:attr``, or
+    a controller object. The passive and low-friction passive systems run on the same episodes."""
+    from .evaluation import evaluate
+    from .splits import SPLITS
+
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds is empty")
+    c = resolve_controller(controller)
+    from .baselines import baseline
+    from .params import make_params
+
+    p = make_params(params)
+    base_kw: dict[str, Any] = {"params": p}
+    run = lambda ctrl, name, **kw: evaluate(ctrl.controller, suite=split, seeds=seeds, env_kwargs={**base_kw, **ctrl.env_kwargs},  # noqa: E731
+                                            options=ctrl.options, progress=progress, n_envs=n_envs, name=name)
+    passive, lowfric = baseline("passive"), baseline("passive-lowfriction")
+    ref = run(passive, "passive")
+    low = run(lowfric, "passive-lowfriction")
+    df = ref if c.name == "passive" and c.controller == "passive" and not c.options else run(c, c.name)
+    s = score(df, ref, low)
+    out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, in_loop=c.in_loop, **s,
+                      params={k: float(v) for k, v in p.items()}, options=dict(c.options))
+    out.episodes_table = with_j(df, ref)
+    return out
+
+
+__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "disp_limit", "load_spec",
+           "objective", "paired_ratio", "parse_seeds", "resolve_controller", "score", "select_best", "with_j"]

@@ -25,8 +25,10 @@ $(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
 	$(VENV)/bin/maturin develop --release -q -E test
 	@touch $@
 
+# The main job: every registered controller and every shipped model on the test split (the default
+# randomization, seeds 0-4), ranked, through `isobridge bench` (a few minutes on 2 cores).
 run: setup
-	$(VENV)/bin/isobridge compare --suite farfield
+	$(VENV)/bin/isobridge bench --all
 
 test: setup lint test-rust test-python stubtest
 

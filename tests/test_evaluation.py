@@ -55,3 +55,27 @@ def test_bad_controllers():
         isobridge.evaluate(lambda obs: np.full((len(obs), 1), np.nan), suite=SHORT, env_kwargs=KW, progress=False)
     with pytest.raises(ValueError, match="actions"):
         isobridge.evaluate(lambda obs: np.zeros(1), suite=SHORT, env_kwargs=KW, progress=False)
+
+
+def test_recurrent_predict_keeps_its_state_across_steps():
+    class Counter:
+        """A 'recurrent' policy: its state counts the steps of each episode; it commands 0."""
+
+        def __init__(self):
+            self.longest = 0
+            self.starts = 0
+
+        def predict(self, obs, state=None, episode_start=None, deterministic=True):
+            n = len(obs)
+            state = np.zeros(n, int) if state is None else state
+            self.starts += int(np.sum(episode_start))
+            state = np.where(episode_start, 0, state) + 1
+            self.longest = max(self.longest, int(state.max()))
+            return np.zeros((n, 1), np.float32), state
+
+    c = Counter()
+    df = isobridge.evaluate(c, suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False, n_envs=4)  # two waves
+    assert c.longest == df.steps.max()  # the state travelled through every step of the longest episode
+    assert c.starts == 8  # each wave starts its 4 rows once (the second wave: 2 episodes and 2 parked rows)
+    p = isobridge.evaluate("passive", suite=SHORT, seeds=[0, 1], env_kwargs=KW, progress=False)
+    assert np.array_equal(df.peak_abs_accel_g.to_numpy(), p.peak_abs_accel_g.to_numpy())

@@ -75,6 +75,19 @@ def test_sb3_algorithms_train_save_and_load(algo, tmp_path):
 def test_evaluate_an_sb3_model():
     venv = make_vec_env(2, seed=0, **KW)
     model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, device="cpu", seed=0)
-    df = isobridge.evaluate(model, suite=SHORT, seeds=[0, 1], env_kwargs={"params": {"tail_s": 0.2}}, progress=False)
+    with pytest.warns(UserWarning, match="without VecNormalize"):  # never silently scored on raw observations
+        df = isobridge.evaluate(model, suite=SHORT, seeds=[0, 1], env_kwargs={"params": {"tail_s": 0.2}}, progress=False)
     assert len(df) == 4 and (df.controller == "PPO").all()
+    # With its VecNormalize attached, the model is scored on normalized observations, as it was trained.
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    norm = VecNormalize(make_vec_env(2, seed=0, **KW), norm_reward=False)
+    norm.obs_rms.mean[:] = 0.5  # statistics that change the input
+    model.set_env(norm)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        dn = isobridge.evaluate(model, suite=SHORT, seeds=[0, 1], env_kwargs={"params": {"tail_s": 0.2}}, progress=False)
+    assert not np.array_equal(dn.peak_force_n.to_numpy(), df.peak_force_n.to_numpy())
     assert df.peak_abs_accel_g.notna().all() and (df.peak_force_n > 0).any()

@@ -61,6 +61,9 @@ class Controller:
     q22: float | None = None
     #: Runs in the physics loop (a reference, not a contender: it is not sampled like a computer).
     in_loop: bool = False
+    #: A contender of the ranking; references (the in-loop analytical model, the low-friction bearings
+    #: that set the displacement limit) are listed but not ranked.
+    ranked: bool = True
 
 
 @lru_cache(maxsize=1)
@@ -92,9 +95,11 @@ def _predictor() -> Controller:
 REGISTRY: dict[str, Callable[[], Controller]] = {
     "passive": lambda: Controller("passive", "passive", description="no command, high-friction bearings"),
     "passive-lowfriction": lambda: Controller("passive-lowfriction", "passive", dict(LOW_FRICTION),
-                                              description="no command, low-friction bearings (fmax 0.12, df 0.11)"),
+                                              description="no command, low-friction bearings (fmax 0.12, df 0.11): the displacement yardstick",
+                                              ranked=False),
     "paper-ideal": lambda: Controller("paper-ideal", f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR),
-                                      description="eq. (14), Q22 = 100.62, in the physics loop, ideal actuator", q22=PAPER_Q22_DEFAULT, in_loop=True),
+                                      description="eq. (14), Q22 = 100.62, in the physics loop, ideal actuator: the analytical reference",
+                                      q22=PAPER_Q22_DEFAULT, in_loop=True, ranked=False),
     "paper": _paper,
     "paper-retuned": _paper_retuned,
     "predictor": _predictor,

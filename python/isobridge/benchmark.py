@@ -188,6 +188,28 @@ def parse_seeds(text: str) -> list[int]:
     return out
 
 
+_BASELINES: dict[str, tuple[pd.DataFrame, pd.DataFrame]] = {}  # (split, seeds, params) -> (passive, low friction), this process
+
+
+def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: bool, n_envs: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The passive and low-friction passive systems on the episodes of (split, seeds, params), computed
+    once per process (every controller of a comparison meets the same ones)."""
+    import json
+
+    from .baselines import baseline
+    from .evaluation import evaluate
+
+    key = json.dumps([split, seeds, dict(p)], sort_keys=True)
+    if key not in _BASELINES:
+        runs = []
+        for name in ("passive", "passive-lowfriction"):
+            c = baseline(name)
+            runs.append(evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": dict(p), **c.env_kwargs}, options=c.options,
+                                 progress=progress, n_envs=n_envs, name=name))
+        _BASELINES[key] = (runs[0], runs[1])
+    return _BASELINES[key]
+
+
 def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
           progress: bool = True, n_envs: int = 256) -> BenchResult:
     """The official score of ``controller`` on ``split`` (``test``, ``validation`` or ``train``) over
@@ -203,23 +225,59 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
     if not seeds:
         raise ValueError("seeds is empty")
     c = resolve_controller(controller)
-    from .baselines import baseline
     from .params import make_params
 
     p = make_params(params)
-    base_kw: dict[str, Any] = {"params": p}
-    run = lambda ctrl, name, **kw: evaluate(ctrl.controller, suite=split, seeds=seeds, env_kwargs={**base_kw, **ctrl.env_kwargs},  # noqa: E731
-                                            options=ctrl.options, progress=progress, n_envs=n_envs, name=name)
-    passive, lowfric = baseline("passive"), baseline("passive-lowfriction")
-    ref = run(passive, "passive")
-    low = run(lowfric, "passive-lowfriction")
-    df = ref if c.name == "passive" and c.controller == "passive" and not c.options else run(c, c.name)
+    ref, low = _baselines(split, seeds, p, progress, n_envs)
+    if c.name == "passive" and c.controller == "passive" and not c.options:
+        df = ref
+    else:
+        df = evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": p, **c.env_kwargs}, options=c.options, progress=progress,
+                      n_envs=n_envs, name=c.name)
     s = score(df, ref, low)
-    out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, in_loop=c.in_loop, **s,
+    out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, in_loop=c.in_loop, ranked=c.ranked, **s,
                       params={k: float(v) for k, v in p.items()}, options=dict(c.options))
     out.episodes_table = with_j(df, ref)
     return out
 
 
-__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "disp_limit", "load_spec",
-           "objective", "paired_ratio", "parse_seeds", "resolve_controller", "score", "select_best", "with_j"]
+def model_dirs(root: str) -> list[str]:
+    """Every finished trained-model folder under ``root`` (``<algo>/seed<S>/`` with model.zip and meta.json)."""
+    import glob
+
+    return [d for d in sorted(glob.glob(os.path.join(root, "*", "seed*")))
+            if os.path.isfile(os.path.join(d, "model.zip")) and os.path.isfile(os.path.join(d, "meta.json"))]
+
+
+def bench_all(split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
+              models_root: str | None = None, progress: bool = True) -> list[BenchResult]:
+    """:func:`bench` of every registered controller and every trained model under ``models_root``,
+    on the same episodes (the passive baselines run once)."""
+    from .baselines import REGISTRY
+
+    specs: list[str] = list(REGISTRY) + (model_dirs(models_root) if models_root else [])
+    seeds = [int(s) for s in seeds]
+    return [bench(s, split=split, seeds=seeds, params=params, progress=progress) for s in specs]
+
+
+def table(results: Sequence[Mapping[str, Any]]) -> str:
+    """The comparison as a markdown table, ranked by J1. References (the in-loop analytical model, not
+    sampled like a computer; the low-friction bearings that set the displacement limit) follow the
+    ranking, marked."""
+    ranked = sorted((r for r in results if r["ranked"]), key=lambda r: r["j1"])
+    refs = [r for r in results if not r["ranked"]]
+    lines = ["| rank | controller | J1 peak accel / passive | J2 RMS accel / passive | J3 peak disp / passive | mean peak disp (mm) | "
+             "admissible (within low-friction passive's) | episodes |", "|" + "---|" * 8]
+    for i, r in enumerate(ranked + refs):
+        rank = str(i + 1) if r["ranked"] else ("(in-loop reference)" if r["in_loop"] else "(reference)")
+        lines.append(f"| {rank} | {r['controller']} | {r['j1']:.3f} ± {r['j1_std']:.3f} | {r['j2']:.3f} | {r['j3']:.3f} | "
+                     f"{1000 * r['mean_peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {r['episodes']} |")
+    if results:
+        r0 = results[0]
+        lines += ["", f"Split `{r0['split']}`, seeds {r0['seeds']}; displacement limit {1000 * r0['disp_limit_m']:.1f} mm; J means ± std over episodes, "
+                      "each a ratio to the passive system on the same (record, seed) episode."]
+    return "\n".join(lines)
+
+
+__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "bench_all", "disp_limit", "load_spec", "model_dirs",
+           "objective", "paired_ratio", "parse_seeds", "resolve_controller", "score", "select_best", "table", "with_j"]

@@ -131,7 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
     pe.add_argument("--json", action="store_true", help="print JSON (default: a table)")
 
     pb = sub.add_parser("bench", help="the official score of one controller on a split")
-    pb.add_argument("--controller", required=True, metavar="SPEC",
+    who = pb.add_mutually_exclusive_group(required=True)
+    who.add_argument("--all", action="store_true", help="every registered controller and every trained model under --models, as one ranked table")
+    who.add_argument("--controller", metavar="SPEC",
                     help="a registered name (passive, passive-lowfriction, paper-ideal, paper, paper-retuned, predictor), a trained-model "
                          "folder or model.zip, or module:attr (a class or factory giving an obs -> action callable or a predict())")
     pb.add_argument("--split", choices=("test", "validation", "train"), default="test", help="the episodes (default test)")
@@ -139,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     pb.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter's default (repeatable)")
     pb.add_argument("--json", action="store_true", help="print JSON (default: a table)")
     pb.add_argument("--no-progress", action="store_true", help="no progress bar")
+    pb.add_argument("--models", default="baselines/models", help="with --all: the folder of <algo>/seed<S>/ trained models (default baselines/models)")
 
     pt = sub.add_parser("train", help="train a policy with stable-baselines3")
     pt.add_argument("--algo", required=True, choices=("ppo", "sac", "td3"))
@@ -282,8 +285,15 @@ def _plain(v: Any) -> Any:
 
 
 def cmd_bench(args: argparse.Namespace) -> None:
-    from .benchmark import bench
+    from .benchmark import bench, bench_all, table
 
+    if args.all:
+        import os
+
+        results = bench_all(split=args.split, seeds=args.seeds, params=_set_pairs(args.set),
+                            models_root=args.models if os.path.isdir(args.models) else None, progress=not args.no_progress)
+        print(json.dumps([dict(r) for r in results], indent=2) if args.json else table(results))
+        return
     r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress)
     if args.json:
         print(json.dumps(dict(r), indent=2))

@@ -35,11 +35,55 @@ def _policy(controller: Any) -> tuple[str, Callable[[np.ndarray], np.ndarray] | 
         raise ValueError(f"controller must be a registered name, a model folder, module:attr, 'paper:<Q22>' (in the loop), "
                          f"a callable obs -> action or an object with predict(); got {controller!r}")
     if hasattr(controller, "predict"):
-        name = type(controller).__name__
-        return name, lambda obs: np.asarray(controller.predict(obs, deterministic=True)[0]), 0.0
+        return type(controller).__name__, _Predict(controller), 0.0
     if callable(controller):
         return getattr(controller, "__name__", type(controller).__name__), controller, 0.0
     raise ValueError(f"controller {controller!r} is neither a name, a callable nor a model with predict()")
+
+
+class _Predict:
+    """A gym-style ``predict`` as an ``obs -> action`` policy over a wave of episodes: a recurrent
+    policy's state is carried from step to step (``episode_start`` True on each episode's first step)
+    and begins anew with each wave (:meth:`start`). A stable-baselines3 model is given its
+    observation normalization when its ``VecNormalize`` is attached; without one it is scored on raw
+    observations, with a warning (a model trained under VecNormalize would be silently mis-scored)."""
+
+    def __init__(self, obj: Any):
+        import inspect
+        import warnings
+
+        self.obj = obj
+        try:
+            params = inspect.signature(obj.predict).parameters
+        except (TypeError, ValueError):
+            params = {}
+        kw_any = any(p.kind == p.VAR_KEYWORD for p in params.values())
+        self.takes_state = kw_any or "state" in params
+        self.takes_deterministic = kw_any or "deterministic" in params
+        self.normalizer = None
+        if hasattr(obj, "get_vec_normalize_env") and hasattr(obj, "policy"):  # a stable-baselines3 algorithm
+            self.normalizer = obj.get_vec_normalize_env()
+            if self.normalizer is None:
+                warnings.warn(f"{type(obj).__name__} model without VecNormalize statistics: scored on raw observations. If it was trained "
+                              "under VecNormalize, give its folder (isobridge.policies.load_model) or attach them (model.set_env(vecnormalize)).",
+                              UserWarning, stacklevel=3)
+        self.state: Any = None
+        self.episode_start: np.ndarray | None = None
+
+    def start(self, n: int) -> None:
+        self.state, self.episode_start = None, np.ones(n, dtype=bool)
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if self.episode_start is None or self.episode_start.shape[0] != len(obs):
+            self.start(len(obs))
+        o = obs if self.normalizer is None else np.asarray(self.normalizer.normalize_obs(obs), dtype=np.float32)
+        kw: dict[str, Any] = {"deterministic": True} if self.takes_deterministic else {}
+        if self.takes_state:
+            kw.update(state=self.state, episode_start=self.episode_start)
+        out = self.obj.predict(o, **kw)
+        action, self.state = (out[0], out[1]) if isinstance(out, tuple) else (out, None)
+        self.episode_start[:] = False  # type: ignore[index]
+        return np.asarray(action)
 
 
 def evaluate(
@@ -114,6 +158,8 @@ def evaluate(
             done = np.zeros(width, dtype=bool)
             done[n:] = True
             batch.observe(obs)
+            if isinstance(policy, _Predict):
+                policy.start(width)
             actions = np.zeros(width)
             while not done.all():
                 if policy is not None:

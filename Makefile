@@ -64,9 +64,9 @@ compare: setup
 train: setup
 	$(PY) baselines/train_all.py
 
-# Re-tune the classical baselines' gains on the validation split (about a minute).
+# Re-tune the classical baselines' gains on the validation split and ship them with the package (about a minute).
 tune: setup
-	$(PY) baselines/tune_classical.py
+	$(PY) baselines/tune_classical.py --install
 
 # Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
 bench: setup

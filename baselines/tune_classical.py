@@ -9,11 +9,13 @@ acceleration to the passive system's on the same episodes, among the settings wh
 displacement does not exceed the low-friction passive system's. Episodes: the validation records x
 ``--seeds`` drawn as in training (PGA 0.2-0.6 g, friction and delay in their measured ranges).
 
-Writes ``python/isobridge/data/tuned_baselines.json`` (read by ``isobridge.baselines``) with the whole
-grid, and ``experiments/results/compare/tuning.md``.
+Writes ``experiments/results/compare/tuning.{json,md}`` (the whole grid and the choice). With
+``--install`` it also installs the choice as the package's ``isobridge/data/tuned_baselines.json``,
+which ``isobridge.baselines`` reads (``make tune`` does).
 
-    python baselines/tune_classical.py            # ~1 min on 2 cores
-    python baselines/tune_classical.py --check    # recompute and fail if the shipped file differs
+    python baselines/tune_classical.py                # ~1 min on 2 cores
+    python baselines/tune_classical.py --install      # ... and ship the tuned values with the package
+    python baselines/tune_classical.py --check        # recompute and fail if the shipped values differ
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from isobridge.evaluation import evaluate
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_JSON = os.path.join(ROOT, "python", "isobridge", "data", "tuned_baselines.json")
 OUT_MD = os.path.join(ROOT, "experiments", "results", "compare", "tuning.md")
+OUT_RESULT = os.path.join(ROOT, "experiments", "results", "compare", "tuning.json")
 Q22_GRID = (0.0, 5.0, 10.0, 20.0, 30.0, 50.0, 70.0, 100.62, 130.0)
 BETA_GRID = tuple(round(b, 2) for b in np.arange(0.0, 1.41, 0.1))
 
@@ -79,6 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--check", action="store_true", help="fail if the shipped tuned values differ from a recomputation")
+    ap.add_argument("--install", action="store_true", help="also write the package's isobridge/data/tuned_baselines.json")
     args = ap.parse_args(argv)
     t = tune(args.seeds)
     if args.check:
@@ -90,9 +94,10 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
         print("tuned values reproduce")
         return 0
-    with open(OUT_JSON, "w") as f:
-        json.dump(t, f, indent=1)
     os.makedirs(os.path.dirname(OUT_MD), exist_ok=True)
+    for path in (OUT_RESULT, OUT_JSON) if args.install else (OUT_RESULT,):
+        with open(path, "w") as f:
+            json.dump(t, f, indent=1)
     with open(OUT_MD, "w") as f:
         f.write(markdown(t))
     print(markdown(t))

@@ -49,7 +49,7 @@ def test_named_suites_reach_the_splits():
     env = isobridge.env.SlidingBridgeEnv(suite="validation")
     assert len(env.motions) == 14
     with pytest.raises(ValueError, match="train"):
-        isobridge.motions.suite("training")
+        isobridge.suites.suite("training")
 
 
 # -- baselines ------------------------------------------------------------------------------------

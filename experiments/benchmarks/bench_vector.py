@@ -33,8 +33,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
-GM = ROOT.parent / "shared" / "ground_motions"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+from common import GM, ROOT  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
 RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
 

@@ -15,7 +15,7 @@ Writes `experiments/results/calibration/friction_calibration.{csv,md}`. Usage:
 from __future__ import annotations
 
 import argparse
-import csv
+import sys
 import itertools
 import math
 from concurrent.futures import ThreadPoolExecutor
@@ -24,7 +24,9 @@ from pathlib import Path
 import isobridge
 from isobridge.baselines import IDEAL_ACTUATOR
 
-ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+from common import GM, ROOT, write_csv  # noqa: E402
+
 PAPER = {"hybrid_accel_g": 0.166, "hybrid_disp_in": 0.965, "passive_accel_g": 0.254}
 RATES = {"6 s/in": 6 / 0.0254, "1/(6 in/s)": 1 / (6 * 0.0254)}
 
@@ -43,7 +45,7 @@ def evaluate(record: isobridge.Motion, a_name: str, incline: float, fmax: float,
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--record", default=str(ROOT.parent / "shared/ground_motions/RSN77_SFERN_PUL164.AT2"))
+    ap.add_argument("--record", default=str(GM / "RSN77_SFERN_PUL164.AT2"))
     ap.add_argument("--quick", action="store_true", help="coarse grid (for tests)")
     ap.add_argument("--out", default=str(ROOT / "experiments/results/calibration"))
     args = ap.parse_args()
@@ -55,10 +57,7 @@ def main() -> None:
         rows = sorted(pool.map(lambda g: evaluate(record, *g), grid), key=lambda r: r["rms_rel_error"])
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "friction_calibration.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "friction_calibration.csv", rows)
     cols = ["a", "incline_deg", "fmax", "df", "hybrid_accel_g", "hybrid_disp_in", "passive_accel_g", "rms_rel_error"]
     lines = [
         f"# Friction calibration against Table 2 (Pacoima Dam S16E at 0.540 g, no delay)\n",

@@ -48,7 +48,8 @@ from isobridge.env import NO_RANDOMIZATION
 from isobridge.evaluation import evaluate
 from isobridge.splits import split_motions
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # experiments/: the shared helper
+from common import ROOT  # noqa: E402
 MODELS = os.path.join(ROOT, "baselines", "models")
 OUT = os.path.join(ROOT, "experiments", "results", "compare")
 SEEDS = (0, 1, 2, 3, 4)

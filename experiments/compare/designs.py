@@ -16,7 +16,8 @@ import glob
 import os
 import sys
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # experiments/: the shared helper
+from common import ROOT  # noqa: E402
 CONFIGS = os.path.join(ROOT, "baselines", "designs")
 RUNS = os.path.join(ROOT, "experiments", "results", "designs")
 

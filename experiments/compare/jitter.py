@@ -20,7 +20,8 @@ from isobridge.benchmark import paired_ratio
 from isobridge.controllers import StiffnessPredictor
 from isobridge.evaluation import evaluate
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # experiments/: the shared helper
+from common import ROOT  # noqa: E402
 NOISE = (0.0, 0.01, 0.03)
 
 

@@ -41,9 +41,11 @@ from isobridge.env import equivalent_delay_s
 from isobridge.params import G, INCH, LBF, make_params, params_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from reproduce import GM, PACOIMA, PAPER, hachinohe_stand_in  # noqa: E402
+from reproduce import PACOIMA, PAPER, hachinohe_stand_in  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+from common import GM, ROOT, write_csv  # noqa: E402
+
 TARGET_DELAY_S = 0.048
 Q22 = (100.62, 167.59, 217.88)
 # Fig. 6 thresholds on the RMS deck acceleration over the last 5 s of the 10 s free-vibration tail.
@@ -209,12 +211,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print("the defaults are the calibration's choice")
         return 0
-    import csv
-
-    with open(out / "actuator_calibration.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    write_csv(out / "actuator_calibration.csv", rows)
     md = markdown(rows, chosen)
     (out / "actuator_calibration.md").write_text(md)
     print(md)

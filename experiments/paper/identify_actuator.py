@@ -31,7 +31,9 @@ from isobridge.baselines import PURE_DELAY
 from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, make_params
 
-ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+from common import ROOT  # noqa: E402
+
 BAND_HZ = (0.5, 5.0)
 NOISE_STD = 0.08  # of the force limit: small-signal, far from the limit
 NOISE_CUTOFF_HZ = 20.0

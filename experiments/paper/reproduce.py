@@ -25,9 +25,9 @@ from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, INCH, LBF, make_params, params_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+from common import GM, ROOT, write_csv  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[2]
-GM = ROOT.parent / "shared" / "ground_motions"
 
 PACOIMA = "RSN77_SFERN_PUL164.AT2"
 # The paper's Table 2 (analytical, no delay) and Table 1 (experimental, hybrid Q22 = 100.62).
@@ -108,13 +108,6 @@ def row(motion: str, system: str, m: isobridge.Motion, r: dict[str, Any]) -> dic
             "deck_accel_g": round(r["peak_abs_accel_g"], 6), "deck_rel_disp_in": round(r["peak_rel_disp_in"], 6),
             "residual_disp_in": round(r["residual_disp_in"], 3), "peak_force_lb": round(r["peak_force_n"] / LBF, 1),
             "deck_accel_measured_g": round(r["peak_abs_accel_measured_g"], 6), "tail_rms_g": round(r["tail_rms_abs_accel_g"], 6)}
-
-
-def write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def fmt(x: float | None, nd: int = 3) -> str:

@@ -9,6 +9,7 @@ from .controllers import PAPER_Q22, Passive, PaperLaw, paper_gain_kg
 from .motions import Motion, artificial, fema, fema_ids, fema_suite, read_at2, read_table, resolve, synthetic
 from .params import default_params, make_params
 from .simulate import simulate
+from .suites import SUITES, suite
 
 __version__ = "0.1.0"
 
@@ -48,6 +49,8 @@ __all__ = [
     "read_table",
     "resolve",
     "simulate",
+    "suite",
+    "SUITES",
     "summary",
     "synthetic",
 ]

@@ -29,7 +29,8 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
 from .controllers import paper_gain_kg
-from .motions import resolve, suite as load_suite
+from .motions import resolve
+from .suites import suite as load_suite
 from .params import default_params, make_params
 from .env import NO_RANDOMIZATION, equivalent_delay_s
 from .simulate import CONTROLLERS, simulate

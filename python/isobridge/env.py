@@ -12,7 +12,8 @@ from gymnasium import spaces
 
 from . import _core
 from .controllers import paper_gain_kg
-from .motions import Motion, resolve, suite as load_suite
+from .motions import Motion, resolve
+from .suites import suite as load_suite
 from .params import G, make_params, params_json
 from .simulate import summarize
 

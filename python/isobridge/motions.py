@@ -179,20 +179,3 @@ def resolve(spec: str | Motion, dt: float | None = None) -> Motion:
     if spec.lower().endswith(".at2"):
         return read_at2(spec)
     return read_table(spec, dt=dt)
-
-
-SUITES = FEMA_SUITES + ("artificial", "train", "validation", "test")
-
-
-def suite(name: str) -> list[Motion]:
-    """A named suite: ``farfield``, ``nearfield`` (FEMA P695), ``artificial`` (10 seeds), or a split
-    of :mod:`isobridge.splits`: ``train``, ``validation``, ``test``."""
-    if name in FEMA_SUITES:
-        return fema_suite(name)
-    if name == "artificial":
-        return [artificial(s) for s in range(10)]
-    if name in ("train", "validation", "test"):
-        from .splits import split_motions
-
-        return split_motions(name)
-    raise ValueError(f"suite must be one of {SUITES}, got {name!r}")

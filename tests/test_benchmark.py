@@ -59,6 +59,11 @@ def test_user_controller_commanding_zero_scores_as_passive(tmp_path, monkeypatch
     out = cli("bench", "--controller", "user_ctrl:Zero", "--split", "validation", "--seeds", "1", "--json", "--no-progress", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout)["j1"] == 1.0
+    # The same SPEC through `isobridge evaluate`: one episode, as passive.
+    args = ("--record", "artificial", "--set", "tail_s=1", "--json")
+    e = json.loads(cli("evaluate", "--controller", "user_ctrl:Zero", *args, cwd=tmp_path).stdout)
+    p = json.loads(cli("evaluate", "--controller", "passive", *args, cwd=tmp_path).stdout)
+    assert e["peak_abs_accel_g"] == p["peak_abs_accel_g"] and e["controller"] == "user_ctrl:Zero"
 
 
 def test_name_callable_and_model_agree_through_bench_evaluate_and_cli():

@@ -28,6 +28,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
+from .baselines import REGISTRY
 from .controllers import paper_gain_kg
 from .motions import resolve
 from .suites import suite as load_suite
@@ -119,7 +120,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     pe = sub.add_parser("evaluate", help="one episode of a named baseline or a trained model")
     pe.add_argument("--controller", required=True, metavar="NAME_OR_MODEL_PATH",
-                    help="passive, passive-lowfriction, paper-ideal, paper, paper-retuned, predictor, or a model directory / model.zip")
+                    help=f"a registered name ({', '.join(REGISTRY)}), a model directory / model.zip, or module:attr")
     pe.add_argument("--record", required=True, help="as for simulate")
     g = pe.add_mutually_exclusive_group()
     g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
@@ -135,8 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
     who = pb.add_mutually_exclusive_group(required=True)
     who.add_argument("--all", action="store_true", help="every registered controller and every trained model under --models, as one ranked table")
     who.add_argument("--controller", metavar="SPEC",
-                    help="a registered name (passive, passive-lowfriction, paper-ideal, paper, paper-retuned, predictor), a trained-model "
-                         "folder or model.zip, or module:attr (a class or factory giving an obs -> action callable or a predict())")
+                    help=f"a registered name ({', '.join(REGISTRY)}), a trained-model folder or model.zip, or module:attr (a class or "
+                         "factory giving an obs -> action callable or a predict())")
     pb.add_argument("--split", choices=("test", "validation", "train"), default="test", help="the episodes (default test)")
     pb.add_argument("--seeds", default="0-4", type=_seeds, help="randomization seeds, e.g. 0-4 or 0,2,5 (default 0-4)")
     pb.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter's default (repeatable)")
@@ -254,9 +255,10 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
     from .baselines import controller
+    from .benchmark import resolve_controller
     from .evaluation import evaluate
 
-    ctrl = controller(args.controller, args.q22)
+    ctrl = controller(args.controller, args.q22) if args.q22 is not None else resolve_controller(args.controller)
     params = make_params(_set_pairs(args.set))
     m = resolve(args.record, dt=args.dt)
     if args.pga is not None:

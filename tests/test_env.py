@@ -258,3 +258,22 @@ def test_inloop_paper_law_in_env_matches_simulate():
         ref = isobridge.simulate(env.unwrapped.motions[0], "paper", pga_g=0.416, params=params)
         for k in ("peak_abs_accel_g", "peak_rel_disp_m", "peak_abs_accel_measured_g", "tail_rms_abs_accel_g"):
             assert info["episode_metrics"][k] == ref[k], (params, k)
+
+
+def test_the_draw_schema_is_the_one_definition():
+    import inspect
+
+    from isobridge.draws import DEFAULT_RANGES, DRAWS, NO_RANDOMIZATION, describe
+
+    sig = inspect.signature(SlidingBridgeEnv.__init__).parameters
+    for d in DRAWS:  # every draw is an env argument, its default the schema's
+        assert sig[d.arg].default == d.default, d.arg
+    assert set(NO_RANDOMIZATION) == {d.arg for d in DRAWS} - {"pga_g", "scale"}
+    env = make(**NO_RANDOMIZATION, pga_g=0.3)
+    keys = ("fmax", "df", "delay_s", "servo_freq_hz", "servo_damping_ratio")
+    first = env.reset(seed=0)[1]
+    for s in (1, 2, 3):  # nothing but the record drawn
+        info = env.reset(seed=s)[1]
+        assert all(info[k] == first[k] for k in keys)
+    assert "40-56 ms" in describe() and "0.01-0.06" in describe() and describe({"fmax_range": None}).count("fmax (measured)") == 0
+    assert DEFAULT_RANGES["equivalent_delay_range_s"] == (0.040, 0.056)

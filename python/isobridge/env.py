@@ -12,6 +12,7 @@ from gymnasium import spaces
 
 from . import _core
 from .controllers import paper_gain_kg
+from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, resolve
 from .suites import suite as load_suite
 from .params import G, make_params, params_json
@@ -19,11 +20,7 @@ from .simulate import summarize
 
 Range = tuple[float, float]
 
-#: Band of the low-velocity friction coefficient ``fmax - df`` of the paper's Teflon bearings.
-FMIN_RANGE = (0.01, 0.06)
-#: Per-episode bands of the servo loop around its calibration (docs/MODEL.md).
-SERVO_FREQ_RANGE_HZ = (6.5, 9.5)
-SERVO_DAMPING_RANGE = (0.75, 1.05)
+D = DEFAULT_RANGES  # the draws' defaults (isobridge.draws)
 
 #: Upper ends of the measured observations (accel g, disp/stroke, vel/0.5 m/s, table g, force, delay/0.1 s);
 #: the Rust core clips readings to them.
@@ -37,10 +34,6 @@ INFO_SIGNALS: dict[str, str] = dict(zip(_core.SIGNALS, ("time_s", "abs_accel_m_s
 #: The per-episode draws reported in ``info`` (and as columns by :func:`isobridge.evaluate`), in order.
 DRAW_KEYS = ("record", "pga_g", "fmax", "df", "delay_s", "equivalent_delay_s", "servo_freq_hz", "servo_damping_ratio")
 
-#: Environment arguments that switch every per-episode randomization off (each episode then uses
-#: ``params`` as given; the record and its PGA still come from ``suite`` and ``pga_g``/``scale``).
-NO_RANDOMIZATION: dict[str, None] = dict(fmax_range=None, fmin_range=None, df_range=None, equivalent_delay_range_s=None,
-                                         delay_range_s=None, servo_freq_range_hz=None, servo_damping_range=None)
 
 
 def equivalent_delay_s(params: Mapping[str, float]) -> float:
@@ -151,6 +144,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
       ``"artificial"``, or a sequence of Motions / record specs.
     - ``pga_g``: target PGA, a number or (low, high) range in g (default (0.2, 0.6)); ``None`` keeps the
       records as recorded. ``scale``: a factor or range instead.
+    - Every range and its default is defined once, in :mod:`isobridge.draws` (``describe()`` says them
+      in words); ``NO_RANDOMIZATION`` switches every draw off.
     - ``fmax_range`` (default (0.17, 0.22), measured); ``fmin_range`` (default (0.01, 0.06)): the
       low-velocity coefficient ``fmax - df``; ``df_range`` (default ``None``): draw ``df`` directly
       instead (its upper end must not exceed ``fmax_range``'s lower end). ``None`` keeps ``params``.
@@ -158,7 +153,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
       ``delay_range_s`` (default ``None``): draw the transport delay directly instead;
       ``servo_freq_range_hz`` and ``servo_damping_range`` (defaults: the calibrated band, see
       docs/MODEL.md; ignored when ``params`` turns the servo loop off with ``servo_freq_hz = 0``).
-      ``NO_RANDOMIZATION`` (this module) holds the arguments that switch every draw off.
+      ``NO_RANDOMIZATION`` holds the arguments that switch every draw off.
     - ``params``: overrides of the physical parameters (see ``isobridge params``).
     - ``reward_weights``: ``accel``, ``disp``, ``force``, ``termination_per_step``, ``peak_accel``,
       ``peak_disp``.
@@ -182,15 +177,15 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     def __init__(
         self,
         suite: str | Sequence[Motion | str] = "farfield",
-        pga_g: float | Sequence[float] | None = (0.2, 0.6),
-        scale: float | Sequence[float] | None = None,
-        fmax_range: Sequence[float] | None = (0.17, 0.22),
-        fmin_range: Sequence[float] | None = FMIN_RANGE,
-        df_range: Sequence[float] | None = None,
-        equivalent_delay_range_s: Sequence[float] | None = (0.040, 0.056),
-        delay_range_s: Sequence[float] | None = None,
-        servo_freq_range_hz: Sequence[float] | None = SERVO_FREQ_RANGE_HZ,
-        servo_damping_range: Sequence[float] | None = SERVO_DAMPING_RANGE,
+        pga_g: float | Sequence[float] | None = D["pga_g"],
+        scale: float | Sequence[float] | None = D["scale"],
+        fmax_range: Sequence[float] | None = D["fmax_range"],
+        fmin_range: Sequence[float] | None = D["fmin_range"],
+        df_range: Sequence[float] | None = D["df_range"],
+        equivalent_delay_range_s: Sequence[float] | None = D["equivalent_delay_range_s"],
+        delay_range_s: Sequence[float] | None = D["delay_range_s"],
+        servo_freq_range_hz: Sequence[float] | None = D["servo_freq_range_hz"],
+        servo_damping_range: Sequence[float] | None = D["servo_damping_range"],
         params: Mapping[str, float] | None = None,
         reward_weights: Mapping[str, float] | None = None,
         inloop_q22: float = 0.0,

@@ -58,6 +58,7 @@ import numpy as np
 from . import ENV_ID, __version__, _core
 from .baselines import LOW_FRICTION
 from .benchmark import disp_limit, objective, score
+from .draws import DEFAULT_RANGES
 from .policies import ALGOS
 
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
@@ -289,8 +290,10 @@ def train(
         resolved["n_timesteps"] = timesteps
     n_timesteps = resolved["n_timesteps"]
     n_envs = resolved["n_envs"]
-    env_kwargs = dict(resolved.get("env_kwargs", {}))
+    # The draws default to isobridge.draws; the resolved ranges are recorded with the model (config.yml).
+    env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in DEFAULT_RANGES.items()}, **resolved.get("env_kwargs", {})}
     env_kwargs.setdefault("suite", "train")
+    resolved["env_kwargs"] = env_kwargs
     eval_freq = int(resolved.get("eval_freq", max(n_timesteps // 10, 1)))
     eval_seeds = list(resolved.get("eval_seeds", [0]))
     threads = int(resolved.get("torch_threads", 1))

@@ -10,10 +10,7 @@ isobridge/SlidingBridge-v0:
   normalize: {norm_obs: true, norm_reward: true}
   env_kwargs:
     suite: train
-    pga_g: [0.2, 0.6]
-    fmax_range: [0.17, 0.22]
-    fmin_range: [0.01, 0.06]
-    equivalent_delay_range_s: [0.040, 0.056]
+    # The episode draws (PGA, friction, actuator) are the env's defaults: isobridge.draws.
     # The return carries the benchmark's criteria: each rise of the episode's peak acceleration and
     # displacement is paid (peak_*), plus a light displacement cost and the acceleration jumps the
     # policy's own command changes cause (command_rate). Ending past the stroke costs 1 per step left.

@@ -9,10 +9,7 @@ isobridge/SlidingBridge-v0:
   normalize: {norm_obs: false, norm_reward: true}
   env_kwargs:
     suite: train
-    pga_g: [0.2, 0.6]
-    fmax_range: [0.17, 0.22]
-    fmin_range: [0.01, 0.06]
-    equivalent_delay_range_s: [0.040, 0.056]
+    # The episode draws (PGA, friction, actuator) are the env's defaults: isobridge.draws.
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
   residual: predictor

@@ -11,6 +11,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::units::{G_IN_S2, INCH, LBF};
 
+/// The paper's weights Q(2,2) (lb, in, s; R = 1): passive, and the three tested gains (Fig. 6).
+pub const PAPER_Q22: [f64; 4] = [0.0, 100.62, 167.59, 217.88];
+/// The paper's Q(2,2) of Table 1 and 2.
+pub const PAPER_Q22_DEFAULT: f64 = PAPER_Q22[1];
+
 /// A controller evaluated at physics-step resolution.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

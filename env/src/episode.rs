@@ -40,6 +40,12 @@ impl Default for ObsConfig {
 /// Number of measured entries at the start of the observation, before the pending commands.
 pub const OBS_MEASURED: usize = 6;
 
+/// Names of the measured entries of the observation, in order, with their scaling: the deck's
+/// absolute acceleration / g, the relative displacement / stroke limit, the relative velocity /
+/// `vel_scale_m_s`, the table acceleration / g, the actuator force / force limit, the equivalent
+/// delay / `delay_scale_s`. Pending commands follow (most recent first).
+pub const OBS_FIELDS: [&str; OBS_MEASURED] = ["abs_accel_g", "rel_disp_stroke", "rel_vel_scaled", "ground_accel_g", "control_force_limit", "equivalent_delay_scaled"];
+
 /// Names of [`Episode::signals`], SI: time s, abs_accel m/s^2, rel_disp m, rel_vel m/s,
 /// ground_accel m/s^2, control_force N, friction_force N, wen_y.
 pub const SIGNALS: [&str; N_SIGNALS] = ["time", "abs_accel", "rel_disp", "rel_vel", "ground_accel", "control_force", "friction_force", "wen_y"];

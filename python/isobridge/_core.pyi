@@ -23,9 +23,22 @@ __all__ = [
     "SIGNALS",
     "OBS_HIGH",
     "OBS_MEASURED",
+    "OBS_FIELDS",
+    "PAPER_Q22",
+    "PAPER_Q22_DEFAULT",
+    "G",
+    "INCH",
+    "LBF",
 ]
 
 OBS_MEASURED: int
+
+OBS_FIELDS: list[str]
+PAPER_Q22: list[float]
+PAPER_Q22_DEFAULT: float
+G: float
+INCH: float
+LBF: float
 
 def default_params_json() -> str: ...
 def validate_params_json(params_json: str) -> str: ...

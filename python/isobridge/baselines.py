@@ -37,7 +37,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .controllers import PaperLaw, StiffnessPredictor
+from .controllers import PAPER_Q22_DEFAULT, PaperLaw, StiffnessPredictor
 
 LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
 #: The ideal actuator of the paper's analytical model (Table 2): no delay, no servo loop, no lag, a
@@ -45,7 +45,6 @@ LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
 IDEAL_ACTUATOR = {"delay_s": 0.0, "servo_freq_hz": 0.0, "actuator_lag_s": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
 #: The former default: a pure 48 ms transport delay and nothing else (the harder variant).
 PURE_DELAY = dict(IDEAL_ACTUATOR, delay_s=0.048)
-PAPER_Q22_DEFAULT = 100.62
 
 
 @dataclass(frozen=True)
@@ -98,7 +97,7 @@ REGISTRY: dict[str, Callable[[], Controller]] = {
                                               description="no command, low-friction bearings (fmax 0.12, df 0.11): the displacement yardstick",
                                               ranked=False),
     "paper-ideal": lambda: Controller("paper-ideal", f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR),
-                                      description="eq. (14), Q22 = 100.62, in the physics loop, ideal actuator: the analytical reference",
+                                      description=f"eq. (14), Q22 = {PAPER_Q22_DEFAULT:g}, in the physics loop, ideal actuator: the analytical reference",
                                       q22=PAPER_Q22_DEFAULT, in_loop=True, ranked=False),
     "paper": _paper,
     "paper-retuned": _paper_retuned,

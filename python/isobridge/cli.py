@@ -29,7 +29,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
 from .baselines import REGISTRY
-from .controllers import paper_gain_kg
+from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
 from .motions import resolve
 from .suites import suite as load_suite
 from .params import default_params, make_params
@@ -104,7 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
     ps.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
     ps.add_argument("--controller", choices=CONTROLLERS, default="passive")
-    ps.add_argument("--q22", type=_finite("--q22"), default=100.62, help="Q(2,2) of eq. (14), paper units (default 100.62)")
+    ps.add_argument("--q22", type=_finite("--q22"), default=PAPER_Q22_DEFAULT, help=f"Q(2,2) of eq. (14), paper units (default {PAPER_Q22_DEFAULT:g})")
     ps.add_argument("--r", type=_finite("--r"), default=1.0, help="R of eq. (14) (default 1)")
     ps.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
     ps.add_argument("--seed", type=_seed, default=0, help="seed of the sensor noise (default 0)")
@@ -113,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     pc = sub.add_parser("compare", help="passive vs the paper's law over a suite")
     pc.add_argument("--suite", default="farfield", help="farfield (default), nearfield or artificial")
     pc.add_argument("--pga", type=_finite("--pga"), default=None, help="scale every record to this PGA, g (default: as recorded)")
-    pc.add_argument("--q22", type=_finite("--q22"), default=100.62)
+    pc.add_argument("--q22", type=_finite("--q22"), default=PAPER_Q22_DEFAULT)
     pc.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     pc.add_argument("--workers", type=int, default=2, help="threads (the Rust core releases the GIL)")
     pc.add_argument("--json", action="store_true", help="print JSON rows instead of the table")
@@ -126,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
     pe.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
-    pe.add_argument("--q22", type=_finite("--q22"), default=None, help="Q(2,2) of the `paper` controller (default 100.62)")
+    pe.add_argument("--q22", type=_finite("--q22"), default=None, help=f"Q(2,2) of the `paper` controller (default {PAPER_Q22_DEFAULT:g})")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
     pe.add_argument("--seed", type=_seed, default=0, help="episode seed: sensor noise, and the draws with --randomize (default 0)")
     pe.add_argument("--randomize", action="store_true", help="draw friction and delay from their measured ranges, as in training")

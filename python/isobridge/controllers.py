@@ -24,12 +24,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import _core
-from .params import G, default_params
+from .params import G, OBS, default_params
 
-PAPER_Q22 = (0.0, 100.62, 167.59, 217.88)
+#: The paper's Q(2,2): passive and the three tested gains; the default is Table 1's (exported by the core).
+PAPER_Q22 = tuple(_core.PAPER_Q22)
+PAPER_Q22_DEFAULT: float = _core.PAPER_Q22_DEFAULT
 
 
-def paper_gain_kg(q22: float = 100.62, r: float = 1.0, weight_n: float | None = None) -> float:
+def paper_gain_kg(q22: float = PAPER_Q22_DEFAULT, r: float = 1.0, weight_n: float | None = None) -> float:
     """Gain of eq. (14) in SI (N per m/s^2 = kg) for Q(2,2) and R in the paper's units."""
     w = default_params()["weight_n"] if weight_n is None else weight_n
     return _core.paper_gain_kg(float(q22), float(r), float(w))
@@ -49,7 +51,7 @@ class PaperLaw:
     Usable as ``policy(obs)`` or SB3-style ``policy.predict(obs)``; works on one observation or a batch.
     """
 
-    def __init__(self, q22: float = 100.62, r: float = 1.0, params: Mapping[str, float] | None = None, cancel_incline: bool = False):
+    def __init__(self, q22: float = PAPER_Q22_DEFAULT, r: float = 1.0, params: Mapping[str, float] | None = None, cancel_incline: bool = False):
         p = dict(default_params(), **(params or {}))
         self.gain_kg = paper_gain_kg(q22, r, p["weight_n"])
         self.force_limit_n = p["force_limit_n"]
@@ -57,7 +59,8 @@ class PaperLaw:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
-        accel = obs[..., 0:1].astype(np.float64) * G  # observation 0 is z''/g
+        a = OBS["abs_accel_g"]
+        accel = obs[..., a:a + 1].astype(np.float64) * G
         if self.force_limit_n == 0:
             return np.zeros_like(accel, dtype=np.float32)
         return np.clip((self.offset_n - self.gain_kg * accel) / self.force_limit_n, -1.0, 1.0).astype(np.float32)
@@ -112,10 +115,10 @@ class StiffnessPredictor:
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=np.float64)
-        x = o[..., 1] * self.stroke_m
-        v = o[..., 2] * self.vel_scale
-        a_rel = (o[..., 0] - o[..., 3]) * G
-        tau = o[..., 5] * self.delay_scale
+        x = o[..., OBS["rel_disp_stroke"]] * self.stroke_m
+        v = o[..., OBS["rel_vel_scaled"]] * self.vel_scale
+        a_rel = (o[..., OBS["abs_accel_g"]] - o[..., OBS["ground_accel_g"]]) * G
+        tau = o[..., OBS["equivalent_delay_scaled"]] * self.delay_scale
         x_hat = x + v * tau + 0.5 * a_rel * tau**2
         v_hat = v + a_rel * tau
         u = self.beta * (self.k * x_hat + self.c * v_hat) + self.offset_n

@@ -11,9 +11,13 @@ from typing import Any, Mapping
 
 from . import _core
 
-G = 9.80665
-INCH = 0.0254
-LBF = 4.4482216152605
+#: Units, exported by the core (``env/src/units.rs``): standard gravity m/s^2, the inch m, the pound-force N.
+G: float = _core.G
+INCH: float = _core.INCH
+LBF: float = _core.LBF
+
+#: Index of each measured entry of the observation, by name (``_core.OBS_FIELDS``: the core's layout).
+OBS = {name: i for i, name in enumerate(_core.OBS_FIELDS)}
 
 
 def default_params() -> dict[str, float]:

@@ -8,7 +8,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from . import _core
-from .controllers import paper_gain_kg
+from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
 from .motions import Motion, resolve
 from .params import G, INCH, make_params, params_json
 
@@ -19,7 +19,7 @@ def simulate(
     motion: Motion | str,
     controller: str = "passive",
     *,
-    q22: float = 100.62,
+    q22: float = PAPER_Q22_DEFAULT,
     r: float = 1.0,
     params: Mapping[str, float] | None = None,
     pga_g: float | None = None,

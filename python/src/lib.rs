@@ -370,5 +370,11 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SIGNALS", core::episode::SIGNALS.to_vec())?;
     m.add("OBS_HIGH", core::episode::OBS_HIGH.to_vec())?;
     m.add("OBS_MEASURED", core::episode::OBS_MEASURED)?;
+    m.add("OBS_FIELDS", core::episode::OBS_FIELDS.to_vec())?;
+    m.add("PAPER_Q22", core::controller::PAPER_Q22.to_vec())?;
+    m.add("PAPER_Q22_DEFAULT", core::controller::PAPER_Q22_DEFAULT)?;
+    m.add("G", core::units::G)?;
+    m.add("INCH", core::units::INCH)?;
+    m.add("LBF", core::units::LBF)?;
     Ok(())
 }

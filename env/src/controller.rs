@@ -72,6 +72,14 @@ impl Controller {
     }
 }
 
+/// The commands at the start, middle and end of a physics step under the delayed law
+/// `u(t) = ext(t - tau) - gain a_m(t - tau)`: `ext_d` the delayed external command, `a0`, `a1` the
+/// measured acceleration at the step boundaries `tau` earlier (linear in between).
+#[inline(always)]
+pub fn delayed_law_commands(ext_d: f64, gain: f64, a0: f64, a1: f64) -> [f64; 3] {
+    [ext_d - gain * a0, ext_d - gain * 0.5 * (a0 + a1), ext_d - gain * a1]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,218 +8,21 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use serde::{Deserialize, Serialize};
 
 use crate::actuator::{equivalent_delay_s, DelayLine};
-use crate::controller::Controller;
+use crate::controller::{self, Controller};
 use crate::ground::GroundMotion;
 use crate::params::BridgeParams;
 use crate::lanes::Lanes;
-use crate::physics::{self, DriveLanes, Energy, Model, ModelLanes, Outputs, State, StateLanes};
-use crate::units::G;
+use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes};
+use crate::metrics::{Accum, Windows};
+use crate::reward;
+use crate::observation;
 
-/// How observations are scaled. Every entry ends up O(1).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ObsConfig {
-    /// Number of past commands included (most recent first); set it to `ceil(max_delay / control_dt)`
-    /// so every command still in the delay line is observed (default: 5).
-    pub n_pending: usize,
-    /// Relative velocity scale, m/s (default: 0.5).
-    pub vel_scale_m_s: f64,
-    /// Delay scale, s (default: 0.1).
-    pub delay_scale_s: f64,
-}
-
-impl Default for ObsConfig {
-    fn default() -> Self {
-        ObsConfig { n_pending: 5, vel_scale_m_s: 0.5, delay_scale_s: 0.1 }
-    }
-}
-
-/// Number of measured entries at the start of the observation, before the pending commands.
-pub const OBS_MEASURED: usize = 6;
-
-/// Names of the measured entries of the observation, in order, with their scaling: the deck's
-/// absolute acceleration / g, the relative displacement / stroke limit, the relative velocity /
-/// `vel_scale_m_s`, the table acceleration / g, the actuator force / force limit, the equivalent
-/// delay / `delay_scale_s`. Pending commands follow (most recent first).
-pub const OBS_FIELDS: [&str; OBS_MEASURED] = ["abs_accel_g", "rel_disp_stroke", "rel_vel_scaled", "ground_accel_g", "control_force_limit", "equivalent_delay_scaled"];
-
-/// Names of [`Episode::signals`], SI: time s, abs_accel m/s^2, rel_disp m, rel_vel m/s,
-/// ground_accel m/s^2, control_force N, friction_force N, wen_y.
-pub const SIGNALS: [&str; N_SIGNALS] = ["time", "abs_accel", "rel_disp", "rel_vel", "ground_accel", "control_force", "friction_force", "wen_y"];
-pub const N_SIGNALS: usize = 8;
-
-/// Sensor ranges of the measured entries, in their scaled units (accel g, disp/stroke, vel/scale,
-/// table g, force/limit, delay/scale); readings are clipped to `[-high, high]` (`[0, high]` for the
-/// delay). Pending commands are within [-1, 1] by construction.
-pub const OBS_HIGH: [f32; OBS_MEASURED] = [10.0, 2.0, 10.0, 10.0, 1.0, 100.0];
-
-impl ObsConfig {
-    pub fn size(&self) -> usize {
-        OBS_MEASURED + self.n_pending
-    }
-}
-
-/// Weights of the instantaneous cost, in the form of the paper's `J(t) = z'^T Q z' + R u^2` on
-/// normalized signals: `w_accel (z''/g)^2 + w_disp (x/stroke)^2 + w_force (u/W)^2`, averaged over the
-/// control period at physics resolution, `u` the control force (the actuator's force beyond the
-/// ideal recentering spring `-k x`, when the spring is virtual). The reward is minus that cost.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardWeights {
-    /// Weight on (absolute deck acceleration / g)^2 (default: 1).
-    pub accel: f64,
-    /// Weight on (relative displacement / stroke limit)^2 (default: 1).
-    pub disp: f64,
-    /// Weight on (control force / weight)^2 (default: 1/0.6 = 1.667, the ratio `R m^2 / Q22` at the
-    /// paper's Q22 = 100.62: with it, the undelayed instantaneous optimum is the paper's law).
-    pub force: f64,
-    /// Penalty per remaining control step when the episode terminates early (default: 1, the cost of
-    /// 1 g of acceleration held for the rest of the episode), so ending early never pays.
-    pub termination_per_step: f64,
-    /// Weight on each *rise* of the episode's peak |absolute deck acceleration| / g (default: 0). The
-    /// rises sum to the episode's peak, so the return then holds `-peak_accel * peak/g`: the
-    /// benchmark's peak criterion itself, paid when the peak is made.
-    pub peak_accel: f64,
-    /// Weight on each rise of the episode's peak |relative displacement| / stroke limit (default: 0).
-    pub peak_disp: f64,
-    /// Weight on `(|z''| / (accel_high_ref_g g))^accel_high_power` (default: 0): a Markov cost that is
-    /// negligible below the reference and steep above it, so it targets the peaks that the squared
-    /// term averages away (a high-order norm tends to the maximum).
-    pub accel_high: f64,
-    /// Reference acceleration of `accel_high`, g (default: 0.2, about the passive system's peak).
-    pub accel_high_ref_g: f64,
-    /// Exponent of `accel_high` (default: 8).
-    pub accel_high_power: f64,
-    /// Weight on (change of the external command from the previous step / weight W)^2, once per
-    /// control step (default: 0). A held command that jumps by du jumps the deck acceleration by
-    /// du/m when it arrives, so this is the squared acceleration jump (in g) a policy causes itself.
-    pub command_rate: f64,
-}
-
-impl Default for RewardWeights {
-    fn default() -> Self {
-        RewardWeights { accel: 1.0, disp: 1.0, force: 1.0 / 0.6, termination_per_step: 1.0, peak_accel: 0.0, peak_disp: 0.0,
-            accel_high: 0.0, accel_high_ref_g: 0.2, accel_high_power: 8.0, command_rate: 0.0 }
-    }
-}
-
-/// Episode-level options besides the physics.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct EpisodeConfig {
-    pub obs: ObsConfig,
-    pub reward: RewardWeights,
-    /// End the episode (terminated) when |relative displacement| exceeds the stroke (default: true).
-    pub stop_at_stroke: bool,
-    /// Record time histories at the control rate (default: false).
-    pub record_history: bool,
-}
-
-impl Default for EpisodeConfig {
-    fn default() -> Self {
-        EpisodeConfig { obs: ObsConfig::default(), reward: RewardWeights::default(), stop_at_stroke: true, record_history: false }
-    }
-}
-
-impl EpisodeConfig {
-    pub fn validate(&self) -> Result<(), String> {
-        let r = &self.reward;
-        for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step), ("reward.peak_accel", r.peak_accel), ("reward.peak_disp", r.peak_disp), ("reward.accel_high", r.accel_high), ("reward.command_rate", r.command_rate)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`{name}` = {v} must be a finite number >= 0"));
-            }
-        }
-        for (name, v) in [("obs.vel_scale_m_s", self.obs.vel_scale_m_s), ("obs.delay_scale_s", self.obs.delay_scale_s)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`{name}` = {v} must be a finite number > 0"));
-            }
-        }
-        for (name, v) in [("reward.accel_high_ref_g", r.accel_high_ref_g), ("reward.accel_high_power", r.accel_high_power)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("`{name}` = {v} must be a finite number > 0"));
-            }
-        }
-        if self.obs.n_pending > 10_000 {
-            return Err(format!("`obs.n_pending` = {} must be <= 10000", self.obs.n_pending));
-        }
-        Ok(())
-    }
-}
-
-/// Sensor readings at a control instant, SI (what the paper's computer measured, plus the table
-/// accelerometer and the load cells).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct Sensors {
-    pub abs_accel: f64,
-    pub rel_disp: f64,
-    pub rel_vel: f64,
-    pub ground_accel: f64,
-    pub control_force: f64,
-}
-
-/// Time histories sampled at the end of every control period.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct History {
-    pub time: Vec<f64>,
-    pub ground_accel: Vec<f64>,
-    pub abs_accel: Vec<f64>,
-    /// The deck acceleration as the accelerometer measures it (filtered; equal to `abs_accel` without the filter).
-    pub abs_accel_measured: Vec<f64>,
-    pub rel_disp: Vec<f64>,
-    pub rel_vel: Vec<f64>,
-    pub control_force: Vec<f64>,
-    pub wen_y: Vec<f64>,
-}
-
-/// Episode summary, SI units.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
-pub struct EpisodeMetrics {
-    /// Peak |z''| over all physics steps, m/s^2 (the benchmark quantity: the true acceleration).
-    pub peak_abs_accel: f64,
-    /// Peak |z''| as the accelerometer measures it (after its filter), m/s^2.
-    pub peak_abs_accel_measured: f64,
-    /// RMS of z'' over the last 5 s of the free-vibration tail (the whole tail if shorter; 0 without
-    /// a tail), m/s^2. A sustained limit cycle or an instability shows up here.
-    pub tail_rms_abs_accel: f64,
-    /// RMS of z'' over the duration of the record (tail excluded), m/s^2.
-    pub rms_abs_accel: f64,
-    /// Peak |x|, m.
-    pub peak_rel_disp: f64,
-    /// Peak |v|, m/s.
-    pub peak_rel_vel: f64,
-    /// Permanent offset: mean x over the last second of the simulation (the end of the tail), m.
-    pub residual_disp: f64,
-    /// Peak |u|, N.
-    pub peak_force: f64,
-    /// Peak |u| / weight.
-    pub peak_force_over_weight: f64,
-    /// Fraction of physics steps in which the demanded force reached or exceeded the limit.
-    pub saturated_fraction: f64,
-    /// Peak |table acceleration| of the (scaled) record, m/s^2.
-    pub pga: f64,
-    /// Work terms at the end, J.
-    pub energy: Energy,
-    /// Kinetic + spring + gravity energy at the end, J.
-    pub energy_stored: f64,
-    /// |stored + friction + damping - input - control| / |input|.
-    pub energy_balance_error: f64,
-    /// Simulated time, s.
-    pub duration: f64,
-    /// The transport delay actually simulated (rounded to the physics step), s.
-    pub delay: f64,
-    /// The equivalent delay of the actuator chain (phase slope over 0.5-5 Hz, with the control
-    /// period's hold), s: see [`crate::actuator::equivalent_delay_s`].
-    pub equivalent_delay: f64,
-    /// |x| exceeded the stroke limit at some time.
-    pub stroke_exceeded: bool,
-    /// The integration produced a non-finite or unbounded state; the run stopped there.
-    pub diverged: bool,
-    /// Control steps taken.
-    pub steps: usize,
-}
+// The episode's vocabulary lives in its own modules; re-exported here, where it is used.
+pub use crate::config::{EpisodeConfig, ObsConfig, RewardWeights};
+pub use crate::metrics::{EpisodeMetrics, History};
+pub use crate::observation::{Sensors, N_SIGNALS, OBS_FIELDS, OBS_HIGH, OBS_MEASURED, SIGNALS};
 
 /// What one control step reports.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -229,26 +32,6 @@ pub struct StepResult {
     pub truncated: bool,
     pub diverged: bool,
     pub stroke_exceeded: bool,
-}
-
-#[derive(Clone, Copy, Debug, Default)]
-struct Accum {
-    peak_accel: f64,
-    peak_accel_measured: f64,
-    tail_sum_sq: f64,
-    n_tail: u64,
-    sum_sq_accel: f64,
-    n_rms: u64,
-    peak_disp: f64,
-    peak_vel: f64,
-    peak_force: f64,
-    n_saturated: u64,
-    n_samples: u64,
-    residual_sum: f64,
-    n_residual: u64,
-    /// The peaks already paid for by the peak terms of the reward.
-    paid_peak_accel: f64,
-    paid_peak_disp: f64,
 }
 
 /// A running episode. Built once per reset; stepping never allocates (unless recording history).
@@ -265,10 +48,8 @@ pub struct Episode {
     n_sub: usize,
     n_delay: usize,
     n_steps: usize,
-    record_steps: f64,
-    residual_from: u64,
-    /// First physics step of the tail window of `tail_rms_abs_accel`.
-    tail_from: u64,
+    /// Which physics steps the windowed metrics count.
+    windows: Windows,
     /// The actuator chain's equivalent delay, s.
     equivalent_delay: f64,
     state: State,
@@ -333,9 +114,7 @@ impl Episode {
             n_sub,
             n_delay,
             n_steps,
-            record_steps,
-            residual_from: total_sub.saturating_sub(last_second),
-            tail_from,
+            windows: Windows { record_steps, residual_from: total_sub.saturating_sub(last_second), tail_from },
             equivalent_delay: equivalent_delay_s(&params),
             state: State::default(),
             substep: 0,
@@ -434,34 +213,10 @@ impl Episode {
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
     fn sample(&mut self, j: u64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) -> f64 {
-        let a = &mut self.acc;
-        a.peak_accel = a.peak_accel.max(accel.abs());
-        a.peak_accel_measured = a.peak_accel_measured.max(measured.abs());
-        if j >= self.tail_from {
-            a.tail_sum_sq += accel * accel;
-            a.n_tail += 1;
-        }
-        if (j as f64) < self.record_steps {
-            a.sum_sq_accel += accel * accel;
-            a.n_rms += 1;
-        }
-        a.peak_disp = a.peak_disp.max(x.abs());
-        a.peak_vel = a.peak_vel.max(v.abs());
-        a.peak_force = a.peak_force.max(force.abs());
-        a.n_saturated += saturated as u64;
-        a.n_samples += 1;
-        if j >= self.residual_from {
-            a.residual_sum += x;
-            a.n_residual += 1;
-        }
-        let w = &self.config.reward;
-        let an = accel / G;
-        let xn = x / self.params.stroke_limit_m;
-        // The control effort is the actuator's force beyond the ideal (undelayed) recentering spring: a
-        // virtual spring's own force is not control, as in the paper's J(t) with a physical spring.
-        let un = (force + self.model.virtual_stiffness * x) / self.params.weight_n;
-        let high = if w.accel_high > 0.0 { w.accel_high * (an.abs() / w.accel_high_ref_g).powf(w.accel_high_power) } else { 0.0 };
-        w.accel * an * an + w.disp * xn * xn + w.force * un * un + high
+        self.acc.sample(&self.windows, j, x, v, accel, measured, force, saturated);
+        // The control effort is the actuator's force beyond the ideal (undelayed) recentering spring.
+        let effort = force + self.model.virtual_stiffness * x;
+        reward::instant_cost(&self.config.reward, accel, x, effort, self.params.stroke_limit_m, self.params.weight_n)
     }
 
     /// After the substeps: divergence and stroke checks, sensors, flags, history.
@@ -479,10 +234,7 @@ impl Episode {
             result.reward = 0.0;
         } else {
             self.read_sensors();
-            let a = &mut self.acc;
-            result.reward -= w.peak_accel * (a.peak_accel - a.paid_peak_accel) / G + w.peak_disp * (a.peak_disp - a.paid_peak_disp) / stroke + self.rate_cost;
-            a.paid_peak_accel = a.peak_accel;
-            a.paid_peak_disp = a.peak_disp;
+            result.reward -= reward::pay_peak_rises(&w, &mut self.acc, stroke) + self.rate_cost;
         }
         if self.acc.peak_disp > stroke || self.state.rel_disp.abs() > stroke {
             self.stroke_exceeded = true;
@@ -544,24 +296,7 @@ impl Episode {
 
     /// Write the observation (see the gymnasium env's docstring for the table) into `out`.
     pub fn observe(&self, out: &mut [f32]) -> Result<(), String> {
-        let c = &self.config.obs;
-        if out.len() != c.size() {
-            return Err(format!("observation buffer has {} entries, expected {}", out.len(), c.size()));
-        }
-        let s = &self.sensors;
-        out[0] = (s.abs_accel / G) as f32;
-        out[1] = (s.rel_disp / self.params.stroke_limit_m) as f32;
-        out[2] = (s.rel_vel / c.vel_scale_m_s) as f32;
-        out[3] = (s.ground_accel / G) as f32;
-        out[4] = if self.model.force_limit > 0.0 { (s.control_force / self.model.force_limit) as f32 } else { 0.0 };
-        out[5] = (self.equivalent_delay / c.delay_scale_s) as f32;
-        for (o, hi) in out.iter_mut().zip(OBS_HIGH) {
-            *o = o.clamp(-hi, hi);
-        }
-        for k in 0..c.n_pending {
-            out[OBS_MEASURED + k] = self.actions.get(k) as f32;
-        }
-        Ok(())
+        observation::encode(&self.sensors, self.params.stroke_limit_m, self.model.force_limit, self.equivalent_delay, &self.config.obs, &self.actions, out)
     }
 
     /// Run to the end with zero external command (the in-loop controller acts alone).
@@ -675,7 +410,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                 a0s[i] = a0;
                 cmd0[i] = ext_d - e.gain * a0;
                 if let Some(a1) = a1 {
-                    cmd = [ext_d - e.gain * a0, ext_d - e.gain * 0.5 * (a0 + a1), ext_d - e.gain * a1];
+                    cmd = controller::delayed_law_commands(ext_d, e.gain, a0, a1);
                 }
             }
             if n > 0 && e.model.virtual_stiffness > 0.0 {
@@ -706,7 +441,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                     let ext_d = e.ext_line.get(e.n_delay);
                     let (a0, a1) = (a0s[i], now.0[i]);
                     e.acc_line.push(a1);
-                    let c = [ext_d - e.gain * a0, ext_d - e.gain * 0.5 * (a0 + a1), ext_d - e.gain * a1];
+                    let c = controller::delayed_law_commands(ext_d, e.gain, a0, a1);
                     for k in 0..3 {
                         d.command[k].0[i] = c[k] - spring_terms[i][k];
                     }

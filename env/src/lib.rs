@@ -13,17 +13,24 @@
 //! - [`controller`]: passive and the paper's absolute-acceleration law (eq. 14);
 //! - [`ground`]: ground-motion records, AT2 / CSV readers, scaling;
 //! - [`synthetic`]: seeded Clough-Penzien motions (the paper's artificial motion);
-//! - [`episode`]: an episode = record + tail, stepped per control period, with sensors, observation,
-//!   reward and metrics.
+//! - [`config`]: the episode's options (observation scaling, reward weights, ends, history);
+//! - [`observation`]: the sensors' readings and their encoding as the observation;
+//! - [`metrics`]: the accumulators, the episode summary and the time histories;
+//! - [`reward`]: the instantaneous cost and the peak terms;
+//! - [`episode`]: an episode = record + tail, the loop that steps it per control period.
 
 pub mod actuator;
 pub mod batch;
+pub mod config;
 pub mod controller;
 pub mod episode;
 pub mod ground;
 pub mod lanes;
+pub mod metrics;
+pub mod observation;
 pub mod params;
 pub mod physics;
+pub mod reward;
 pub mod synthetic;
 pub mod units;
 

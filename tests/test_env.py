@@ -277,3 +277,19 @@ def test_the_draw_schema_is_the_one_definition():
         assert all(info[k] == first[k] for k in keys)
     assert "40-56 ms" in describe() and "0.01-0.06" in describe() and describe({"fmax_range": None}).count("fmax (measured)") == 0
     assert DEFAULT_RANGES["equivalent_delay_range_s"] == (0.040, 0.056)
+
+
+def test_the_inloop_controller_crosses_as_its_serde_enum():
+    import json
+
+    from isobridge import _core
+
+    assert json.loads(_core.paper_controller_json(0.0, 1.0, 22241.1)) == {"kind": "passive"}
+    c = json.loads(_core.paper_controller_json(100.62, 1.0, 22241.1))
+    assert c["kind"] == "accel_feedback" and c["gain_kg"] == pytest.approx(1360.7, abs=0.5)
+    m = isobridge.artificial(0)
+    p = json.dumps(isobridge.default_params())
+    cfg = _core.default_config_json()
+    for bad, needle in (('{"kind": "magic"}', "controller"), ('{"kind": "accel_feedback", "gain_kg": -1}', "gain_kg"), ("[", "controller")):
+        with pytest.raises(ValueError, match=needle):
+            _core.Episode(p, m.name, m.dt, m.accel, bad, cfg, 0)

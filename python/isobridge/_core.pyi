@@ -10,6 +10,8 @@ __all__ = [
     "validate_params_json",
     "default_config_json",
     "paper_gain_kg",
+    "paper_controller_json",
+    "passive_controller_json",
     "equivalent_delay_s",
     "actuator_response",
     "read_at2",
@@ -44,6 +46,8 @@ def default_params_json() -> str: ...
 def validate_params_json(params_json: str) -> str: ...
 def default_config_json() -> str: ...
 def paper_gain_kg(q22: float, r: float, weight_n: float) -> float: ...
+def paper_controller_json(q22: float, r: float, weight_n: float) -> str: ...
+def passive_controller_json() -> str: ...
 def equivalent_delay_s(params_json: str) -> float: ...
 def actuator_response(params_json: str, freq_hz: float) -> tuple[float, float]: ...
 def read_at2(path: str) -> tuple[npt.NDArray[np.float64], float, str]: ...
@@ -55,7 +59,7 @@ def simulate(
     name: str,
     dt: float,
     accel: npt.NDArray[np.float64],
-    gain_kg: float,
+    controller_json: str,
     seed: int = 0,
     history: bool = False,
 ) -> tuple[str, dict[str, npt.NDArray[np.float64]] | None]: ...
@@ -68,7 +72,7 @@ class Episode:
         name: str,
         dt: float,
         accel: npt.NDArray[np.float64],
-        gain_kg: float,
+        controller_json: str,
         config_json: str,
         seed: int,
     ) -> Episode: ...
@@ -104,7 +108,7 @@ class Batch:
         name: str,
         dt: float,
         accel: npt.NDArray[np.float64],
-        gain_kg: float,
+        controller_json: str,
         config_json: str,
         seed: int,
     ) -> None: ...

@@ -223,6 +223,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
                 raise ValueError(f"`{name}` lower end must be > 0 (the loop is on in `params`), got {rng[0]}")
         self._check_draws()
         self.inloop_gain = paper_gain_kg(inloop_q22, 1.0, self.base_params["weight_n"]) if inloop_q22 else 0.0
+        # The in-loop controller crosses into the core as its serde enum (JSON), built there.
+        self._controller_json = _core.paper_controller_json(float(inloop_q22), 1.0, self.base_params["weight_n"])
         cfg = json.loads(_core.default_config_json())
         for k, v in (reward_weights or {}).items():
             if k not in cfg["reward"]:
@@ -367,7 +369,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     def episode_args(self, spec: EpisodeSpec) -> tuple[Any, ...]:
         """Arguments of ``_core.Episode`` / ``_core.Batch.set`` for ``spec``."""
         m = spec.motion
-        return (params_json(spec.params), m.name, m.dt, m.accel, self.inloop_gain, self._config_json, spec.noise_seed)
+        return (params_json(spec.params), m.name, m.dt, m.accel, self._controller_json, self._config_json, spec.noise_seed)
 
     @staticmethod
     def episode_info(spec: EpisodeSpec) -> dict[str, Any]:

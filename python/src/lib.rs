@@ -29,8 +29,10 @@ fn config_from(json: &str) -> PyResult<EpisodeConfig> {
     Ok(c)
 }
 
-fn controller_from(gain_kg: f64) -> PyResult<Controller> {
-    let c = if gain_kg == 0.0 { Controller::Passive } else { Controller::AccelFeedback { gain_kg } };
+/// The in-loop controller, as its serde enum in JSON: `{"kind": "passive"}` or
+/// `{"kind": "accel_feedback", "gain_kg": ...}` (see `paper_controller_json`).
+fn controller_from(json: &str) -> PyResult<Controller> {
+    let c: Controller = serde_json::from_str(json).map_err(|e| value_err(format!("controller: {e}")))?;
     c.validate().map_err(value_err)?;
     Ok(c)
 }
@@ -76,6 +78,19 @@ fn validate_params_json(params_json: &str) -> PyResult<String> {
 #[pyfunction]
 fn default_config_json() -> PyResult<String> {
     to_json(&EpisodeConfig::default())
+}
+
+/// The paper's law, eq. (14), as the in-loop controller's JSON, for Q(2,2) and R in the paper's units
+/// (lb, in, s) and the deck weight in N; Q22 = 0 is the passive controller.
+#[pyfunction]
+fn paper_controller_json(q22: f64, r: f64, weight_n: f64) -> PyResult<String> {
+    to_json(&Controller::paper(q22, r, weight_n).map_err(value_err)?)
+}
+
+/// The passive in-loop controller's JSON.
+#[pyfunction]
+fn passive_controller_json() -> PyResult<String> {
+    to_json(&Controller::Passive)
 }
 
 /// Gain of the paper's law, eq. (14), in kg, for Q(2,2) and R in the paper's units (lb, in, s).
@@ -137,7 +152,7 @@ fn synthetic<'py>(py: Python<'py>, spec_json: &str, seed: u64) -> PyResult<(Boun
 /// Run a whole episode with the in-loop controller (gain on the absolute acceleration, kg; 0 =
 /// passive). Returns (metrics JSON, history dict or None).
 #[pyfunction]
-#[pyo3(signature = (params_json, name, dt, accel, gain_kg, seed=0, history=false))]
+#[pyo3(signature = (params_json, name, dt, accel, controller_json, seed=0, history=false))]
 #[allow(clippy::too_many_arguments)] // mirrors the Python signature
 fn simulate<'py>(
     py: Python<'py>,
@@ -145,13 +160,13 @@ fn simulate<'py>(
     name: &str,
     dt: f64,
     accel: PyReadonlyArray1<'py, f64>,
-    gain_kg: f64,
+    controller_json: &str,
     seed: u64,
     history: bool,
 ) -> PyResult<(String, Option<Bound<'py, PyDict>>)> {
     let p = params_from(params_json)?;
     let m = motion_from(name, dt, accel)?;
-    let c = controller_from(gain_kg)?;
+    let c = controller_from(controller_json)?;
     let (metrics, h) = py.detach(|| core::simulate(&p, &m, c, seed, history)).map_err(value_err)?;
     let h = match h {
         Some(h) => Some(history_dict(py, &h)?),
@@ -161,8 +176,8 @@ fn simulate<'py>(
 }
 
 #[allow(clippy::too_many_arguments)] // mirrors the Python constructor
-fn build_episode(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<core::Episode> {
-    core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(gain_kg)?, config_from(config_json)?, seed).map_err(value_err)
+fn build_episode(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<core::Episode> {
+    core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(controller_json)?, config_from(config_json)?, seed).map_err(value_err)
 }
 
 /// One running episode, stepped one control period at a time.
@@ -174,9 +189,9 @@ struct Episode {
 #[pymethods]
 impl Episode {
     #[new]
-    #[pyo3(signature = (params_json, name, dt, accel, gain_kg, config_json, seed))]
-    fn new(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<Self> {
-        Ok(Episode { inner: build_episode(params_json, name, dt, accel, gain_kg, config_json, seed)? })
+    #[pyo3(signature = (params_json, name, dt, accel, controller_json, config_json, seed))]
+    fn new(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<Self> {
+        Ok(Episode { inner: build_episode(params_json, name, dt, accel, controller_json, config_json, seed)? })
     }
 
     /// Advance one control period; returns (reward, terminated, truncated, diverged, stroke_exceeded).
@@ -270,10 +285,10 @@ impl Batch {
     }
 
     /// Reset row `i` to a new episode (same arguments as `Episode`).
-    #[pyo3(signature = (i, params_json, name, dt, accel, gain_kg, config_json, seed))]
+    #[pyo3(signature = (i, params_json, name, dt, accel, controller_json, config_json, seed))]
     #[allow(clippy::too_many_arguments)]
-    fn set(&mut self, i: usize, params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, gain_kg: f64, config_json: &str, seed: u64) -> PyResult<()> {
-        let ep = build_episode(params_json, name, dt, accel, gain_kg, config_json, seed)?;
+    fn set(&mut self, i: usize, params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<()> {
+        let ep = build_episode(params_json, name, dt, accel, controller_json, config_json, seed)?;
         self.inner.set(i, ep).map_err(value_err)
     }
 
@@ -357,6 +372,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(validate_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(paper_gain_kg, m)?)?;
+    m.add_function(wrap_pyfunction!(paper_controller_json, m)?)?;
+    m.add_function(wrap_pyfunction!(passive_controller_json, m)?)?;
     m.add_function(wrap_pyfunction!(equivalent_delay_s, m)?)?;
     m.add_function(wrap_pyfunction!(actuator_response, m)?)?;
     m.add_function(wrap_pyfunction!(read_at2, m)?)?;

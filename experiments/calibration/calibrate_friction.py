@@ -33,7 +33,7 @@ RATES = {"6 s/in": 6 / 0.0254, "1/(6 in/s)": 1 / (6 * 0.0254)}
 
 def evaluate(record: isobridge.Motion, a_name: str, incline: float, fmax: float, df: float) -> dict:
     p = {"friction_rate_s_per_m": RATES[a_name], "incline_deg": incline, "fmax": fmax, "df": df, **IDEAL_ACTUATOR}
-    h = isobridge.simulate(record, "paper", q22=100.62, params=p)
+    h = isobridge.simulate(record, "paper", q22=isobridge.PAPER_Q22[1], params=p)
     s = isobridge.simulate(record, "passive", params=p)
     row = {"a": a_name, "a_s_per_m": round(RATES[a_name], 3), "incline_deg": incline, "fmax": fmax, "df": df,
            "hybrid_accel_g": h["peak_abs_accel_g"], "hybrid_disp_in": h["peak_rel_disp_in"],

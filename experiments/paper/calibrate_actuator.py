@@ -47,7 +47,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: th
 from common import GM, ROOT, write_csv  # noqa: E402
 
 TARGET_DELAY_S = 0.048
-Q22 = (100.62, 167.59, 217.88)
+Q22 = tuple(isobridge.PAPER_Q22[1:])  # the three tested gains (exported by the core)
 # Fig. 6 thresholds on the RMS deck acceleration over the last 5 s of the 10 s free-vibration tail.
 QUIET_G = 0.005      # "stable": the tail has died out
 SUSTAINED_G = 0.05   # "unstable": the tail keeps oscillating (or the force limit is reached)
@@ -131,7 +131,7 @@ def evaluate_candidates(cands: list[dict[str, float]], ms: dict[str, isobridge.M
     pac = ms["Pacoima Dam S16E 50%"]
     rows = [(c, pac, q) for c in cands for q in Q22]
     others = [k for k in ms if not k.startswith("Pacoima")]
-    rows += [(c, ms[k], 100.62) for c in cands for k in others]
+    rows += [(c, ms[k], Q22[0]) for c in cands for k in others]
     res = run_sampled_law(rows)
     n = len(cands)
     out = []

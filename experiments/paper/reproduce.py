@@ -41,7 +41,8 @@ PAPER = {
     "Artificial motion": {"table_accel_g": 0.416, "table_disp_in": 3.488, "hybrid": (0.183, 1.549), "passive": (0.230, 0.640),
                           "low": (0.181, 3.265), "low_friction": (0.07, 0.06), "exp": (0.175, 1.400, 558.0)},
 }
-Q22_PAPER = (100.62, 167.59, 217.88)
+Q22_PAPER = tuple(isobridge.PAPER_Q22[1:])  # the three tested gains (exported by the core)
+Q22_DEFAULT, Q22_UNSTABLE = Q22_PAPER[0], Q22_PAPER[-1]
 # The measured 48 ms, modelled two ways: the former default (a pure transport delay, the law in the
 # physics loop), and the calibrated actuator (docs/MODEL.md) with the law sampled at the control
 # period from the measured signals, as the shake table's computer ran it.
@@ -86,19 +87,19 @@ def table_disp_in(m: isobridge.Motion) -> float:
     return float(np.abs(d).max() / INCH)
 
 
-def run(m: isobridge.Motion, controller: str, q22: float = 100.62, history: bool = False, **params: float) -> dict[str, Any]:
+def run(m: isobridge.Motion, controller: str, q22: float = Q22_DEFAULT, history: bool = False, **params: float) -> dict[str, Any]:
     """``controller`` in the physics loop (the analytical model's way)."""
     return isobridge.simulate(m, controller, q22=q22, params=params, history=history)
 
 
-def run_table(m: isobridge.Motion, q22: float = 100.62, history: bool = False, **params: float) -> dict[str, Any]:
+def run_table(m: isobridge.Motion, q22: float = Q22_DEFAULT, history: bool = False, **params: float) -> dict[str, Any]:
     """The paper's law as the shake table's computer ran it: sampled at the control period from the
     measured signals (``isobridge.PaperLaw`` through the gym env), the command held over the period."""
     kw = dict(pga_g=None, params=params, stop_at_stroke=False, **NO_RANDOMIZATION)
     return isobridge.evaluate(isobridge.PaperLaw(q22), suite=[m], env_kwargs=kw, progress=False, history=history).iloc[0].to_dict()
 
 
-def run_actuator(m: isobridge.Motion, name: str, q22: float = 100.62, history: bool = False) -> dict[str, Any]:
+def run_actuator(m: isobridge.Motion, name: str, q22: float = Q22_DEFAULT, history: bool = False) -> dict[str, Any]:
     kind, params = ACTUATORS[name]
     return run(m, "paper", q22=q22, history=history, **params) if kind == "loop" else run_table(m, q22, history, **params)
 
@@ -239,7 +240,7 @@ class FrictionDescribingFunction:
         return (dxdth - g * np.abs(dxdth) * y * np.abs(y) - b * dxdth * y * y) / Y
 
 
-def fig6_tail_frequency(pac: isobridge.Motion, q22: float = 217.88) -> float:
+def fig6_tail_frequency(pac: isobridge.Motion, q22: float = Q22_UNSTABLE) -> float:
     """Dominant frequency of the deck acceleration over the last 5 s of the tail, Hz (the law sampled on the table)."""
     h = run_table(pac, q22=q22, history=True)["history"]
     sel = h["time"] > h["time"][-1] - 5.0
@@ -311,7 +312,7 @@ def actuator_section(pac: isobridge.Motion, out: Path, quick: bool) -> list[str]
     fr = {fc: run_table(pac, accel_filter_hz=fc) for fc in filt}
     # (b) Friction smoothness: Wen's Y, on the calibrated table and in Table 2's analytical model.
     ys = [0.000254, 0.002] if quick else [0.000254, 0.0005, 0.001, 0.002, 0.004]
-    wy = {y: (run_table(pac, wen_y_m=y), run_table(pac, q22=217.88, wen_y_m=y), run(pac, "paper", wen_y_m=y, **IDEAL_ACTUATOR),
+    wy = {y: (run_table(pac, wen_y_m=y), run_table(pac, q22=Q22_UNSTABLE, wen_y_m=y), run(pac, "paper", wen_y_m=y, **IDEAL_ACTUATOR),
               run(pac, "passive", wen_y_m=y, **IDEAL_ACTUATOR)) for y in ys}
     # (c) Sampling the record: the peak of the true acceleration at the control instants only.
     base = run_table(pac, history=True)

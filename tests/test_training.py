@@ -293,3 +293,18 @@ def test_compare_quick_writes_the_documented_tables(tmp_path):
         assert (tmp_path / f).is_file(), f
     text = (tmp_path / "RESULTS.md").read_text()
     assert "## Who wins where" in text and "**predictor**" in text
+
+
+@pytest.mark.parametrize("name", ["predictor", "paper", "paper-retuned"])
+def test_residual_bases_come_from_the_registry_and_freeze_their_constants(name):
+    from isobridge.policies import residual_base
+
+    c = baseline(name).controller
+    spec = {"controller": name, **c.spec(), "scale": 0.5}
+    rebuilt = residual_base(spec)
+    obs = np.random.default_rng(0).uniform(-0.5, 0.5, (8, 12)).astype(np.float32)
+    assert np.array_equal(rebuilt(obs), c(obs))
+    # The former stored form still loads.
+    assert isinstance(residual_base({"controller": "predictor", "beta": 1.0}), StiffnessPredictor)
+    with pytest.raises(ValueError, match="classical law"):
+        residual_base({"controller": "x", "law": "magic"})

@@ -53,9 +53,14 @@ class PaperLaw:
 
     def __init__(self, q22: float = PAPER_Q22_DEFAULT, r: float = 1.0, params: Mapping[str, float] | None = None, cancel_incline: bool = False):
         p = dict(default_params(), **(params or {}))
+        self.q22, self.r, self.cancel_incline = float(q22), float(r), bool(cancel_incline)
         self.gain_kg = paper_gain_kg(q22, r, p["weight_n"])
         self.force_limit_n = p["force_limit_n"]
         self.offset_n = incline_force_n(p) if cancel_incline else 0.0
+
+    def spec(self) -> dict[str, Any]:
+        """The law's constants, enough to rebuild it (:func:`from_spec`; stored with residual policies)."""
+        return {"law": "paper", "q22": self.q22, "r": self.r, "cancel_incline": self.cancel_incline}
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
@@ -113,6 +118,10 @@ class StiffnessPredictor:
         self.vel_scale = obs["vel_scale_m_s"]
         self.delay_scale = obs["delay_scale_s"]
 
+    def spec(self) -> dict[str, Any]:
+        """The law's constants, enough to rebuild it (:func:`from_spec`; stored with residual policies)."""
+        return {"law": "predictor", "beta": self.beta}
+
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         o = np.asarray(obs, dtype=np.float64)
         x = o[..., OBS["rel_disp_stroke"]] * self.stroke_m
@@ -128,3 +137,13 @@ class StiffnessPredictor:
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return self(obs), None
+
+
+def from_spec(spec: Mapping[str, Any]) -> "PaperLaw | StiffnessPredictor":
+    """A sampled classical law from its :meth:`spec` (``{"law": "paper" | "predictor", ...}``)."""
+    law = spec.get("law")
+    if law == "paper":
+        return PaperLaw(float(spec["q22"]), float(spec.get("r", 1.0)), cancel_incline=bool(spec.get("cancel_incline", False)))
+    if law == "predictor":
+        return StiffnessPredictor(float(spec["beta"]))
+    raise ValueError(f"unknown classical law {law!r} in {dict(spec)!r}: expected 'paper' or 'predictor'")

@@ -117,15 +117,23 @@ def load_model(path: str | os.PathLike[str]) -> LearnedPolicy:
 
 
 def residual_base(spec: Any, where: str = "residual") -> Any | None:
-    """The classical controller a residual policy adds to: ``None``, or ``{"controller": "predictor",
-    "beta": b, "scale": s}`` (stored with the model, so later re-tuning does not change it; the
-    correction is ``scale`` times the policy's action, default 1)."""
+    """The classical controller a residual policy adds to: ``None``, or the registered name it was
+    built from with the law's constants frozen (``{"controller": name, "law": ..., ..., "scale": s}``,
+    stored with the model, so later re-tuning does not change it; the correction is ``scale`` times
+    the policy's action, default 1). The former form ``{"controller": "predictor", "beta": b}`` loads too."""
     if spec is None:
         return None
-    from .controllers import StiffnessPredictor
+    from .controllers import StiffnessPredictor, from_spec
 
-    if not isinstance(spec, dict) or spec.get("controller") != "predictor" or not isinstance(spec.get("beta"), (int, float)):
-        raise ValueError(f"{where}: `residual` must be {{controller: predictor, beta: <number>}}, got {spec!r}")
+    if not isinstance(spec, dict):
+        raise ValueError(f"{where}: `residual` must be a mapping, got {spec!r}")
+    if "law" in spec:
+        try:
+            return from_spec(spec)
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"{where}: `residual` {spec!r}: {e}") from None
+    if spec.get("controller") != "predictor" or not isinstance(spec.get("beta"), (int, float)):
+        raise ValueError(f"{where}: `residual` must name a classical law ({{law: ..., ...}}) or be {{controller: predictor, beta: <number>}}, got {spec!r}")
     return StiffnessPredictor(float(spec["beta"]))
 
 

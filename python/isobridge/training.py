@@ -14,9 +14,10 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
 - ``eval_freq`` (env steps) and ``eval_seeds``: the periodic validation evaluation;
 - ``torch_threads``: PyTorch CPU threads (default 1: the batch env uses the other core);
 - ``noise``: for SAC/TD3, ``{type: normal, sigma: 0.1}`` action noise;
-- ``residual``: ``predictor`` to learn a correction on top of the tuned
-  :class:`~isobridge.controllers.StiffnessPredictor` (residual policy learning; the command is
-  ``clip(base + residual_scale * action)``), or absent to learn the command itself;
+- ``residual``: a registered sampled classical law (``predictor``, ``paper``, ``paper-retuned``: the
+  registry of :mod:`isobridge.baselines`) to learn a correction on top of (residual policy learning;
+  the command is ``clip(base + residual_scale * action)``; the law's constants are frozen with the
+  model), or absent to learn the command itself;
 - ``residual_scale``: the force a residual's full action adds, as a fraction of the limit (default 1);
 - ``zero_init_action``: start the deterministic action at exactly 0 (the action layer's weights and
   bias zeroed), so that a residual policy starts as its base: SB3's default initialization leaves a
@@ -312,14 +313,15 @@ def train(
     residual = resolved.get("residual")
     residual_spec = None
     if residual is not None:
-        if residual != "predictor":
-            raise ValueError(f"{source}: `residual` must be `predictor` or absent, got {residual!r}")
-        from .baselines import tuned
+        from .baselines import REGISTRY, baseline
 
+        bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
+        if residual not in bases:
+            raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
         scale = resolved.get("residual_scale", 1.0)
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
             raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
-        residual_spec = {"controller": "predictor", "beta": float(tuned()["predictor_beta"]), "scale": float(scale)}
+        residual_spec = {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
     elif "residual_scale" in resolved:
         raise ValueError(f"{source}: `residual_scale` needs `residual`")
     base = residual_base(residual_spec)

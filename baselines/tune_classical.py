@@ -11,7 +11,7 @@ displacement does not exceed the low-friction passive system's. Episodes: the va
 
 Writes ``experiments/results/compare/tuning.{json,md}`` (the whole grid and the choice). With
 ``--install`` it also installs the choice as the package's ``isobridge/data/tuned_baselines.json``,
-which ``isobridge.baselines`` reads (``make tune`` does).
+which ``isobridge.registry`` reads (``make tune`` does).
 
     python baselines/tune_classical.py                # ~1 min on 2 cores
     python baselines/tune_classical.py --install      # ... and ship the tuned values with the package
@@ -27,7 +27,7 @@ import sys
 
 import numpy as np
 
-from isobridge.baselines import LOW_FRICTION
+from isobridge.registry import LOW_FRICTION
 from isobridge.benchmark import disp_limit, score, select_best
 from isobridge.controllers import PaperLaw, StiffnessPredictor
 from isobridge.evaluation import evaluate

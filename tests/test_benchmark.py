@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 import isobridge
-from isobridge.baselines import REGISTRY, tuned
+from isobridge.registry import REGISTRY, tuned
 from isobridge.benchmark import paired_ratio, parse_seeds, score, select_best, with_j
 from isobridge.controllers import StiffnessPredictor
 

@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 
 import isobridge
 from isobridge import PaperLaw
-from isobridge.baselines import IDEAL_ACTUATOR
+from isobridge.registry import IDEAL_ACTUATOR
 from isobridge.env import NO_RANDOMIZATION, SlidingBridgeEnv
 
 #: The former default actuator: a pure transport delay, nothing drawn but the transport delay.

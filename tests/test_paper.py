@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 import isobridge
-from isobridge.baselines import IDEAL_ACTUATOR, PURE_DELAY as PURE
+from isobridge.registry import IDEAL_ACTUATOR, PURE_DELAY as PURE
 from isobridge.env import NO_RANDOMIZATION
 
 

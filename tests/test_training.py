@@ -14,7 +14,7 @@ import yaml
 pytest.importorskip("stable_baselines3")
 
 import isobridge  # noqa: E402
-from isobridge.baselines import BASELINE_NAMES, baseline, controller, tuned  # noqa: E402
+from isobridge.registry import BASELINE_NAMES, baseline, controller, tuned  # noqa: E402
 from isobridge.env import NO_RANDOMIZATION  # noqa: E402
 from isobridge.controllers import StiffnessPredictor  # noqa: E402
 from isobridge.policies import load_model  # noqa: E402

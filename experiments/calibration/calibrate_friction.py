@@ -22,7 +22,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import isobridge
-from isobridge.baselines import IDEAL_ACTUATOR
+from isobridge.registry import IDEAL_ACTUATOR
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_csv  # noqa: E402

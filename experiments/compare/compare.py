@@ -4,7 +4,7 @@ Every controller meets the same episodes: the test split's records (earthquakes 
 training or tuning; see ``isobridge.splits``) x randomization seeds, each episode's PGA, friction
 and actuator drawn from its seed exactly as in training (the ranges: ``isobridge.draws``). Every contender is sampled at the control period from the measured signals,
 as the shake table's computer ran the paper's law; ``paper-ideal`` (the analytical model, in the
-physics loop with the ideal actuator) is a reference and is not ranked. Baselines are those of ``isobridge.baselines``; learned policies are
+physics loop with the ideal actuator) is a reference and is not ranked. Baselines are those of ``isobridge.registry``; learned policies are
 every model under ``baselines/models/<algo>/seed<S>/``.
 
 Writes into ``experiments/results/compare/`` (or ``--out``):
@@ -40,7 +40,7 @@ import numpy as np
 import pandas as pd
 
 import isobridge
-from isobridge.baselines import BASELINE_NAMES, baseline, controller
+from isobridge.registry import BASELINE_NAMES, baseline, controller
 from isobridge.benchmark import paired_ratio, with_j
 from isobridge.draws import NO_RANDOMIZATION, describe
 from isobridge.evaluation import evaluate

@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from isobridge.baselines import tuned
+from isobridge.registry import tuned
 from isobridge.benchmark import paired_ratio
 from isobridge.controllers import StiffnessPredictor
 from isobridge.evaluation import evaluate

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import isobridge
-from isobridge.baselines import IDEAL_ACTUATOR, PURE_DELAY
+from isobridge.registry import IDEAL_ACTUATOR, PURE_DELAY
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_csv  # noqa: E402

@@ -27,7 +27,7 @@ import numpy as np
 from scipy import signal
 
 import isobridge
-from isobridge.baselines import PURE_DELAY
+from isobridge.registry import PURE_DELAY
 from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, make_params
 

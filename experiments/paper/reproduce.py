@@ -20,7 +20,7 @@ import numpy as np
 
 import isobridge
 from isobridge import _core
-from isobridge.baselines import IDEAL_ACTUATOR, PURE_DELAY
+from isobridge.registry import IDEAL_ACTUATOR, PURE_DELAY
 from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, INCH, LBF, make_params, params_json
 

@@ -146,9 +146,9 @@ def _takes_no_arguments(f: Callable[..., Any]) -> bool:
 
 
 def resolve_controller(spec: Any) -> Any:
-    """A :class:`isobridge.baselines.Controller` for a registered name, a trained-model folder or
+    """A :class:`isobridge.registry.Controller` for a registered name, a trained-model folder or
     ``model.zip``, ``module:attr``, or a controller object (callable or with ``predict``)."""
-    from .baselines import Controller, controller
+    from .registry import Controller, controller
 
     if isinstance(spec, Controller):
         return spec
@@ -196,7 +196,7 @@ def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: b
     once per process (every controller of a comparison meets the same ones)."""
     import json
 
-    from .baselines import baseline
+    from .registry import baseline
     from .evaluation import evaluate
 
     key = json.dumps([split, seeds, dict(p)], sort_keys=True)
@@ -214,7 +214,7 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
           progress: bool = True, n_envs: int = 256) -> BenchResult:
     """The official score of ``controller`` on ``split`` (``test``, ``validation`` or ``train``) over
     ``seeds``, with the default randomization and ``params`` overriding the defaults. ``controller``:
-    a registered name (``isobridge.baselines.REGISTRY``), a trained-model folder, ``module:attr``, or
+    a registered name (``isobridge.registry.REGISTRY``), a trained-model folder, ``module:attr``, or
     a controller object. The passive and low-friction passive systems run on the same episodes."""
     from .evaluation import evaluate
     from .splits import SPLITS
@@ -253,7 +253,7 @@ def bench_all(split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, 
               models_root: str | None = None, progress: bool = True) -> list[BenchResult]:
     """:func:`bench` of every registered controller and every trained model under ``models_root``,
     on the same episodes (the passive baselines run once)."""
-    from .baselines import REGISTRY
+    from .registry import REGISTRY
 
     specs: list[str] = list(REGISTRY) + (model_dirs(models_root) if models_root else [])
     seeds = [int(s) for s in seeds]

@@ -9,7 +9,7 @@
   pure 48 ms delay (the harder variant);
 - ``isobridge evaluate --controller NAME_OR_MODEL_PATH --record R [--pga G | --scale F] [--q22 Q]
   [--set NAME=VALUE ...] [--seed S] [--randomize] [--json]``: one episode of a named baseline
-  (``isobridge.baselines``) or a trained model, the same keys as ``simulate``;
+  (``isobridge.registry``) or a trained model, the same keys as ``simulate``;
 - ``isobridge bench --controller SPEC [--split test|validation|train] [--seeds 0-4] [--set NAME=VALUE ...]
   [--json]``: the official score of one controller (a registered name, a trained-model folder or
   ``module:attr``) on a split: J1-J3, the displacement limit, admissibility (``isobridge.benchmark``);
@@ -28,7 +28,7 @@ import sys
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
-from .baselines import REGISTRY
+from .registry import REGISTRY
 from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
 from .motions import resolve
 from .suites import suite as load_suite
@@ -190,7 +190,7 @@ def _mean_std(xs: Sequence[float]) -> str:
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
-    from .baselines import IDEAL_ACTUATOR, PURE_DELAY
+    from .registry import IDEAL_ACTUATOR, PURE_DELAY
     from .controllers import PaperLaw
     from .evaluation import evaluate
 
@@ -254,7 +254,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> None:
-    from .baselines import controller
+    from .registry import controller
     from .benchmark import resolve_controller
     from .evaluation import evaluate
 

@@ -99,7 +99,7 @@ def evaluate(
 ) -> pd.DataFrame:
     """Run ``controller`` on every record of ``suite`` under every seed; one row per episode.
 
-    ``controller``: a registered name (``isobridge.baselines.REGISTRY``: ``"passive"``, ``"predictor"``,
+    ``controller``: a registered name (``isobridge.registry.REGISTRY``: ``"passive"``, ``"predictor"``,
     ``"paper"`` (the law sampled as on the table), ...; its reset options and env arguments apply), a
     trained-model folder, ``"module:attr"`` (see :func:`isobridge.benchmark.load_spec`),
     ``"paper:<Q22>"`` (the paper's law in the physics loop), a callable ``obs (N, d) -> action (N, 1)``,

@@ -15,7 +15,7 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
 - ``torch_threads``: PyTorch CPU threads (default 1: the batch env uses the other core);
 - ``noise``: for SAC/TD3, ``{type: normal, sigma: 0.1}`` action noise;
 - ``residual``: a registered sampled classical law (``predictor``, ``paper``, ``paper-retuned``: the
-  registry of :mod:`isobridge.baselines`) to learn a correction on top of (residual policy learning;
+  registry of :mod:`isobridge.registry`) to learn a correction on top of (residual policy learning;
   the command is ``clip(base + residual_scale * action)``; the law's constants are frozen with the
   model), or absent to learn the command itself;
 - ``residual_scale``: the force a residual's full action adds, as a fraction of the limit (default 1);
@@ -57,7 +57,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import ENV_ID, __version__, _core
-from .baselines import LOW_FRICTION
+from .registry import LOW_FRICTION
 from .benchmark import disp_limit, objective, score
 from .draws import DEFAULT_RANGES
 from .policies import ALGOS
@@ -313,7 +313,7 @@ def train(
     residual = resolved.get("residual")
     residual_spec = None
     if residual is not None:
-        from .baselines import REGISTRY, baseline
+        from .registry import REGISTRY, baseline
 
         bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
         if residual not in bases:

@@ -1,0 +1,134 @@
+"""The registry of named controllers (``REGISTRY``: name -> factory), and loading of trained models,
+behind one name space: the CLI, :func:`isobridge.evaluate`, :func:`isobridge.bench`, the comparison
+and training's residual base resolve names here. (Formerly ``isobridge.baselines``, which still imports.)
+
+Every baseline is evaluated on the *same* episodes as the others: it changes only the controller and,
+where its definition says so, fixes parts of each drawn episode through reset options (which keeps
+the draws paired: a fixed value replaces the drawn one, it does not shift the random stream).
+
+Every contender runs as the shake table's computer ran the paper's law: an ``obs -> action`` policy
+sampled at the control period (10 ms) from the measured signals, its command held over the period
+and passed through the actuator. Only ``paper-ideal`` runs in the physics loop (at 0.1 ms, with the
+ideal actuator): it is the paper's analytical model, a reference that no real controller can reach,
+and it is kept out of the ranking (``Controller.in_loop``).
+
+| name                  | controller                                                   | episode changes     |
+|-----------------------|--------------------------------------------------------------|---------------------|
+| `passive`             | no command (high-friction bearings, friction drawn as usual) |                     |
+| `passive-lowfriction` | no command                                                   | fmax 0.12, df 0.11  |
+| `paper-ideal`         | eq. (14), Q22 = 100.62, in the physics loop (reference)      | ideal actuator      |
+| `paper`               | eq. (14), Q22 (default 100.62), sampled, with the actuator   |                     |
+| `paper-retuned`       | eq. (14) with Q22 re-tuned on the validation split, incline cancelled |            |
+| `predictor`           | :class:`~isobridge.controllers.StiffnessPredictor`, beta tuned likewise |          |
+
+The tuned constants live in ``isobridge/data/tuned_baselines.json``, written by
+``baselines/tune_classical.py`` together with the validation numbers that chose them.
+
+Anything else is taken as the path of a trained model (``model.zip`` or the directory holding it,
+with its ``vecnormalize.pkl``): see :func:`load_model`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from functools import lru_cache
+from importlib import resources
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .controllers import PAPER_Q22_DEFAULT, PaperLaw, StiffnessPredictor
+
+LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
+#: The ideal actuator of the paper's analytical model (Table 2): no delay, no servo loop, no lag, a
+#: physical spring, unfiltered accelerometers.
+IDEAL_ACTUATOR = {"delay_s": 0.0, "servo_freq_hz": 0.0, "actuator_lag_s": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
+#: The former default: a pure 48 ms transport delay and nothing else (the harder variant).
+PURE_DELAY = dict(IDEAL_ACTUATOR, delay_s=0.048)
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A controller ready for :func:`isobridge.evaluate`: what to pass as ``controller``, which
+    reset ``options`` its definition fixes, and the env arguments it needs."""
+
+    name: str
+    controller: Any
+    options: Mapping[str, float] = field(default_factory=dict)
+    env_kwargs: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+    q22: float | None = None
+    #: Runs in the physics loop (a reference, not a contender: it is not sampled like a computer).
+    in_loop: bool = False
+    #: A contender of the ranking; references (the in-loop analytical model, the low-friction bearings
+    #: that set the displacement limit) are listed but not ranked.
+    ranked: bool = True
+
+
+@lru_cache(maxsize=1)
+def tuned() -> dict[str, Any]:
+    """The tuned constants of ``paper-retuned`` and ``predictor`` (and how they were chosen)."""
+    text = resources.files("isobridge").joinpath("data/tuned_baselines.json").read_text()
+    return json.loads(text)
+
+
+def _paper(q22: float | None = None) -> Controller:
+    q = PAPER_Q22_DEFAULT if q22 is None else float(q22)
+    if not np.isfinite(q) or q < 0:
+        raise ValueError(f"--q22 must be a finite number >= 0, got {q22}")
+    return Controller("paper", PaperLaw(q), description=f"eq. (14), Q22 = {q:g}, sampled at the control period, through the actuator", q22=q)
+
+
+def _paper_retuned() -> Controller:
+    q = float(tuned()["paper_retuned_q22"])
+    return Controller("paper-retuned", PaperLaw(q, cancel_incline=True), description=f"eq. (14), Q22 = {q:g} (re-tuned for the actuator), incline cancelled", q22=q)
+
+
+def _predictor() -> Controller:
+    beta = float(tuned()["predictor_beta"])
+    return Controller("predictor", StiffnessPredictor(beta), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
+
+
+#: The named controllers: name -> factory. The CLI's choices, :func:`isobridge.evaluate`,
+#: :func:`isobridge.bench`, the comparison and training's residual base all resolve names here.
+REGISTRY: dict[str, Callable[[], Controller]] = {
+    "passive": lambda: Controller("passive", "passive", description="no command, high-friction bearings"),
+    "passive-lowfriction": lambda: Controller("passive-lowfriction", "passive", dict(LOW_FRICTION),
+                                              description="no command, low-friction bearings (fmax 0.12, df 0.11): the displacement yardstick",
+                                              ranked=False),
+    "paper-ideal": lambda: Controller("paper-ideal", f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR),
+                                      description=f"eq. (14), Q22 = {PAPER_Q22_DEFAULT:g}, in the physics loop, ideal actuator: the analytical reference",
+                                      q22=PAPER_Q22_DEFAULT, in_loop=True, ranked=False),
+    "paper": _paper,
+    "paper-retuned": _paper_retuned,
+    "predictor": _predictor,
+}
+BASELINE_NAMES = tuple(REGISTRY)
+
+
+def baseline(name: str, q22: float | None = None) -> Controller:
+    """The registered controller called ``name`` (see the module table). ``q22`` applies to ``paper`` only."""
+    if q22 is not None and name != "paper":
+        raise ValueError(f"--q22 applies to the `paper` controller only, not {name!r}")
+    if name not in REGISTRY:
+        raise ValueError(f"unknown controller {name!r}: known names are {', '.join(BASELINE_NAMES)}, or give a model path")
+    return _paper(q22) if name == "paper" else REGISTRY[name]()
+
+
+def controller(name_or_path: str, q22: float | None = None) -> Controller:
+    """A baseline by name, or a trained model by path (``model.zip`` or its directory)."""
+    if name_or_path in BASELINE_NAMES:
+        return baseline(name_or_path, q22)
+    if os.path.exists(name_or_path):
+        if q22 is not None:
+            raise ValueError("--q22 applies to the `paper` controller only, not to a model")
+        from .policies import load_model
+
+        policy = load_model(name_or_path)
+        return Controller(policy.name, policy, env_kwargs={"n_pending": policy.n_pending}, description=policy.description)
+    raise ValueError(f"controller {name_or_path!r} is neither a known name ({', '.join(BASELINE_NAMES)}) nor an existing model path")
+
+
+__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]

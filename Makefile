@@ -54,11 +54,11 @@ reproduce: setup
 	$(PY) experiments/paper/reproduce.py
 
 # The controller comparison on the test split: baselines and every model under baselines/models/
-# (a few minutes); writes experiments/results/compare/ (RESULTS.md) and the design-study table.
+# (a few minutes); writes experiments/results/comparison/ (RESULTS.md) and the design-study table.
 compare: setup
-	$(PY) experiments/compare/compare.py
-	$(PY) experiments/compare/designs.py
-	$(PY) experiments/compare/jitter.py
+	$(PY) experiments/comparison/comparison.py
+	$(PY) experiments/comparison/designs.py
+	$(PY) experiments/comparison/jitter.py
 
 # Train the shipped models (PPO and SAC x seeds 0-2, two runs at a time; see baselines/README.md).
 train: setup

@@ -9,7 +9,7 @@ acceleration to the passive system's on the same episodes, among the settings wh
 displacement does not exceed the low-friction passive system's. Episodes: the validation records x
 ``--seeds`` drawn as in training (PGA 0.2-0.6 g, friction and delay in their measured ranges).
 
-Writes ``experiments/results/compare/tuning.{json,md}`` (the whole grid and the choice). With
+Writes ``experiments/results/comparison/tuning.{json,md}`` (the whole grid and the choice). With
 ``--install`` it also installs the choice as the package's ``isobridge/data/tuned_baselines.json``,
 which ``isobridge.registry`` reads (``make tune`` does).
 
@@ -34,8 +34,8 @@ from isobridge.evaluation import evaluate
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 OUT_JSON = os.path.join(ROOT, "python", "isobridge", "data", "tuned_baselines.json")
-OUT_MD = os.path.join(ROOT, "experiments", "results", "compare", "tuning.md")
-OUT_RESULT = os.path.join(ROOT, "experiments", "results", "compare", "tuning.json")
+OUT_MD = os.path.join(ROOT, "experiments", "results", "comparison", "tuning.md")
+OUT_RESULT = os.path.join(ROOT, "experiments", "results", "comparison", "tuning.json")
 Q22_GRID = (0.0, 5.0, 10.0, 20.0, 30.0, 50.0, 70.0, 100.62, 130.0)
 BETA_GRID = tuple(round(b, 2) for b in np.arange(0.0, 1.41, 0.1))
 

@@ -112,7 +112,7 @@ def test_tuned_classical_gains_reproduce():
 
 
 def test_design_table_is_built_from_the_runs(tmp_path):
-    r = subprocess.run([sys.executable, str(ROOT / "experiments/compare/designs.py"), "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
+    r = subprocess.run([sys.executable, str(ROOT / "experiments/comparison/designs.py"), "--out", str(tmp_path)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     text = (tmp_path / "DESIGNS.md").read_text()
     for cfg in (ROOT / "baselines" / "designs").glob("*.yml"):

@@ -279,7 +279,7 @@ SUMMARY_COLUMNS = {"controller", "kind", "models", "episodes", "peak_abs_accel_g
 def test_compare_quick_writes_the_documented_tables(tmp_path):
     import pandas as pd
 
-    r = subprocess.run([sys.executable, str(ROOT / "experiments/compare/compare.py"), "--quick", "--out", str(tmp_path)],
+    r = subprocess.run([sys.executable, str(ROOT / "experiments/comparison/comparison.py"), "--quick", "--out", str(tmp_path)],
                        capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, r.stderr
     s = pd.read_csv(tmp_path / "summary.csv")

@@ -89,8 +89,7 @@ pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: La
     ForceLanes { force: u, saturated, servo_force_rate: dsf, servo_rate_rate: dsr, lag_rate: df }
 }
 
-/// Damping ratio of a second-order Butterworth low-pass, 1/sqrt(2).
-pub const BUTTERWORTH_DAMPING: f64 = std::f64::consts::FRAC_1_SQRT_2;
+pub use crate::params::BUTTERWORTH_DAMPING;
 
 /// Band over which [`equivalent_delay_s`] fits the phase slope, Hz (the paper's white-noise test).
 pub const IDENTIFICATION_BAND_HZ: (f64, f64) = (0.5, 5.0);

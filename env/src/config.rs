@@ -3,32 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::observation::OBS_MEASURED;
-
-/// How observations are scaled. Every entry ends up O(1).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ObsConfig {
-    /// Number of past commands included (most recent first); set it to `ceil(max_delay / control_dt)`
-    /// so every command still in the delay line is observed (default: 5).
-    pub n_pending: usize,
-    /// Relative velocity scale, m/s (default: 0.5).
-    pub vel_scale_m_s: f64,
-    /// Delay scale, s (default: 0.1).
-    pub delay_scale_s: f64,
-}
-
-impl Default for ObsConfig {
-    fn default() -> Self {
-        ObsConfig { n_pending: 5, vel_scale_m_s: 0.5, delay_scale_s: 0.1 }
-    }
-}
-
-impl ObsConfig {
-    pub fn size(&self) -> usize {
-        OBS_MEASURED + self.n_pending
-    }
-}
+pub use crate::observation::ObsConfig;
 
 /// Weights of the instantaneous cost, in the form of the paper's `J(t) = z'^T Q z' + R u^2` on
 /// normalized signals: `w_accel (z''/g)^2 + w_disp (x/stroke)^2 + w_force (u/W)^2`, averaged over the

@@ -2,11 +2,36 @@
 //! observation vector (scaled to O(1), clipped to the sensors' ranges), plus the commands still in
 //! the delay line; and the names of the physical signals reported beside it.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::actuator::DelayLine;
-use crate::config::ObsConfig;
 use crate::units::G;
+
+/// How observations are scaled. Every entry ends up O(1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObsConfig {
+    /// Number of past commands included (most recent first); set it to `ceil(max_delay / control_dt)`
+    /// so every command still in the delay line is observed (default: 5).
+    pub n_pending: usize,
+    /// Relative velocity scale, m/s (default: 0.5).
+    pub vel_scale_m_s: f64,
+    /// Delay scale, s (default: 0.1).
+    pub delay_scale_s: f64,
+}
+
+impl Default for ObsConfig {
+    fn default() -> Self {
+        ObsConfig { n_pending: 5, vel_scale_m_s: 0.5, delay_scale_s: 0.1 }
+    }
+}
+
+impl ObsConfig {
+    pub fn size(&self) -> usize {
+        OBS_MEASURED + self.n_pending
+    }
+}
+
 
 /// Number of measured entries at the start of the observation, before the pending commands.
 pub const OBS_MEASURED: usize = 6;

@@ -148,6 +148,9 @@ fn bad(field: &str, value: f64, reason: impl Into<String>) -> ParamError {
     ParamError { field: field.to_string(), value, reason: reason.into() }
 }
 
+/// Damping ratio of the accelerometers' second-order Butterworth low-pass, 1/sqrt(2).
+pub const BUTTERWORTH_DAMPING: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
 /// Lowest accepted frequency of the servo loop and of the accelerometer filter when on, Hz (slower
 /// is no longer an actuator or a sensor of this bridge).
 pub const MIN_LOOP_HZ: f64 = 0.1;
@@ -259,7 +262,7 @@ impl BridgeParams {
         // resolved by the step (|lambda| dt <= 0.3, well inside RK4's stability region, and accurate).
         // A second-order system's fastest pole is w (zeta + sqrt(zeta^2 - 1)) (w for zeta <= 1).
         let fastest = |f: f64, z: f64| 2.0 * std::f64::consts::PI * f * (z + (z * z - 1.0).max(0.0).sqrt()).max(1.0);
-        for (name, f, z) in [("servo_freq_hz", self.servo_freq_hz, self.servo_damping_ratio), ("accel_filter_hz", self.accel_filter_hz, crate::actuator::BUTTERWORTH_DAMPING)] {
+        for (name, f, z) in [("servo_freq_hz", self.servo_freq_hz, self.servo_damping_ratio), ("accel_filter_hz", self.accel_filter_hz, BUTTERWORTH_DAMPING)] {
             if f > 0.0 && f < MIN_LOOP_HZ {
                 return Err(bad(name, f, format!("must be 0 (off) or >= {MIN_LOOP_HZ} Hz")));
             }

@@ -41,7 +41,7 @@ from isobridge.env import equivalent_delay_s
 from isobridge.params import G, INCH, LBF, make_params, params_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from reproduce import PACOIMA, PAPER, hachinohe_stand_in  # noqa: E402
+from paper import PACOIMA, PAPER, hachinohe_stand_in  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_csv  # noqa: E402

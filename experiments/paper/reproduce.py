@@ -25,22 +25,11 @@ from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
 from isobridge.params import G, INCH, LBF, make_params, params_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from paper import PACOIMA, PAPER, band_share, hachinohe_stand_in  # noqa: E402,F401
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_csv  # noqa: E402
 
 
-PACOIMA = "RSN77_SFERN_PUL164.AT2"
-# The paper's Table 2 (analytical, no delay) and Table 1 (experimental, hybrid Q22 = 100.62).
-# None: not given in the paper (the Pacoima passive-displacement and low-friction cells are not
-# legible in the shared copy of the paper).
-PAPER = {
-    "Pacoima Dam S16E 50%": {"table_accel_g": 0.540, "table_disp_in": 4.640, "hybrid": (0.166, 0.965), "passive": (0.254, None),
-                             "low": (None, None), "low_friction": (0.12, 0.11), "exp": (0.177, 0.875, 560.0)},
-    "Hachinohe EW 100%": {"table_accel_g": 0.195, "table_disp_in": 3.740, "hybrid": (0.129, 0.812), "passive": (0.180, 0.180),
-                          "low": (0.140, 1.396), "low_friction": (0.09, 0.08), "exp": (0.134, 0.766, 582.0)},
-    "Artificial motion": {"table_accel_g": 0.416, "table_disp_in": 3.488, "hybrid": (0.183, 1.549), "passive": (0.230, 0.640),
-                          "low": (0.181, 3.265), "low_friction": (0.07, 0.06), "exp": (0.175, 1.400, 558.0)},
-}
 Q22_PAPER = tuple(isobridge.PAPER_Q22[1:])  # the three tested gains (exported by the core)
 Q22_DEFAULT, Q22_UNSTABLE = Q22_PAPER[0], Q22_PAPER[-1]
 # The measured 48 ms, modelled two ways: the former default (a pure transport delay, the law in the
@@ -49,35 +38,6 @@ Q22_DEFAULT, Q22_UNSTABLE = Q22_PAPER[0], Q22_PAPER[-1]
 ACTUATORS = {"pure 48 ms delay, law in the loop": ("loop", PURE_DELAY),
              "calibrated actuator, law sampled as on the table": ("sampled", {})}
 QUIET_G, SUSTAINED_G = 0.005, 0.05  # tail RMS thresholds (calibrate_actuator.py)
-
-
-def band_share(m: isobridge.Motion, lo: float, hi: float) -> float:
-    f = np.fft.rfftfreq(m.accel.size, m.dt)
-    p = np.abs(np.fft.rfft(m.accel)) ** 2
-    return float(p[(f >= lo) & (f <= hi)].sum() / p[1:].sum())
-
-
-def hachinohe_stand_in() -> tuple[isobridge.Motion, str]:
-    """Of the shared far-field records, the one with the largest share of power in Hachinohe's
-    0.25-2 Hz band (Hachinohe 1968 was recorded far from the Tokachi-Oki rupture, so near-fault pulse
-    records, marked as such in MANIFEST.csv, are not candidates)."""
-    with open(GM / "MANIFEST.csv", newline="") as fh:
-        manifest = list(csv.DictReader(fh))
-    best = None
-    for entry in manifest:
-        if entry["file"] == PACOIMA or "nearfield" in entry["source"]:
-            continue
-        m = isobridge.read_at2(GM / entry["file"])
-        f = GM / entry["file"]
-        share = band_share(m, 0.25, 2.0)
-        if best is None or share > best[0]:
-            best = (share, m, f.name)
-    if best is None:
-        raise SystemExit(f"no far-field record in {GM / 'MANIFEST.csv'} to stand in for Hachinohe")
-    why = (f"`{best[2]}`: of the shared far-field records (Pacoima and the near-fault pulse records excluded) it has the "
-           f"largest share of its power in the 0.25-2 Hz band the paper gives for Hachinohe EW ({best[0]:.0%}); scaled to the "
-           f"table's 0.195 g.")
-    return best[1], why
 
 
 def table_disp_in(m: isobridge.Motion) -> float:

@@ -110,7 +110,7 @@ def evaluate(
     with ``history=True`` also ``history``: each episode's time histories (control rate, SI).
     """
     if isinstance(controller, str) and controller != "passive" and not controller.startswith("paper:"):
-        from .benchmark import resolve_controller
+        from .registry import resolve_controller
 
         c = resolve_controller(controller)
         controller, name = c.controller, name or c.name

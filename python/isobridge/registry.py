@@ -30,8 +30,11 @@ with its ``vecnormalize.pkl``): see :func:`load_model`.
 
 from __future__ import annotations
 
+import importlib
+import inspect
 import json
 import os
+import sys
 from dataclasses import dataclass, field
 from functools import lru_cache
 from importlib import resources
@@ -131,4 +134,55 @@ def controller(name_or_path: str, q22: float | None = None) -> Controller:
     raise ValueError(f"controller {name_or_path!r} is neither a known name ({', '.join(BASELINE_NAMES)}) nor an existing model path")
 
 
-__all__ = ["BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]
+# ---- Controllers by specification ------------------------------------------------------------------
+
+
+def load_spec(spec: str) -> Any:
+    """A controller from ``module:attr``: a class or a factory (called with no arguments) giving an
+    ``obs -> action`` callable or an object with a gym-style ``predict``; or such a callable itself.
+    The current directory is importable, as with ``python -m``."""
+    mod_name, _, attr = spec.partition(":")
+    if not mod_name or not attr:
+        raise ValueError(f"controller {spec!r}: expected module:attr")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    try:
+        module = importlib.import_module(mod_name)
+    except ImportError as e:
+        raise ValueError(f"controller {spec!r}: cannot import module {mod_name!r} ({e})") from None
+    obj: Any = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ValueError(f"controller {spec!r}: module {mod_name!r} has no attribute {attr!r}")
+        obj = getattr(obj, part)
+    if inspect.isclass(obj) or (callable(obj) and not hasattr(obj, "predict") and _takes_no_arguments(obj)):
+        obj = obj()
+    if not (hasattr(obj, "predict") or callable(obj)):
+        raise ValueError(f"controller {spec!r} is neither an obs -> action callable nor has predict()")
+    return obj
+
+
+def _takes_no_arguments(f: Callable[..., Any]) -> bool:
+    try:
+        params = inspect.signature(f).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return all(p.default is not p.empty or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params)
+
+
+def resolve_controller(spec: Any) -> Any:
+    """A :class:`isobridge.registry.Controller` for a registered name, a trained-model folder or
+    ``model.zip``, ``module:attr``, or a controller object (callable or with ``predict``)."""
+    if isinstance(spec, Controller):
+        return spec
+    if isinstance(spec, str):
+        if ":" in spec and not os.path.exists(spec) and not spec.startswith("paper:"):
+            obj = load_spec(spec)
+            return Controller(spec, obj, description=f"user controller {spec}")
+        return controller(spec)
+    if hasattr(spec, "predict") or callable(spec):
+        return Controller(getattr(spec, "__name__", type(spec).__name__), spec)
+    raise ValueError(f"controller {spec!r}: expected a registered name, a model folder, module:attr or a controller object")
+
+
+__all__ = ["load_spec", "resolve_controller", "BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]

@@ -5,7 +5,7 @@ run of it, ``isobridge train --algo <algo> --config baselines/designs/<name>.yml
 experiments/results/designs/<name>``, whose ``curve.csv`` (validation metrics against env steps) is
 kept. This script reads those curves and writes ``experiments/results/designs/DESIGNS.md``.
 
-    python experiments/compare/designs.py
+    python experiments/comparison/designs.py
 """
 
 from __future__ import annotations

@@ -101,3 +101,24 @@ def test_compare_prints_table():
     assert r.returncode == 0, r.stderr
     lines = [l for l in r.stdout.splitlines() if l.startswith("| ")]
     assert len(lines) == 5 and "passive" in lines[1] and "analytical" in lines[2] and "as on the table" in lines[3] and "48 ms" in lines[4]
+
+
+@pytest.mark.parametrize("npts", ["1000000000000", "1e20"])
+def test_crafted_at2_header_is_one_line_not_an_abort(tmp_path, npts):
+    f = tmp_path / "crafted.AT2"
+    f.write_text(f"a\nb\nACCELERATION IN UNITS OF G\nNPTS= {npts}, DT= 0.01 SEC\n0.1 0.2\n")
+    r = cli("simulate", "--record", str(f))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "panicked" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "crafted.AT2" in r.stderr and "line 4" in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("sets, field", [
+    (["weight_n=1e-308"], "weight_n"),
+    (["physics_dt_s=1e-12", "control_dt_s=1e-12"], "physics_dt_s"),
+    (["period_s=1e-308"], "period_s"),
+    (["fmax=1e308", "df=0"], "fmax"),
+    (["control_dt_s=1e9"], "control_dt_s"),
+])
+def test_extreme_parameters_are_refused_up_front(sets, field):
+    r = cli("simulate", "--record", "artificial", *[a for s in sets for a in ("--set", s)])
+    assert r.returncode == 2 and field in r.stderr and "Traceback" not in r.stderr, r.stderr

@@ -181,6 +181,12 @@ pub fn parse_at2(text: &str, source: &str) -> Result<GroundMotion, MotionError> 
             return Err(err(source, 0, format!("not an acceleration record (header says: {})", w.trim())));
         }
     }
+    // Every value takes at least one character and a separator: a header promising more than the
+    // file can hold is refused before anything is allocated for it (a crafted NPTS must not abort).
+    let room = text.len() / 2 + 1;
+    if npts > room {
+        return Err(err(source, hline + 1, format!("NPTS = {npts} is more values than the file's {} bytes can hold", text.len())));
+    }
     let mut accel = Vec::with_capacity(npts);
     for (i, line) in lines.iter().enumerate().skip(hline + 1) {
         for tok in line.split_whitespace() {
@@ -299,6 +305,17 @@ mod tests {
         assert_eq!(parse_real("-.1541004E-03"), Some(-0.1541004e-3));
         assert_eq!(parse_real("1.0D+00"), Some(1.0));
         assert_eq!(parse_real("abc"), None);
+    }
+
+    #[test]
+    fn crafted_npts_is_refused_not_allocated() {
+        // NPTS far beyond what the text holds used to reserve terabytes (abort) or overflow (panic).
+        for npts in ["1000000000000", "1e20", "18446744073709551615"] {
+            let text = format!("A\nB\nACCELERATION IN UNITS OF G\nNPTS= {npts}, DT= 0.01 SEC\n 0.1 0.2\n");
+            let e = parse_at2(&text, "crafted.AT2").unwrap_err();
+            assert_eq!((e.line, e.source.as_str()), (4, "crafted.AT2"), "{e}");
+            assert!(e.to_string().contains("more values than the file"), "{e}");
+        }
     }
 
     #[test]

@@ -230,6 +230,33 @@ impl BridgeParams {
                 return Err(bad(name, v, "must be >= 0"));
             }
         }
+        // Physical ranges: beyond them the model is no longer this bridge, and extreme values break the
+        // arithmetic later (an infinite metric, a delay line longer than memory, a NaN observation).
+        let ranges = [
+            ("weight_n", self.weight_n, 1.0, 1.0e9),
+            ("period_s", self.period_s, 0.05, 1000.0),
+            ("damping_ratio", self.damping_ratio, 0.0, 10.0),
+            ("fmax", self.fmax, 0.0, 2.0),
+            ("friction_rate_s_per_m", self.friction_rate_s_per_m, 0.0, 1.0e6),
+            ("wen_y_m", self.wen_y_m, 1.0e-7, 1.0),
+            ("wen_gamma", self.wen_gamma, -100.0, 100.0),
+            ("wen_beta", self.wen_beta, -100.0, 100.0),
+            ("force_limit_n", self.force_limit_n, 0.0, 1.0e9),
+            ("physics_dt_s", self.physics_dt_s, 1.0e-6, 0.01),
+            ("control_dt_s", self.control_dt_s, 1.0e-6, 1.0),
+            ("stroke_limit_m", self.stroke_limit_m, 1.0e-6, 100.0),
+            ("accel_noise_m_s2", self.accel_noise_m_s2, 0.0, 1.0e3),
+            ("disp_noise_m", self.disp_noise_m, 0.0, 100.0),
+            ("vel_noise_m_s", self.vel_noise_m_s, 0.0, 1.0e3),
+        ];
+        for (name, v, lo, hi) in ranges {
+            if !(lo..=hi).contains(&v) {
+                return Err(bad(name, v, format!("must be within [{lo}, {hi}]")));
+            }
+        }
+        if self.control_dt_s / self.physics_dt_s > 1.0e5 {
+            return Err(bad("control_dt_s", self.control_dt_s, format!("must be at most 1e5 physics steps (physics_dt_s = {})", self.physics_dt_s)));
+        }
         if self.df > self.fmax {
             return Err(bad("df", self.df, format!("must not exceed fmax = {} (friction would be negative at rest)", self.fmax)));
         }
@@ -362,6 +389,18 @@ mod tests {
         assert!(BridgeParams { servo_freq_hz: 300.0, servo_damping_ratio: 1.0, ..d() }.validate().is_ok());
         assert_eq!(field(BridgeParams { servo_freq_hz: 1e-170, ..d() }), "servo_freq_hz");
         assert_eq!(field(BridgeParams { accel_filter_hz: 0.01, ..d() }), "accel_filter_hz");
+        // Extremes that used to pass and break later (an infinite metric, a huge delay line, NaN).
+        for (p, name) in [
+            (BridgeParams { weight_n: 1e-308, ..d() }, "weight_n"),
+            (BridgeParams { physics_dt_s: 1e-12, control_dt_s: 1e-12, ..d() }, "physics_dt_s"),
+            (BridgeParams { physics_dt_s: 1e-25, ..d() }, "physics_dt_s"),
+            (BridgeParams { period_s: 1e-308, ..d() }, "period_s"),
+            (BridgeParams { damping_ratio: 1e308, ..d() }, "damping_ratio"),
+            (BridgeParams { fmax: 1e308, ..d() }, "fmax"),
+            (BridgeParams { control_dt_s: 1e9, ..d() }, "control_dt_s"),
+        ] {
+            assert_eq!(field(p), name);
+        }
         assert_eq!(field(BridgeParams { servo_freq_hz: 9.0, servo_damping_ratio: 0.0, ..d() }), "servo_damping_ratio");
         assert_eq!(field(BridgeParams { accel_filter_hz: -3.0, ..d() }), "accel_filter_hz");
         assert_eq!(field(BridgeParams { servo_freq_hz: 0.0, servo_damping_ratio: -1.0, ..d() }), "servo_damping_ratio");

@@ -122,3 +122,14 @@ def test_crafted_at2_header_is_one_line_not_an_abort(tmp_path, npts):
 def test_extreme_parameters_are_refused_up_front(sets, field):
     r = cli("simulate", "--record", "artificial", *[a for s in sets for a in ("--set", s)])
     assert r.returncode == 2 and field in r.stderr and "Traceback" not in r.stderr, r.stderr
+
+
+def test_classical_laws_follow_the_set_parameters():
+    # The predictor decodes observations and scales its command with the episode's parameters: a
+    # stroke it never reaches, or a larger force limit, must not change the force it applies.
+    args = ("evaluate", "--controller", "predictor", "--record", "artificial", "--set", "tail_s=1", "--json")
+    base = json.loads(cli(*args).stdout)["peak_force_n"]
+    for extra in (["--set", "stroke_limit_m=0.6"], ["--set", "force_limit_n=48930"]):
+        r = cli(*args, *extra)
+        assert r.returncode == 0, r.stderr
+        assert json.loads(r.stdout)["peak_force_n"] == pytest.approx(base, rel=2e-3), extra

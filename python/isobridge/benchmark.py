@@ -170,10 +170,10 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds is empty")
-    c = resolve_controller(controller)
     from .params import make_params
 
     p = make_params(params)
+    c = resolve_controller(controller, params=p)
     ref, low = _baselines(split, seeds, p, progress, n_envs)
     if c.name == "passive" and c.controller == "passive" and not c.options:
         df = ref

@@ -258,8 +258,9 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     from .benchmark import resolve_controller
     from .evaluation import evaluate
 
-    ctrl = controller(args.controller, args.q22) if args.q22 is not None else resolve_controller(args.controller)
     params = make_params(_set_pairs(args.set))
+    # The classical laws decode observations and scale commands with the episode's parameters.
+    ctrl = controller(args.controller, args.q22, params) if args.q22 is not None else resolve_controller(args.controller, params=params)
     m = resolve(args.record, dt=args.dt)
     if args.pga is not None:
         m = m.scaled_to_pga(args.pga)

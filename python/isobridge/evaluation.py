@@ -112,7 +112,7 @@ def evaluate(
     if isinstance(controller, str) and controller != "passive" and not controller.startswith("paper:"):
         from .registry import resolve_controller
 
-        c = resolve_controller(controller)
+        c = resolve_controller(controller, params=(env_kwargs or {}).get("params"))
         controller, name = c.controller, name or c.name
         options = {**c.options, **(options or {})}
         env_kwargs = {**c.env_kwargs, **(env_kwargs or {})}

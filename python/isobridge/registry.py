@@ -77,31 +77,33 @@ def tuned() -> dict[str, Any]:
     return json.loads(text)
 
 
-def _paper(q22: float | None = None) -> Controller:
+def _paper(q22: float | None = None, params: Mapping[str, float] | None = None) -> Controller:
     q = PAPER_Q22_DEFAULT if q22 is None else float(q22)
     if not np.isfinite(q) or q < 0:
         raise ValueError(f"--q22 must be a finite number >= 0, got {q22}")
-    return Controller("paper", PaperLaw(q), description=f"eq. (14), Q22 = {q:g}, sampled at the control period, through the actuator", q22=q)
+    return Controller("paper", PaperLaw(q, params=params), description=f"eq. (14), Q22 = {q:g}, sampled at the control period, through the actuator", q22=q)
 
 
-def _paper_retuned() -> Controller:
+def _paper_retuned(params: Mapping[str, float] | None = None) -> Controller:
     q = float(tuned()["paper_retuned_q22"])
-    return Controller("paper-retuned", PaperLaw(q, cancel_incline=True), description=f"eq. (14), Q22 = {q:g} (re-tuned for the actuator), incline cancelled", q22=q)
+    return Controller("paper-retuned", PaperLaw(q, params=params, cancel_incline=True),
+                      description=f"eq. (14), Q22 = {q:g} (re-tuned for the actuator), incline cancelled", q22=q)
 
 
-def _predictor() -> Controller:
+def _predictor(params: Mapping[str, float] | None = None) -> Controller:
     beta = float(tuned()["predictor_beta"])
-    return Controller("predictor", StiffnessPredictor(beta), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
+    return Controller("predictor", StiffnessPredictor(beta, params=params), description=f"delay-compensated stiffness cancellation, beta = {beta:g}")
 
 
-#: The named controllers: name -> factory. The CLI's choices, :func:`isobridge.evaluate`,
+#: The named controllers: name -> factory (given the episode's parameters, which the classical laws
+#: decode their observations and scale their commands with). The CLI's choices, :func:`isobridge.evaluate`,
 #: :func:`isobridge.bench`, the comparison and training's residual base all resolve names here.
-REGISTRY: dict[str, Callable[[], Controller]] = {
-    "passive": lambda: Controller("passive", "passive", description="no command, high-friction bearings"),
-    "passive-lowfriction": lambda: Controller("passive-lowfriction", "passive", dict(LOW_FRICTION),
+REGISTRY: dict[str, Callable[..., Controller]] = {
+    "passive": lambda params=None: Controller("passive", "passive", description="no command, high-friction bearings"),
+    "passive-lowfriction": lambda params=None: Controller("passive-lowfriction", "passive", dict(LOW_FRICTION),
                                               description="no command, low-friction bearings (fmax 0.12, df 0.11): the displacement yardstick",
                                               ranked=False),
-    "paper-ideal": lambda: Controller("paper-ideal", f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR),
+    "paper-ideal": lambda params=None: Controller("paper-ideal", f"paper:{PAPER_Q22_DEFAULT}", dict(IDEAL_ACTUATOR),
                                       description=f"eq. (14), Q22 = {PAPER_Q22_DEFAULT:g}, in the physics loop, ideal actuator: the analytical reference",
                                       q22=PAPER_Q22_DEFAULT, in_loop=True, ranked=False),
     "paper": _paper,
@@ -111,19 +113,20 @@ REGISTRY: dict[str, Callable[[], Controller]] = {
 BASELINE_NAMES = tuple(REGISTRY)
 
 
-def baseline(name: str, q22: float | None = None) -> Controller:
-    """The registered controller called ``name`` (see the module table). ``q22`` applies to ``paper`` only."""
+def baseline(name: str, q22: float | None = None, params: Mapping[str, float] | None = None) -> Controller:
+    """The registered controller called ``name`` (see the module table), for episodes with ``params``
+    (default: the defaults). ``q22`` applies to ``paper`` only."""
     if q22 is not None and name != "paper":
         raise ValueError(f"--q22 applies to the `paper` controller only, not {name!r}")
     if name not in REGISTRY:
         raise ValueError(f"unknown controller {name!r}: known names are {', '.join(BASELINE_NAMES)}, or give a model path")
-    return _paper(q22) if name == "paper" else REGISTRY[name]()
+    return _paper(q22, params) if name == "paper" else REGISTRY[name](params=params)
 
 
-def controller(name_or_path: str, q22: float | None = None) -> Controller:
+def controller(name_or_path: str, q22: float | None = None, params: Mapping[str, float] | None = None) -> Controller:
     """A baseline by name, or a trained model by path (``model.zip`` or its directory)."""
     if name_or_path in BASELINE_NAMES:
-        return baseline(name_or_path, q22)
+        return baseline(name_or_path, q22, params)
     if os.path.exists(name_or_path):
         if q22 is not None:
             raise ValueError("--q22 applies to the `paper` controller only, not to a model")
@@ -170,7 +173,7 @@ def _takes_no_arguments(f: Callable[..., Any]) -> bool:
     return all(p.default is not p.empty or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params)
 
 
-def resolve_controller(spec: Any) -> Any:
+def resolve_controller(spec: Any, params: Mapping[str, float] | None = None) -> Any:
     """A :class:`isobridge.registry.Controller` for a registered name, a trained-model folder or
     ``model.zip``, ``module:attr``, or a controller object (callable or with ``predict``)."""
     if isinstance(spec, Controller):
@@ -179,7 +182,7 @@ def resolve_controller(spec: Any) -> Any:
         if ":" in spec and not os.path.exists(spec) and not spec.startswith("paper:"):
             obj = load_spec(spec)
             return Controller(spec, obj, description=f"user controller {spec}")
-        return controller(spec)
+        return controller(spec, params=params)
     if hasattr(spec, "predict") or callable(spec):
         return Controller(getattr(spec, "__name__", type(spec).__name__), spec)
     raise ValueError(f"controller {spec!r}: expected a registered name, a model folder, module:attr or a controller object")

@@ -210,8 +210,19 @@ pub fn read_at2(path: &Path) -> Result<GroundMotion, MotionError> {
     parse_at2(&text, &source)
 }
 
+/// A token as an error message shows it: whole if short, else its first characters.
+fn shorten(tok: &str) -> String {
+    const MAX: usize = 40;
+    if tok.chars().count() <= MAX {
+        tok.to_string()
+    } else {
+        format!("{}... ({} characters)", tok.chars().take(MAX).collect::<String>(), tok.chars().count())
+    }
+}
+
 /// Parse CSV / whitespace text: either `time, accel` per line, or one `accel` per line with `dt` given.
-/// Blank lines and `#` comments are skipped, as is one header line of non-numbers at the top.
+/// Blank lines and `#` comments are skipped, as is one header line at the top in which no token is a
+/// number (a row with a number in it is data: a bad value there is an error naming it).
 /// `accel_unit_m_s2` converts the file's unit to m/s^2 (G for files in g).
 pub fn parse_table(text: &str, source: &str, dt: Option<f64>, accel_unit_m_s2: f64) -> Result<GroundMotion, MotionError> {
     let mut times = Vec::new();
@@ -228,13 +239,15 @@ pub fn parse_table(text: &str, source: &str, dt: Option<f64>, accel_unit_m_s2: f
         let vals: Option<Vec<f64>> = toks.iter().map(|t| parse_real(t)).collect();
         let vals = match vals {
             Some(v) => v,
-            None if !seen_data => {
-                seen_data = true; // header line: only one allowed, before any data
+            // A header: one line, before any data, in which no token is a number. A row with a number
+            // in it is data, and a bad value there is an error, not a header to drop.
+            None if !seen_data && toks.iter().all(|t| parse_real(t).is_none()) => {
+                seen_data = true;
                 continue;
             }
             None => {
                 let bad = toks.iter().find(|t| parse_real(t).is_none()).unwrap_or(&"");
-                return Err(err(source, i + 1, format!("`{bad}` is not a number")));
+                return Err(err(source, i + 1, format!("`{}` is not a (finite) number", shorten(bad))));
             }
         };
         seen_data = true;
@@ -305,6 +318,19 @@ mod tests {
         assert_eq!(parse_real("-.1541004E-03"), Some(-0.1541004e-3));
         assert_eq!(parse_real("1.0D+00"), Some(1.0));
         assert_eq!(parse_real("abc"), None);
+    }
+
+    #[test]
+    fn a_bad_first_data_row_is_an_error_not_a_header() {
+        for (text, bad) in [("0,nan\n0.01,0.2\n", "nan"), ("0.00,0.3O\n0.01,0.2\n", "0.3O")] {
+            let e = parse_table(text, "bad.csv", None, 9.81).unwrap_err();
+            assert_eq!(e.line, 1, "{e}");
+            assert!(e.to_string().contains(bad), "{e}");
+        }
+        // A real header is still skipped; a huge bad token is not echoed whole.
+        assert_eq!(parse_table("time,accel\n0,0.1\n0.01,0.2\n", "ok.csv", None, 1.0).unwrap().accel.len(), 2);
+        let long = format!("0,{}\n", "x".repeat(100_000));
+        assert!(parse_table(&long, "long.csv", None, 1.0).unwrap_err().to_string().len() < 300);
     }
 
     #[test]

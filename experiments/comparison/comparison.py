@@ -237,7 +237,8 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
     s = summary.set_index("controller")
     lf_disp = s.loc["passive-lowfriction", "peak_rel_disp_m"]
     in_loop = [n for n in s.index if n in BASELINE_NAMES and baseline(n).in_loop]
-    delayed = s.drop(index=in_loop + ["passive-lowfriction"])
+    unranked = [n for n in s.index if n in BASELINE_NAMES and not baseline(n).ranked]  # the registry's references
+    delayed = s.drop(index=unranked)
     ok = delayed[delayed.peak_rel_disp_m <= lf_disp]
     win = ok.J1.idxmin()
     out = [f"- **Lowest mean peak deck acceleration with the table's actuator**, within the displacement limit: **{win}** "

@@ -11,7 +11,6 @@ import numpy as np
 from gymnasium import spaces
 
 from . import _core
-from .controllers import paper_gain_kg
 from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, resolve
 from .suites import suite as load_suite
@@ -222,7 +221,6 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             if rng is not None and rng[0] <= 0:
                 raise ValueError(f"`{name}` lower end must be > 0 (the loop is on in `params`), got {rng[0]}")
         self._check_draws()
-        self.inloop_gain = paper_gain_kg(inloop_q22, 1.0, self.base_params["weight_n"]) if inloop_q22 else 0.0
         # The in-loop controller crosses into the core as its serde enum (JSON), built there.
         self._controller_json = _core.paper_controller_json(float(inloop_q22), 1.0, self.base_params["weight_n"])
         cfg = json.loads(_core.default_config_json())

@@ -183,9 +183,12 @@ def test_n_pending_is_settable_and_checked():
 def test_reward_weights_reject_unknown_and_bad_values():
     with pytest.raises(ValueError, match="unknown reward weight `peak`"):
         make(reward_weights={"peak": 1.0})
-    env = make(reward_weights={"accel_high_power": 0.0})
+    # Refused when the env is made, naming the field, not at the first reset.
     with pytest.raises(ValueError, match="accel_high_power"):
-        env.reset(seed=0)
+        make(reward_weights={"accel_high_power": 0.0})
+    for bad in (np.nan, np.inf, "1", True):
+        with pytest.raises(ValueError, match="reward weight `accel` must be a finite number"):
+            make(reward_weights={"accel": bad})
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])

@@ -21,7 +21,7 @@ fn main() {
     let seconds: f64 = args[2].parse().expect("SECONDS must be a number");
     let motions: Vec<GroundMotion> = args[3..]
         .iter()
-        .map(|p| ground::read_at2(Path::new(p)).and_then(|m| m.scaled_to_pga(0.4)).unwrap_or_else(|e| panic!("{e}")))
+        .map(|p| ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).and_then(|m| m.scaled_to_pga(0.4)).unwrap_or_else(|e| panic!("{e}")))
         .collect();
     let params = BridgeParams::default();
     let config = EpisodeConfig { obs: ObsConfig { n_pending: 6, ..ObsConfig::default() }, ..EpisodeConfig::default() };

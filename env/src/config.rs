@@ -85,8 +85,8 @@ impl EpisodeConfig {
                 return Err(format!("`{name}` = {v} must be a finite number > 0"));
             }
         }
-        if self.obs.n_pending > 10_000 {
-            return Err(format!("`obs.n_pending` = {} must be <= 10000", self.obs.n_pending));
+        if self.obs.n_pending > crate::observation::MAX_PENDING {
+            return Err(format!("`obs.n_pending` = {} must be <= {}", self.obs.n_pending, crate::observation::MAX_PENDING));
         }
         Ok(())
     }

@@ -88,7 +88,22 @@ impl Episode {
         let n_delay = params.delay_steps();
         let total = motion.duration() + params.tail_s;
         let n_steps = ((total / params.control_dt_s) - 1e-9).ceil().max(1.0) as usize;
-        let total_sub = (n_steps * n_sub) as u64;
+        let total_sub = n_steps as u64 * n_sub as u64;
+        if total_sub > MAX_EPISODE_SUBSTEPS {
+            return Err(format!(
+                "the episode would take {total_sub:.3e} physics steps (record {:.0} s + tail_s {} s at physics_dt_s = {} s): more than the {MAX_EPISODE_SUBSTEPS:.0e} limit (about 10 minutes of one core); use a shorter record or a coarser physics_dt_s",
+                motion.duration(),
+                params.tail_s,
+                dt
+            ));
+        }
+        if config.record_history && n_steps as u64 + 1 > MAX_HISTORY_STEPS {
+            return Err(format!(
+                "a history of {} control steps would need {:.1} GB (8 series of f64): at most {MAX_HISTORY_STEPS:.0e} steps; turn history off, or use a coarser control_dt_s or a shorter record",
+                n_steps + 1,
+                (n_steps as f64 + 1.0) * 64.0 / 1e9
+            ));
+        }
         let last_second = (1.0 / dt).round() as u64;
         let record_steps = motion.duration() / dt;
         let tail_window = (params.tail_s.min(5.0) / dt).round() as u64;
@@ -102,7 +117,9 @@ impl Episode {
         let history = config.record_history.then(|| {
             let mut h = History::default();
             for v in [&mut h.time, &mut h.ground_accel, &mut h.abs_accel, &mut h.abs_accel_measured, &mut h.rel_disp, &mut h.rel_vel, &mut h.control_force, &mut h.wen_y] {
-                v.reserve_exact(n_steps + 1);
+                // Grown as the episode runs beyond the first million steps: a long record must not
+                // claim all its memory up front.
+                v.reserve_exact((n_steps + 1).min(1 << 20));
             }
             h
         });
@@ -307,6 +324,23 @@ impl Episode {
         Ok(())
     }
 
+    /// Step with zero actions until done or until about `budget` physics substeps have run (whole
+    /// control steps); true when done. Lets a caller run a long episode in chunks and check for an
+    /// interrupt between them.
+    pub fn run_for(&mut self, budget: u64) -> Result<bool, String> {
+        let mut used = 0u64;
+        while !self.done && used < budget {
+            self.step(0.0)?;
+            used += self.n_sub as u64;
+        }
+        Ok(self.done)
+    }
+
+    /// The metrics, and the history if one was recorded (the episode is consumed).
+    pub fn into_results(mut self) -> (EpisodeMetrics, Option<History>) {
+        (self.metrics(), self.history.take())
+    }
+
     /// The episode summary so far.
     pub fn metrics(&self) -> EpisodeMetrics {
         let a = &self.acc;
@@ -470,8 +504,18 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
 
 /// Run a whole episode with an in-loop controller and no external command; never stops at the stroke.
 pub fn simulate(params: &BridgeParams, motion: &GroundMotion, controller: Controller, seed: u64, record_history: bool) -> Result<(EpisodeMetrics, Option<History>), String> {
-    let config = EpisodeConfig { stop_at_stroke: false, record_history, ..EpisodeConfig::default() };
-    let mut ep = Episode::new(params.clone(), motion.clone(), controller, config, seed)?;
+    let mut ep = simulation(params, motion, controller, seed, record_history)?;
     ep.run_to_end()?;
-    Ok((ep.metrics(), ep.history.take()))
+    Ok(ep.into_results())
 }
+
+/// The episode [`simulate`] runs, not yet stepped (to run it in chunks with [`Episode::run_for`]).
+pub fn simulation(params: &BridgeParams, motion: &GroundMotion, controller: Controller, seed: u64, record_history: bool) -> Result<Episode, String> {
+    let config = EpisodeConfig { stop_at_stroke: false, record_history, ..EpisodeConfig::default() };
+    Episode::new(params.clone(), motion.clone(), controller, config, seed)
+}
+
+/// The most physics substeps one episode may take (about 10 minutes of one core).
+pub const MAX_EPISODE_SUBSTEPS: u64 = 10_000_000_000;
+/// The most control steps a recorded history may hold (8 series of f64: 1.3 GB).
+pub const MAX_HISTORY_STEPS: u64 = 20_000_000;

@@ -35,6 +35,8 @@ impl ObsConfig {
 
 /// Number of measured entries at the start of the observation, before the pending commands.
 pub const OBS_MEASURED: usize = 6;
+/// The most past commands an observation may carry (`ObsConfig::n_pending`).
+pub const MAX_PENDING: usize = 10_000;
 
 /// Names of the measured entries of the observation, in order, with their scaling: the deck's
 /// absolute acceleration / g, the relative displacement / stroke limit, the relative velocity /

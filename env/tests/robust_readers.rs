@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use isobridge_env::ground::{parse_at2, parse_table};
+use isobridge_env::ground::{parse_at2, parse_table, DEFAULT_MAX_PGA_G, MAX_DURATION_S};
 
 /// A small deterministic generator (SplitMix64) so the mutations are the same on every run.
 struct Mix(u64);
@@ -55,21 +55,59 @@ fn mutate(base: &str, rng: &mut Mix) -> String {
     s.into_iter().collect()
 }
 
+/// What an accepted record must be: finite samples within the bound, a sane step and length.
+fn check_motion(m: &isobridge_env::GroundMotion) {
+    assert!(m.accel.iter().all(|a| a.is_finite()) && m.dt > 0.0);
+    assert!(m.pga() <= DEFAULT_MAX_PGA_G * 9.80665 && m.duration() <= MAX_DURATION_S);
+}
+
+/// What a refusal must be: one short line naming the source.
+fn check_error(e: &str, source: &str) {
+    assert!(e.starts_with(source), "{e}");
+    assert!(!e.contains('\n') && e.len() < 400, "{e}");
+}
+
+/// Header fields set to extremes: every one parses or is refused on its line, quickly.
+#[test]
+fn extreme_header_fields_are_refused_cleanly() {
+    let base = sample_text();
+    let n = base.lines().skip(4).map(|l| l.split_whitespace().count()).sum::<usize>();
+    let values = ["0", "-1", "1", "nan", "inf", "-inf", "1e20", "1e300", "1e-300", "2.5", "18446744073709551616", "", "0x10", "1,0"];
+    let units = ["G", "CM/SEC/SEC", "CM/S^2", "M/S/S", "GAL", "CM/S", "CM", "XYZ", ""];
+    let mut cases = 0;
+    for npts in values.iter().copied().chain([n.to_string().as_str()]) {
+        for dt in values.iter().copied().chain([".0100"]) {
+            for u in units {
+                let mut lines: Vec<String> = base.lines().map(str::to_string).collect();
+                lines[2] = format!("ACCELERATION TIME SERIES IN UNITS OF {u}");
+                lines[3] = format!("NPTS= {npts}, DT= {dt} SEC");
+                let text = lines.join("\n");
+                match parse_at2(&text, "crafted.AT2", DEFAULT_MAX_PGA_G) {
+                    Ok(m) => check_motion(&m),
+                    Err(e) => check_error(&e.to_string(), "crafted.AT2"),
+                }
+                cases += 1;
+            }
+        }
+    }
+    assert!(cases > 1000);
+}
+
 #[test]
 fn mutated_at2_never_panics() {
     let base = sample_text();
-    assert!(parse_at2(&base, "base").is_ok());
+    assert!(parse_at2(&base, "base", DEFAULT_MAX_PGA_G).is_ok());
     let mut rng = Mix(2026);
     let (mut ok, mut err) = (0, 0);
     for _ in 0..3000 {
         let text = mutate(&base, &mut rng);
-        match parse_at2(&text, "mutant.AT2") {
+        match parse_at2(&text, "mutant.AT2", DEFAULT_MAX_PGA_G) {
             Ok(m) => {
-                assert!(m.accel.iter().all(|a| a.is_finite()) && m.dt > 0.0);
+                check_motion(&m);
                 ok += 1;
             }
             Err(e) => {
-                assert!(e.to_string().starts_with("mutant.AT2"), "{e}");
+                check_error(&e.to_string(), "mutant.AT2");
                 err += 1;
             }
         }
@@ -84,8 +122,9 @@ fn mutated_tables_never_panic() {
     for _ in 0..3000 {
         let text = mutate(&base, &mut rng);
         for dt in [None, Some(0.01)] {
-            if let Ok(m) = parse_table(&text, "mutant.csv", dt, 9.80665) {
-                assert!(m.accel.iter().all(|a| a.is_finite()) && m.dt > 0.0);
+            match parse_table(&text, "mutant.csv", dt, 9.80665, DEFAULT_MAX_PGA_G) {
+                Ok(m) => check_motion(&m),
+                Err(e) => check_error(&e.to_string(), "mutant.csv"),
             }
         }
     }

@@ -24,6 +24,8 @@ D = DEFAULT_RANGES  # the draws' defaults (isobridge.draws)
 #: Upper ends of the measured observations (accel g, disp/stroke, vel/0.5 m/s, table g, force, delay/0.1 s);
 #: the Rust core clips readings to them.
 OBS_HIGH = tuple(_core.OBS_HIGH)
+#: The most past commands an observation may carry.
+MAX_PENDING = _core.MAX_PENDING
 
 #: The Rust core's physical signals (``_core.SIGNALS``, in its order) and their ``info`` keys, SI units.
 INFO_SIGNALS: dict[str, str] = dict(zip(_core.SIGNALS, ("time_s", "abs_accel_m_s2", "rel_disp_m", "rel_vel_m_s", "ground_accel_m_s2",
@@ -227,20 +229,27 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         for k, v in (reward_weights or {}).items():
             if k not in cfg["reward"]:
                 raise ValueError(f"unknown reward weight `{k}`; known: {', '.join(cfg['reward'])}")
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+                raise ValueError(f"reward weight `{k}` must be a finite number, got {v!r}")
             cfg["reward"][k] = float(v)
         if n_pending is None:
             max_delay = self.delay_range[1] if self.delay_range else self.base_params["delay_s"]
             n_pending = int(math.ceil(max_delay / self.base_params["control_dt_s"] - 1e-9))
             if self.equivalent_delay_range is not None:  # the transport delay stays below the equivalent one
                 n_pending = max(n_pending, int(math.ceil(self.equivalent_delay_range[1] / self.base_params["control_dt_s"] - 1e-9)))
-        elif isinstance(n_pending, bool) or not isinstance(n_pending, (int, np.integer)) or not 0 <= n_pending <= 10_000:
-            raise ValueError(f"`n_pending` must be a whole number in 0..10000, got {n_pending!r}")
+            if n_pending > MAX_PENDING:
+                raise ValueError(f"covering the largest delay with past commands would take {n_pending} observation entries at "
+                                 f"control_dt_s = {self.base_params['control_dt_s']:g} s (at most {MAX_PENDING}): use a coarser "
+                                 f"control_dt_s, or give n_pending")
+        elif isinstance(n_pending, bool) or not isinstance(n_pending, (int, np.integer)) or not 0 <= n_pending <= MAX_PENDING:
+            raise ValueError(f"`n_pending` must be a whole number in 0..{MAX_PENDING}, got {n_pending!r}")
         cfg["obs"]["n_pending"] = int(n_pending)
         cfg["record_history"] = bool(record_history) or render_mode == "rgb_array"
         if not isinstance(stop_at_stroke, (bool, np.bool_)):
             raise ValueError(f"`stop_at_stroke` must be True or False, got {stop_at_stroke!r}")
         cfg["stop_at_stroke"] = bool(stop_at_stroke)
-        self._config_json = json.dumps(cfg)
+        # Checked by the core now, so a bad setting fails at gym.make, not at the first reset.
+        self._config_json = _core.validate_config_json(json.dumps(cfg, allow_nan=False))
         self.reward_weights = dict(cfg["reward"])
         n_obs = _core.OBS_MEASURED + cfg["obs"]["n_pending"]
         # Sensor ranges (in the scaled units of the table in the docstring); readings are clipped to them.

@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _core
 from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
-from .motions import Motion, resolve
+from .motions import MAX_PGA_G, Motion, resolve
 from .params import G, INCH, make_params, params_json
 
 CONTROLLERS = ("passive", "paper")
@@ -27,19 +27,23 @@ def simulate(
     seed: int = 0,
     history: bool = False,
     dt: float | None = None,
+    unit: str | None = None,
+    max_pga_g: float | None = MAX_PGA_G,
 ) -> dict[str, Any]:
     """Simulate ``motion`` (plus the free-vibration tail) with ``controller`` in the physics loop.
 
     ``controller`` is ``"passive"`` or ``"paper"`` (eq. 14 with ``q22``, ``r`` in the paper's units).
     ``pga_g`` or ``scale`` rescales the record first. Returns a flat dict of metrics; with
     ``history=True`` also ``"history"``: arrays sampled at the control rate. ``dt`` is the time step of
-    a one-column CSV/text record.
+    a one-column CSV/text record, ``unit`` its acceleration unit (default g; see
+    ``isobridge.motions.UNITS``); a file whose peak exceeds ``max_pga_g`` (g, default 5; None: no
+    bound) is refused as probable wrong units.
     """
     if controller not in CONTROLLERS:
         raise ValueError(f"controller must be one of {CONTROLLERS}, got {controller!r}")
     if pga_g is not None and scale is not None:
         raise ValueError("give either pga_g or scale, not both")
-    m = resolve(motion, dt=dt)
+    m = resolve(motion, dt=dt, max_pga_g=max_pga_g, unit=unit)
     if pga_g is not None:
         m = m.scaled_to_pga(pga_g)
     elif scale is not None:

@@ -10,6 +10,9 @@ use pyo3::types::PyDict;
 use isobridge_env as core;
 use isobridge_env::{BridgeParams, Controller, EpisodeConfig, GroundMotion, SyntheticSpec};
 
+/// Physics substeps between two checks for Ctrl-C in a long call (about 0.1 s of one core).
+const SIGNAL_CHUNK_SUBSTEPS: u64 = 1_000_000;
+
 fn value_err(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
@@ -74,6 +77,12 @@ fn validate_params_json(params_json: &str) -> PyResult<String> {
     to_json(&params_from(params_json)?)
 }
 
+/// Validate an episode config given as JSON; returns the complete, normalized JSON.
+#[pyfunction]
+fn validate_config_json(config_json: &str) -> PyResult<String> {
+    to_json(&config_from(config_json)?)
+}
+
 /// Default episode config (observation scaling, reward weights) as JSON.
 #[pyfunction]
 fn default_config_json() -> PyResult<String> {
@@ -119,19 +128,21 @@ fn actuator_response(params_json: &str, freq_hz: f64) -> PyResult<(f64, f64)> {
     Ok((core::actuator::gain(&p, w), core::actuator::phase_rad(&p, w)))
 }
 
-/// Read a PEER AT2 file: (accel m/s^2, dt s, name). Errors name the file and line.
+/// Read a PEER AT2 file in the units its header states: (accel m/s^2, dt s, name). A peak above
+/// `max_pga_g` is refused (inf: no bound). Errors name the file and line.
 #[pyfunction]
-fn read_at2<'py>(py: Python<'py>, path: &str) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
-    let m = core::ground::read_at2(std::path::Path::new(path)).map_err(value_err)?;
+#[pyo3(signature = (path, max_pga_g=5.0))]
+fn read_at2<'py>(py: Python<'py>, path: &str, max_pga_g: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
+    let m = py.detach(|| core::ground::read_at2(std::path::Path::new(path), max_pga_g)).map_err(value_err)?;
     Ok(motion_tuple(py, m))
 }
 
 /// Read a CSV / text record: `time,accel` lines, or one column with `dt`. `unit_m_s2` converts the
-/// file's acceleration unit (9.80665 for g).
+/// file's acceleration unit (9.80665 for g); a peak above `max_pga_g` is refused.
 #[pyfunction]
-#[pyo3(signature = (path, dt=None, unit_m_s2=9.80665))]
-fn read_table<'py>(py: Python<'py>, path: &str, dt: Option<f64>, unit_m_s2: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
-    let m = core::ground::read_table(std::path::Path::new(path), dt, unit_m_s2).map_err(value_err)?;
+#[pyo3(signature = (path, dt=None, unit_m_s2=9.80665, max_pga_g=5.0))]
+fn read_table<'py>(py: Python<'py>, path: &str, dt: Option<f64>, unit_m_s2: f64, max_pga_g: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
+    let m = py.detach(|| core::ground::read_table(std::path::Path::new(path), dt, unit_m_s2, max_pga_g)).map_err(value_err)?;
     Ok(motion_tuple(py, m))
 }
 
@@ -167,7 +178,17 @@ fn simulate<'py>(
     let p = params_from(params_json)?;
     let m = motion_from(name, dt, accel)?;
     let c = controller_from(controller_json)?;
-    let (metrics, h) = py.detach(|| core::simulate(&p, &m, c, seed, history)).map_err(value_err)?;
+    let mut ep = core::episode::simulation(&p, &m, c, seed, history).map_err(value_err)?;
+    // In chunks of about 0.1 s of compute, with the GIL released; between them Python's signal
+    // handlers run, so Ctrl-C stops a long episode promptly (KeyboardInterrupt).
+    loop {
+        let done = py.detach(|| ep.run_for(SIGNAL_CHUNK_SUBSTEPS)).map_err(value_err)?;
+        if done {
+            break;
+        }
+        py.check_signals()?;
+    }
+    let (metrics, h) = ep.into_results();
     let h = match h {
         Some(h) => Some(history_dict(py, &h)?),
         None => None,
@@ -371,6 +392,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
+    m.add_function(wrap_pyfunction!(validate_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(paper_gain_kg, m)?)?;
     m.add_function(wrap_pyfunction!(paper_controller_json, m)?)?;
     m.add_function(wrap_pyfunction!(passive_controller_json, m)?)?;
@@ -387,6 +409,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SIGNALS", core::episode::SIGNALS.to_vec())?;
     m.add("OBS_HIGH", core::episode::OBS_HIGH.to_vec())?;
     m.add("OBS_MEASURED", core::episode::OBS_MEASURED)?;
+    m.add("MAX_PENDING", core::observation::MAX_PENDING)?;
     m.add("OBS_FIELDS", core::episode::OBS_FIELDS.to_vec())?;
     m.add("PAPER_Q22", core::controller::PAPER_Q22.to_vec())?;
     m.add("PAPER_Q22_DEFAULT", core::controller::PAPER_Q22_DEFAULT)?;

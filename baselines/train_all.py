@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -24,10 +23,10 @@ MODELS = os.path.join(ROOT, "baselines", "models")
 
 def run(algo: str, seed: int, extra: list[str]) -> tuple[str, int, float, str]:
     out = os.path.join(MODELS, algo, f"seed{seed}")
-    if os.path.isdir(out):
-        shutil.rmtree(out)
     t0 = time.time()
-    cmd = [sys.executable, "-m", "isobridge.cli", "train", "--algo", algo, "--seed", str(seed), "--out", os.path.relpath(out, ROOT), "--no-progress", *extra]
+    # --overwrite: the shipped model is replaced only when the new run has finished.
+    cmd = [sys.executable, "-m", "isobridge.cli", "train", "--algo", algo, "--seed", str(seed), "--out", os.path.relpath(out, ROOT),
+           "--overwrite", "--no-progress", *extra]
     r = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
     return f"{algo} seed {seed}", r.returncode, time.time() - t0, (r.stdout + r.stderr).strip().splitlines()[-1] if (r.stdout + r.stderr).strip() else ""
 

@@ -150,7 +150,7 @@ def short_run(tmp_path_factory):
 
 
 def test_short_training_writes_everything(short_run):
-    for name in ("model.zip", "vecnormalize.pkl", "final_model.zip", "final_vecnormalize.pkl", "config.yml", "cmdline.txt",
+    for name in ("model.zip", "normalization.json", "final_model.zip", "final_normalization.json", "config.yml", "cmdline.txt",
                  "meta.json", "curve.csv", "curve.png"):
         assert (short_run / name).is_file(), name
     assert list((short_run / "tb").rglob("events.out.tfevents.*"))
@@ -262,8 +262,10 @@ def test_every_shipped_model_loads_and_evaluates(path):
     d = path.parent
     meta = json.loads((d / "meta.json").read_text())
     assert meta["algo"] == d.parent.name and f"seed{meta['seed']}" == d.name
-    for f in ("vecnormalize.pkl", "config.yml", "cmdline.txt", "curve.csv", "curve.png"):
+    for f in ("config.yml", "cmdline.txt", "curve.csv", "curve.png"):
         assert (d / f).is_file(), f
+    assert not list(d.glob("*.pkl")), "a shipped model must not need unpickling"
+    assert (d / "normalization.json").is_file() == bool(meta["normalize_obs"])
     pol = load_model(d)
     motion = isobridge.synthetic(1, duration_s=3.0, rise_s=0.5, strong_end_s=2.0)
     df = isobridge.evaluate(pol, suite=[motion], seeds=[0], env_kwargs={"n_pending": pol.n_pending, "params": {"tail_s": 1.0}}, progress=False)

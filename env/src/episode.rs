@@ -91,7 +91,7 @@ impl Episode {
         let total_sub = n_steps as u64 * n_sub as u64;
         if total_sub > MAX_EPISODE_SUBSTEPS {
             return Err(format!(
-                "the episode would take {total_sub:.3e} physics steps (record {:.0} s + tail_s {} s at physics_dt_s = {} s): more than the {MAX_EPISODE_SUBSTEPS:.0e} limit (about 10 minutes of one core); use a shorter record or a coarser physics_dt_s",
+                "the episode would take {total_sub:.3e} physics steps (record {:.0} s + tail_s {} s at physics_dt_s = {} s): more than the {MAX_EPISODE_SUBSTEPS:.0e} limit (about four minutes of one core); use a shorter record or a coarser physics_dt_s",
                 motion.duration(),
                 params.tail_s,
                 dt
@@ -515,7 +515,8 @@ pub fn simulation(params: &BridgeParams, motion: &GroundMotion, controller: Cont
     Episode::new(params.clone(), motion.clone(), controller, config, seed)
 }
 
-/// The most physics substeps one episode may take (about 10 minutes of one core).
-pub const MAX_EPISODE_SUBSTEPS: u64 = 10_000_000_000;
+/// The most physics substeps one episode may take: about four minutes of one core (8e6 substeps/s
+/// measured); a day-long record at the default 0.1 ms step (8.6e8) fits.
+pub const MAX_EPISODE_SUBSTEPS: u64 = 2_000_000_000;
 /// The most control steps a recorded history may hold (8 series of f64: 1.3 GB).
 pub const MAX_HISTORY_STEPS: u64 = 20_000_000;

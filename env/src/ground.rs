@@ -12,7 +12,7 @@
 use std::fmt;
 use std::path::Path;
 
-use crate::units::{G, INCH};
+use crate::units::{show as num, G, INCH};
 
 /// A uniformly sampled table (ground) acceleration record. Sample `i` is at time `i * dt`.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,15 +47,6 @@ impl std::error::Error for MotionError {}
 
 fn err(source: &str, line: usize, message: impl Into<String>) -> MotionError {
     MotionError { source: source.to_string(), line, message: message.into() }
-}
-
-/// A number as a message shows it: plain when moderate, in exponent form when huge or tiny.
-fn num(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e7).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
 }
 
 /// The smallest accepted sampling interval, s (1 MHz; strong-motion records are sampled at 50-1000 Hz).

@@ -138,7 +138,7 @@ pub struct ParamError {
 
 impl fmt::Display for ParamError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "invalid parameter `{}` = {}: {}", self.field, self.value, self.reason)
+        write!(f, "invalid parameter `{}` = {}: {}", self.field, crate::units::show(self.value), self.reason)
     }
 }
 
@@ -285,6 +285,12 @@ impl BridgeParams {
         if self.spring_through_actuator != 0.0 && self.spring_through_actuator != 1.0 {
             return Err(bad("spring_through_actuator", self.spring_through_actuator, "must be 0 (physical spring) or 1 (virtual spring through the actuator)"));
         }
+        if self.servo_freq_hz > 0.0 && !(self.servo_damping_ratio > 0.0 && self.servo_damping_ratio <= 10.0) {
+            return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be in (0, 10] when the servo loop is on"));
+        }
+        if self.servo_damping_ratio > 10.0 {
+            return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be <= 10"));
+        }
         // RK4 integrates the servo loop and the filter with the physics: their fastest pole must be
         // resolved by the step (|lambda| dt <= 0.3, well inside RK4's stability region, and accurate).
         // A second-order system's fastest pole is w (zeta + sqrt(zeta^2 - 1)) (w for zeta <= 1).
@@ -296,12 +302,6 @@ impl BridgeParams {
             if fastest(f, z) * self.physics_dt_s > 0.3 {
                 return Err(bad(name, f, format!("with damping {z} its fastest pole is too fast for physics_dt_s = {} s (need 2 pi f (zeta + sqrt(zeta^2 - 1)) dt <= 0.3)", self.physics_dt_s)));
             }
-        }
-        if self.servo_freq_hz > 0.0 && !(self.servo_damping_ratio > 0.0 && self.servo_damping_ratio <= 10.0) {
-            return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be in (0, 10] when the servo loop is on"));
-        }
-        if self.servo_damping_ratio > 10.0 {
-            return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be <= 10"));
         }
         if self.actuator_lag_s > 0.0 && self.actuator_lag_s < 2.0 * self.physics_dt_s {
             return Err(bad("actuator_lag_s", self.actuator_lag_s, format!("must be 0 or >= 2 physics_dt_s = {} s to be integrated accurately", 2.0 * self.physics_dt_s)));

@@ -14,7 +14,7 @@ fn too_many_substeps_are_refused_naming_the_cause() {
     // A day-long record at the finest physics step: ~1e11 substeps.
     let p = BridgeParams { physics_dt_s: 1.0e-6, control_dt_s: 1.0e-3, ..BridgeParams::default() };
     let m = motion(86_400, 1.0);
-    let e = simulation(&p, &m, Controller::Passive, 0, false).err().expect("refused");
+    let Err(e) = simulation(&p, &m, Controller::Passive, 0, false) else { panic!("accepted") };
     assert!(e.contains("physics steps") && e.contains("physics_dt_s") && e.contains(&format!("{MAX_EPISODE_SUBSTEPS:.0e}")), "{e}");
 }
 
@@ -22,7 +22,7 @@ fn too_many_substeps_are_refused_naming_the_cause() {
 fn a_history_too_large_for_memory_is_refused_and_none_is_reserved_up_front() {
     let p = BridgeParams { physics_dt_s: 1.0e-6, control_dt_s: 1.0e-6, tail_s: 0.0, ..BridgeParams::default() };
     let m = motion(40_000, 1.0e-3); // 40 s at 1 us control steps: 4e7 steps of history
-    let e = simulation(&p, &m, Controller::Passive, 0, true).err().expect("refused");
+    let Err(e) = simulation(&p, &m, Controller::Passive, 0, true) else { panic!("accepted") };
     assert!(e.contains("history") && e.contains("GB") && e.contains(&format!("{MAX_HISTORY_STEPS:.0e}")), "{e}");
     // Without history the same episode is accepted (it is within the substep bound).
     assert!(simulation(&p, &m, Controller::Passive, 0, false).is_ok());

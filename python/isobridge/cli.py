@@ -2,7 +2,8 @@
 
 - ``isobridge params [--json]``: every physical parameter's default (SI);
 - ``isobridge simulate --record R [--pga G | --scale F] [--controller passive|paper] [--q22 Q] [--r R]
-  [--set NAME=VALUE ...] [--seed S] [--dt DT] [--json]``: one episode, its metrics;
+  [--set NAME=VALUE ...] [--seed S] [--dt DT] [--unit U] [--max-pga G] [--json]``: one episode, its
+  metrics (a record file whose peak exceeds ``--max-pga``, default 5 g, is refused as wrong units);
 - ``isobridge compare [--suite farfield] [--pga G] [--q22 Q] [--workers N]``: passive vs the paper's
   law over a suite, as a table: the analytical model (ideal actuator, in the physics loop), the law
   as the shake table's computer ran it (sampled, through the calibrated actuator), and under the
@@ -13,10 +14,12 @@
 - ``isobridge bench --controller SPEC [--split test|validation|train] [--seeds 0-4] [--set NAME=VALUE ...]
   [--json]``: the official score of one controller (a registered name, a trained-model folder or
   ``module:attr``) on a split: J1-J3, the displacement limit, admissibility (``isobridge.benchmark``);
-- ``isobridge train --algo {ppo,sac,td3} [--seed S] [--timesteps N] [--config FILE] [--out DIR]``:
-  stable-baselines3 training (``isobridge.training``).
+- ``isobridge train --algo {ppo,sac,td3} [--seed S] [--timesteps N] [--config FILE] [--out DIR]
+  [--overwrite]``: stable-baselines3 training (``isobridge.training``);
+- ``isobridge convert-model DIR``: rewrite a model folder's pickled ``vecnormalize.pkl`` as
+  ``normalization.json`` (this one step unpickles: only for folders you trust).
 
-Bad arguments or files: exit status 2 and one line on stderr, no traceback.
+Bad arguments or files: exit status 2 and one line on stderr, no traceback; Ctrl-C: exit status 130.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from typing import Any, Sequence
 
 from .registry import REGISTRY
 from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
-from .motions import resolve
+from .motions import MAX_PGA_G, UNITS, resolve
 from .suites import suite as load_suite
 from .params import default_params, make_params
 from .env import NO_RANDOMIZATION, equivalent_delay_s
@@ -103,6 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
     ps.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
+    ps.add_argument("--unit", choices=sorted(UNITS), default=None, help="acceleration unit of a CSV/text record (default g; an AT2 header states its own)")
+    ps.add_argument("--max-pga", type=_finite("--max-pga"), default=MAX_PGA_G, metavar="G",
+                    help=f"refuse a record file whose peak exceeds this, g (default {MAX_PGA_G:g}: a larger peak is almost always wrong units)")
     ps.add_argument("--controller", choices=CONTROLLERS, default="passive")
     ps.add_argument("--q22", type=_finite("--q22"), default=PAPER_Q22_DEFAULT, help=f"Q(2,2) of eq. (14), paper units (default {PAPER_Q22_DEFAULT:g})")
     ps.add_argument("--r", type=_finite("--r"), default=1.0, help="R of eq. (14) (default 1)")
@@ -126,6 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
     pe.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
+    pe.add_argument("--unit", choices=sorted(UNITS), default=None, help="acceleration unit of a CSV/text record (default g; an AT2 header states its own)")
+    pe.add_argument("--max-pga", type=_finite("--max-pga"), default=MAX_PGA_G, metavar="G",
+                    help=f"refuse a record file whose peak exceeds this, g (default {MAX_PGA_G:g}: a larger peak is almost always wrong units)")
     pe.add_argument("--q22", type=_finite("--q22"), default=None, help=f"Q(2,2) of the `paper` controller (default {PAPER_Q22_DEFAULT:g})")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
     pe.add_argument("--seed", type=_seed, default=0, help="episode seed: sensor noise, and the draws with --randomize (default 0)")
@@ -153,6 +162,11 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--out", default=None, help="output directory (default runs/<algo>/seed<S>)")
     pt.add_argument("--no-progress", action="store_true", help="no progress bar")
     pt.add_argument("--no-tensorboard", action="store_true", help="no TensorBoard logs")
+    pt.add_argument("--overwrite", action="store_true", help="replace an existing --out run folder (when the new run finishes)")
+
+    pm = sub.add_parser("convert-model", help="rewrite a model folder's pickled normalization (vecnormalize.pkl) as JSON; "
+                                              "this unpickles it: only for files you trust")
+    pm.add_argument("folder", help="the model folder")
     return p
 
 
@@ -178,7 +192,8 @@ def _print_episode(out: dict[str, Any], as_json: bool) -> None:
 
 def cmd_simulate(args: argparse.Namespace) -> None:
     params = make_params(_set_pairs(args.set))
-    out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed, dt=args.dt)
+    out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed, dt=args.dt,
+                   unit=args.unit, max_pga_g=args.max_pga)
     _print_episode(out, args.json)
 
 
@@ -261,7 +276,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     params = make_params(_set_pairs(args.set))
     # The classical laws decode observations and scale commands with the episode's parameters.
     ctrl = controller(args.controller, args.q22, params) if args.q22 is not None else resolve_controller(args.controller, params=params)
-    m = resolve(args.record, dt=args.dt)
+    m = resolve(args.record, dt=args.dt, max_pga_g=args.max_pga, unit=args.unit)
     if args.pga is not None:
         m = m.scaled_to_pga(args.pga)
     elif args.scale is not None:
@@ -312,7 +327,7 @@ def cmd_train(args: argparse.Namespace) -> None:
 
     argv = ["isobridge"] + list(sys.argv[1:] if args.argv is None else args.argv)
     meta = train(args.algo, seed=args.seed, timesteps=args.timesteps, config=args.config, out_dir=args.out,
-                 progress_bar=not args.no_progress, tensorboard=not args.no_tensorboard, cmdline=argv)
+                 progress_bar=not args.no_progress, tensorboard=not args.no_tensorboard, cmdline=argv, overwrite=args.overwrite)
     kept = meta["kept_checkpoint"]
     print(f"trained {args.algo} seed {args.seed}: {meta['timesteps_done']} steps in {meta['wall_time_s']:.0f} s; "
           f"kept the checkpoint at {kept.get('timesteps')} steps: validation peak accel / passive "
@@ -320,17 +335,34 @@ def cmd_train(args: argparse.Namespace) -> None:
           f"(limit {1000 * kept.get('val_disp_limit_m', float('nan')):.1f} mm)")
 
 
+def cmd_convert_model(args: argparse.Namespace) -> None:
+    import os
+
+    from .modelio import convert_pickled_normalization
+    from .policies import load_model
+
+    if not os.path.isdir(args.folder):
+        raise CliError(f"{args.folder}: not a folder")
+    written = convert_pickled_normalization(args.folder)
+    if not written:
+        raise CliError(f"{args.folder}: no *vecnormalize.pkl to convert")
+    load_model(args.folder)  # the converted folder loads without unpickling
+    for w in written:
+        print(w if w.startswith("(") else f"wrote {w}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         args.argv = argv
         {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare, "evaluate": cmd_evaluate,
-         "bench": cmd_bench, "train": cmd_train}[args.command](args)
+         "bench": cmd_bench, "train": cmd_train, "convert-model": cmd_convert_model}[args.command](args)
     except (CliError, ValueError, OSError, RuntimeError) as e:
         msg = " ".join(str(e).split())
         print(f"isobridge: error: {msg}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        print("isobridge: interrupted", file=sys.stderr)
         return 130
     return 0
 

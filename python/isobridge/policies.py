@@ -3,22 +3,22 @@
 A trained model is a directory (``isobridge train`` writes it) holding
 
 - ``model.zip``: the SB3 model (the checkpoint chosen on the validation split);
-- ``vecnormalize.pkl``: its observation-normalization statistics (if it was trained with them);
+- ``normalization.json``: its observation-normalization statistics (if it was trained with them);
 - ``meta.json``: algorithm, seed, env arguments, git revision, budget (see ``isobridge.training``).
 
-:func:`load_model` takes the directory or the ``model.zip`` inside it.
+:func:`load_model` takes the directory or the ``model.zip`` inside it, and runs no code from them:
+nothing is unpickled (see :mod:`isobridge.modelio`).
 """
 
 from __future__ import annotations
 
-import json
 import os
-import pickle
 from typing import Any
 
 import numpy as np
 
 from . import _core
+from .modelio import NORMALIZATION, PICKLED_NORMALIZATION, ModelFileError, load_sb3, read_json, read_normalization
 
 ALGOS = ("ppo", "sac", "td3")
 
@@ -29,8 +29,8 @@ class LearnedPolicy:
     def __init__(self, model: Any, normalizer: Any | None, meta: dict[str, Any], path: str,
                  base: Any | None = None, residual_scale: float = 1.0):
         self.model = model
-        # SB3's VecNormalize (live or unpickled): its normalize_obs applies the statistics, or passes
-        # the observations through if it does not normalize them; None: no normalization.
+        # Anything with SB3's normalize_obs (a live VecNormalize while training, a
+        # modelio.Normalization when loaded); None: no normalization.
         self.normalizer = normalizer
         self.base = base
         self.residual_scale = float(residual_scale)
@@ -70,50 +70,72 @@ def _model_files(path: str) -> tuple[str, str]:
     else:
         d, zip_path = os.path.dirname(path) or ".", path
     if not os.path.isfile(zip_path):
-        raise ValueError(f"{path}: no model.zip there (a model is the directory `isobridge train` writes, or its model.zip)")
+        raise ModelFileError(f"{path}: no model.zip there (a model is the directory `isobridge train` writes, or its model.zip)")
     return d, zip_path
 
 
+def read_meta(folder: str) -> dict[str, Any]:
+    """A model folder's ``meta.json`` ({} when there is none), its fields checked."""
+    meta_path = os.path.join(folder, "meta.json")
+    if not os.path.exists(meta_path):
+        return {}
+    meta = read_json(meta_path, allow_nan=True)  # a record: NaN (no episode finished) is a fact
+    if not isinstance(meta, dict):
+        raise ModelFileError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
+    algo = meta.get("algo")
+    if algo is not None and algo not in ALGOS:
+        raise ModelFileError(f"{meta_path}: `algo` must be one of {ALGOS}, got {algo!r}")
+    for key, kind in (("seed", int), ("n_pending", int), ("normalize_obs", bool), ("env_kwargs", dict)):
+        v = meta.get(key)
+        if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
+            raise ModelFileError(f"{meta_path}: `{key}` must be {kind.__name__}, got {v!r}")
+    if meta.get("residual") is not None and not isinstance(meta["residual"], dict):
+        raise ModelFileError(f"{meta_path}: `residual` must be a mapping or null, got {meta['residual']!r}")
+    return meta
+
+
 def load_model(path: str | os.PathLike[str]) -> LearnedPolicy:
-    """Load a trained model (directory or ``model.zip``) with its normalization statistics."""
+    """Load a trained model (directory or ``model.zip``) with its normalization statistics.
+    Nothing is unpickled (see :mod:`isobridge.modelio`); errors name the file."""
     d, zip_path = _model_files(os.fspath(path))
     meta_path = os.path.join(d, "meta.json")
-    meta: dict[str, Any] = {}
-    if os.path.isfile(meta_path):
-        try:
-            with open(meta_path) as f:
-                meta = json.load(f)
-        except json.JSONDecodeError as e:
-            raise ValueError(f"{meta_path}: not valid JSON ({e})") from None
+    meta = read_meta(d)
     try:
         import stable_baselines3 as sb3
     except ImportError as e:  # pragma: no cover - optional dependency
         raise RuntimeError("loading a model needs stable-baselines3: pip install 'isobridge[sb3]'") from e
     classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     algo = meta.get("algo")
-    if algo is not None and algo not in classes:
-        raise ValueError(f"{meta_path}: algo {algo!r} is not one of {ALGOS}")
     candidates = [classes[algo]] if algo else list(classes.values())
     model = None
     errors = []
     for cls in candidates:
         try:
-            model = cls.load(zip_path, device="cpu")
+            model = load_sb3(zip_path, cls)
             break
-        except Exception as e:  # noqa: BLE001 - SB3 raises many kinds on a mismatched class
-            errors.append(f"{cls.__name__}: {e}")
+        except ModelFileError as e:
+            errors.append(str(e))
     if model is None:
-        raise ValueError(f"{zip_path}: could not load as an SB3 model ({'; '.join(errors)})")
+        raise ModelFileError(errors[0] if len(errors) == 1 else f"{zip_path}: not a PPO, SAC or TD3 model ({'; '.join(errors)})")
+    # The normalization that goes with this zip: model.zip -> normalization.json, final_model.zip ->
+    # final_normalization.json.
+    name = os.path.basename(zip_path)
+    prefix = name[: -len("model.zip")] if name.endswith("model.zip") else ""
+    norm_path = os.path.join(d, prefix + NORMALIZATION)
+    pickled = os.path.join(d, prefix + PICKLED_NORMALIZATION)
     normalizer = None
-    norm_path = os.path.join(d, "vecnormalize.pkl")
-    if os.path.isfile(norm_path):
-        with open(norm_path, "rb") as f:
-            normalizer = pickle.load(f)
+    if os.path.exists(norm_path):
+        normalizer = read_normalization(norm_path, int(model.observation_space.shape[0]))
+    elif os.path.exists(pickled):
+        raise ModelFileError(f"{pickled}: a pickle, which isobridge does not load (unpickling can run code). If you trust "
+                             f"its source, convert it once: isobridge convert-model {d}")
     elif meta.get("normalize_obs"):
-        raise ValueError(f"{d}: meta.json says the model was trained on normalized observations, but vecnormalize.pkl is missing")
+        raise ModelFileError(f"{meta_path}: says the model was trained on normalized observations, but {norm_path} is missing")
     spec = meta.get("residual")
-    return LearnedPolicy(model, normalizer, meta, os.fspath(path), residual_base(spec, meta_path),
-                         float(spec.get("scale", 1.0)) if isinstance(spec, dict) else 1.0)
+    scale = spec.get("scale", 1.0) if isinstance(spec, dict) else 1.0
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
+        raise ModelFileError(f"{meta_path}: residual.scale must be a number in (0, 1], got {scale!r}")
+    return LearnedPolicy(model, normalizer, meta, os.fspath(path), residual_base(spec, meta_path), float(scale))
 
 
 def residual_base(spec: Any, where: str = "residual") -> Any | None:
@@ -137,4 +159,4 @@ def residual_base(spec: Any, where: str = "residual") -> Any | None:
     return StiffnessPredictor(float(spec["beta"]))
 
 
-__all__ = ["ALGOS", "LearnedPolicy", "load_model", "residual_base"]
+__all__ = ["ALGOS", "LearnedPolicy", "ModelFileError", "load_model", "read_meta", "residual_base"]

@@ -25,7 +25,7 @@ The tuned constants live in ``isobridge/data/tuned_baselines.json``, written by
 ``baselines/tune_classical.py`` together with the validation numbers that chose them.
 
 Anything else is taken as the path of a trained model (``model.zip`` or the directory holding it,
-with its ``vecnormalize.pkl``): see :func:`load_model`.
+with its ``normalization.json``): see :func:`load_model`, which unpickles nothing.
 """
 
 from __future__ import annotations

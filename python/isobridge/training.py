@@ -25,8 +25,8 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
 - ``init_log_std``: SAC without gSDE only: start the policy's log standard deviation at this value
   (its layer zeroed, bias set), since SB3's SAC ignores ``log_std_init`` unless ``use_sde``.
 
-Every run writes, in its output directory: ``model.zip`` and ``vecnormalize.pkl`` (the checkpoint
-chosen on the validation split), ``final_model.zip`` / ``final_vecnormalize.pkl``, ``config.yml`` (the
+Every run writes, in its output directory: ``model.zip`` and ``normalization.json`` (the checkpoint
+chosen on the validation split), ``final_model.zip`` / ``final_normalization.json``, ``config.yml`` (the
 resolved hyperparameters), ``cmdline.txt``, ``meta.json`` (seed, git revision, versions, machine, wall
 time, the chosen checkpoint's validation numbers), ``curve.csv`` / ``curve.png`` (training return and
 validation metrics against env steps) and TensorBoard logs under ``tb/``.
@@ -48,6 +48,7 @@ import json
 import os
 import platform
 import shlex
+import shutil
 import subprocess
 import sys
 import time
@@ -196,11 +197,61 @@ def _write_curve(rows: Sequence[Mapping[str, Any]], out_dir: str) -> None:
 
 
 def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
+    """The model and its normalization statistics (as JSON numbers, never a pickle)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
+    from .modelio import NORMALIZATION, Normalization, write_normalization
+
     model.save(os.path.join(out_dir, f"{prefix}model.zip"))
-    if isinstance(venv, VecNormalize):
-        venv.save(os.path.join(out_dir, f"{prefix}vecnormalize.pkl"))
+    norm = Normalization.from_vec_normalize(venv) if isinstance(venv, VecNormalize) else None
+    if norm is not None:
+        write_normalization(norm, os.path.join(out_dir, f"{prefix}{NORMALIZATION}"))
+
+
+def _plain_json(v: Any) -> Any:
+    """``v`` with every non-finite float as null: strict JSON (a NaN means "no value" here, e.g. a
+    mean return before any episode finished)."""
+    if isinstance(v, dict):
+        return {k: _plain_json(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_plain_json(x) for x in v]
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
+def _claim_out(out: str, overwrite: bool) -> str:
+    """A fresh staging folder beside ``out``; the run is written there and moved into place at the
+    end, so ``out`` never holds files of two runs. An existing ``out`` is refused unless
+    ``overwrite``, and even then only if it looks like a run folder."""
+    out = os.path.normpath(out)
+    if os.path.exists(out):
+        if not os.path.isdir(out):
+            raise ValueError(f"--out {out}: exists and is not a folder")
+        if os.listdir(out):
+            if not overwrite:
+                raise ValueError(f"--out {out}: exists (a previous run?); pass --overwrite to replace it, or choose another folder")
+            if not any(os.path.exists(os.path.join(out, f)) for f in ("meta.json", "model.zip", "config.yml")):
+                raise ValueError(f"--out {out}: not an isobridge run folder (no meta.json, model.zip or config.yml); refusing to replace it")
+    parent = os.path.dirname(out) or "."
+    os.makedirs(parent, exist_ok=True)
+    stage = os.path.join(parent, f".{os.path.basename(out)}.partial-{os.getpid()}")
+    if os.path.exists(stage):
+        shutil.rmtree(stage)
+    os.makedirs(stage)
+    return stage
+
+
+def _publish(stage: str, out: str) -> None:
+    """Replace ``out`` by the finished run in ``stage``."""
+    out = os.path.normpath(out)
+    old = None
+    if os.path.exists(out):
+        old = os.path.join(os.path.dirname(out) or ".", f".{os.path.basename(out)}.old-{os.getpid()}")
+        os.rename(out, old)
+    os.rename(stage, out)
+    if old is not None:
+        shutil.rmtree(old)
 
 
 def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_freq: int, base: Any,
@@ -266,18 +317,11 @@ def train(
     progress_bar: bool = True,
     tensorboard: bool = True,
     cmdline: Sequence[str] | None = None,
+    overwrite: bool = False,
 ) -> dict[str, Any]:
-    """Train ``algo`` (ppo, sac, td3) from ``seed``; returns ``meta.json``'s contents. See the module doc."""
-    import yaml
-    import stable_baselines3 as sb3
-    import torch
-    from stable_baselines3.common.noise import NormalActionNoise
-    from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
-
-    from .policies import residual_base
-    from .sb3 import ResidualActionVecEnv, make_vec_env
-
+    """Train ``algo`` (ppo, sac, td3) from ``seed``; returns ``meta.json``'s contents. See the module doc.
+    An existing ``out_dir`` is refused unless ``overwrite``; the run is written beside it and moved
+    into place when it finishes, so the folder never mixes two runs' files."""
     if algo not in ALGOS:
         raise ValueError(f"--algo must be one of {ALGOS}, got {algo!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
@@ -295,6 +339,33 @@ def train(
     env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in DEFAULT_RANGES.items()}, **resolved.get("env_kwargs", {})}
     env_kwargs.setdefault("suite", "train")
     resolved["env_kwargs"] = env_kwargs
+    final_out = os.fspath(out_dir) if out_dir is not None else os.path.join("runs", algo, f"seed{seed}")
+    out = _claim_out(final_out, overwrite)
+    try:
+        meta = _train_into(out, algo, seed, resolved, source, n_timesteps, n_envs, progress_bar, tensorboard, cmdline)
+    except KeyboardInterrupt:
+        print(f"isobridge: training interrupted; the unfinished run is in {out}", file=sys.stderr)
+        raise
+    except BaseException:
+        shutil.rmtree(out, ignore_errors=True)
+        raise
+    _publish(out, final_out)
+    return meta
+
+
+def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source: str, n_timesteps: int, n_envs: int,
+                progress_bar: bool, tensorboard: bool, cmdline: Sequence[str] | None) -> dict[str, Any]:
+    import yaml
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.noise import NormalActionNoise
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from .policies import residual_base
+    from .sb3 import ResidualActionVecEnv, make_vec_env
+
+    env_kwargs = resolved["env_kwargs"]
     eval_freq = int(resolved.get("eval_freq", max(n_timesteps // 10, 1)))
     eval_seeds = list(resolved.get("eval_seeds", [0]))
     threads = int(resolved.get("torch_threads", 1))
@@ -303,8 +374,6 @@ def train(
     if "policy_kwargs" in algo_kwargs:
         algo_kwargs["policy_kwargs"] = _policy_kwargs(algo_kwargs["policy_kwargs"])
 
-    out = os.fspath(out_dir) if out_dir is not None else os.path.join("runs", algo, f"seed{seed}")
-    os.makedirs(out, exist_ok=True)
     revision = _git_revision()  # at the start: the code this run imported
     torch.set_num_threads(threads)
     set_random_seed(seed)
@@ -385,7 +454,7 @@ def train(
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": threads},
     }
     with open(os.path.join(out, "meta.json"), "w") as f:
-        json.dump(meta, f, indent=2)
+        json.dump(_plain_json(meta), f, indent=2, allow_nan=False)
     return meta
 
 

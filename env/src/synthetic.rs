@@ -113,40 +113,69 @@ impl SyntheticSpec {
 
 /// Generate a record from `spec` with noise seeded by `seed`. Same seed, same record, bit for bit.
 pub fn generate(spec: &SyntheticSpec, seed: u64) -> Result<GroundMotion, MotionError> {
-    spec.validate()?;
-    let n = (spec.duration_s / spec.dt_s).round() as usize;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    // Filter state [xg, xg', xf, xf'], integrated with RK4 on SUB substeps per sample, noise held.
-    const SUB: usize = 4;
-    let h = spec.dt_s / SUB as f64;
-    let (wg, zg, wf, zf) = (spec.omega_g, spec.zeta_g, spec.omega_f, spec.zeta_f);
-    let deriv = |s: [f64; 4], w: f64| -> [f64; 4] {
-        let akt = 2.0 * zg * wg * s[1] + wg * wg * s[0];
-        [s[1], -w - 2.0 * zg * wg * s[1] - wg * wg * s[0], s[3], akt - 2.0 * zf * wf * s[3] - wf * wf * s[2]]
-    };
-    let output = |s: [f64; 4]| -> f64 {
-        let akt = 2.0 * zg * wg * s[1] + wg * wg * s[0];
-        akt - 2.0 * zf * wf * s[3] - wf * wf * s[2]
-    };
-    let add = |a: [f64; 4], b: [f64; 4], k: f64| [a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2], a[3] + k * b[3]];
-    let mut s = [0.0; 4];
-    let mut accel = Vec::with_capacity(n);
-    for i in 0..n {
-        accel.push(output(s));
-        let noise: f64 = StandardNormal.sample(&mut rng);
-        let w = spec.envelope(i as f64 * spec.dt_s) * noise;
-        for _ in 0..SUB {
-            let k1 = deriv(s, w);
-            let k2 = deriv(add(s, k1, 0.5 * h), w);
-            let k3 = deriv(add(s, k2, 0.5 * h), w);
-            let k4 = deriv(add(s, k3, h), w);
-            for j in 0..4 {
-                s[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+    let mut g = Generator::new(spec, seed)?;
+    while !g.advance(usize::MAX) {}
+    g.finish()
+}
+
+/// A record being generated, in chunks (so a caller can check for an interrupt between them).
+pub struct Generator {
+    spec: SyntheticSpec,
+    seed: u64,
+    n: usize,
+    rng: ChaCha8Rng,
+    /// Filter state [xg, xg', xf, xf'], integrated with RK4 on `SUB` substeps per sample, noise held.
+    state: [f64; 4],
+    accel: Vec<f64>,
+}
+
+impl Generator {
+    pub fn new(spec: &SyntheticSpec, seed: u64) -> Result<Generator, MotionError> {
+        spec.validate()?;
+        let n = (spec.duration_s / spec.dt_s).round() as usize;
+        Ok(Generator { spec: spec.clone(), seed, n, rng: ChaCha8Rng::seed_from_u64(seed), state: [0.0; 4], accel: Vec::with_capacity(n) })
+    }
+
+    /// Generate up to `samples` more samples; true when the record is complete.
+    pub fn advance(&mut self, samples: usize) -> bool {
+        const SUB: usize = 4;
+        let spec = &self.spec;
+        let h = spec.dt_s / SUB as f64;
+        let (wg, zg, wf, zf) = (spec.omega_g, spec.zeta_g, spec.omega_f, spec.zeta_f);
+        let deriv = |s: [f64; 4], w: f64| -> [f64; 4] {
+            let akt = 2.0 * zg * wg * s[1] + wg * wg * s[0];
+            [s[1], -w - 2.0 * zg * wg * s[1] - wg * wg * s[0], s[3], akt - 2.0 * zf * wf * s[3] - wf * wf * s[2]]
+        };
+        let output = |s: [f64; 4]| -> f64 {
+            let akt = 2.0 * zg * wg * s[1] + wg * wg * s[0];
+            akt - 2.0 * zf * wf * s[3] - wf * wf * s[2]
+        };
+        let add = |a: [f64; 4], b: [f64; 4], k: f64| [a[0] + k * b[0], a[1] + k * b[1], a[2] + k * b[2], a[3] + k * b[3]];
+        let end = self.n.min(self.accel.len().saturating_add(samples));
+        let mut s = self.state;
+        for i in self.accel.len()..end {
+            self.accel.push(output(s));
+            let noise: f64 = StandardNormal.sample(&mut self.rng);
+            let w = spec.envelope(i as f64 * spec.dt_s) * noise;
+            for _ in 0..SUB {
+                let k1 = deriv(s, w);
+                let k2 = deriv(add(s, k1, 0.5 * h), w);
+                let k3 = deriv(add(s, k2, 0.5 * h), w);
+                let k4 = deriv(add(s, k3, h), w);
+                for j in 0..4 {
+                    s[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+                }
             }
         }
+        self.state = s;
+        self.accel.len() == self.n
     }
-    let m = GroundMotion::new(format!("synthetic(seed={seed})"), spec.dt_s, accel)?;
-    m.scaled_to_pga(spec.pga_g)
+
+    /// The finished record, scaled to the spec's PGA.
+    pub fn finish(self) -> Result<GroundMotion, MotionError> {
+        let m = GroundMotion::new(format!("synthetic(seed={})", self.seed), self.spec.dt_s, self.accel)?;
+        m.scaled_to_pga(self.spec.pga_g)
+    }
 }
 
 #[cfg(test)]

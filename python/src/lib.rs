@@ -156,7 +156,12 @@ fn default_synthetic_json() -> PyResult<String> {
 #[pyfunction]
 fn synthetic<'py>(py: Python<'py>, spec_json: &str, seed: u64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
     let spec: SyntheticSpec = serde_json::from_str(spec_json).map_err(|e| value_err(format!("synthetic spec: {e}")))?;
-    let m = py.detach(|| core::synthetic::generate(&spec, seed)).map_err(value_err)?;
+    let mut g = core::synthetic::Generator::new(&spec, seed).map_err(value_err)?;
+    // In chunks, with a check for Ctrl-C between them (a 1e7-sample record takes seconds).
+    while !py.detach(|| g.advance(SIGNAL_CHUNK_SUBSTEPS as usize / 4)) {
+        py.check_signals()?;
+    }
+    let m = g.finish().map_err(value_err)?;
     Ok(motion_tuple(py, m))
 }
 

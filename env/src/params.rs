@@ -254,8 +254,10 @@ impl BridgeParams {
                 return Err(bad(name, v, format!("must be within [{lo}, {hi}]")));
             }
         }
-        if self.control_dt_s / self.physics_dt_s > 1.0e5 {
-            return Err(bad("control_dt_s", self.control_dt_s, format!("must be at most 1e5 physics steps (physics_dt_s = {})", self.physics_dt_s)));
+        // One control step of a 1024-row batch then stays under a second on 2 cores, so a vector
+        // env's step returns (and Ctrl-C is seen) promptly.
+        if self.control_dt_s / self.physics_dt_s > 1.0e4 {
+            return Err(bad("control_dt_s", self.control_dt_s, format!("must be at most 1e4 physics steps (physics_dt_s = {})", self.physics_dt_s)));
         }
         if self.df > self.fmax {
             return Err(bad("df", self.df, format!("must not exceed fmax = {} (friction would be negative at rest)", self.fmax)));

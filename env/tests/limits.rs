@@ -43,3 +43,12 @@ fn chunked_run_equals_one_go() {
     assert_eq!(serde_json::to_string(&whole).unwrap(), serde_json::to_string(&chunked).unwrap());
     assert_eq!(h1.unwrap().abs_accel, h2.unwrap().abs_accel);
 }
+
+#[test]
+fn one_control_step_is_bounded_in_work() {
+    // 1e5 substeps per control step would make one batch step of 1024 rows take seconds.
+    let p = BridgeParams { physics_dt_s: 1.0e-5, control_dt_s: 1.0, ..BridgeParams::default() };
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("control_dt_s") && e.contains("1e4 physics steps"), "{e}");
+    assert!(BridgeParams { physics_dt_s: 1.0e-4, control_dt_s: 1.0, ..BridgeParams::default() }.validate().is_ok());
+}

@@ -14,6 +14,7 @@ import math
 import os
 import pickle
 import random
+import re
 import shutil
 import signal
 import subprocess
@@ -408,3 +409,120 @@ def test_train_out_is_never_overwritten_silently_nor_mixed(tmp_path, capsys):
     with pytest.raises(ValueError, match="not an isobridge run folder"):
         train("ppo", seed=0, timesteps=128, config=cfg, out_dir=other, progress_bar=False, tensorboard=False, overwrite=True)
     assert (other / "thesis.tex").read_text() == "precious"
+
+
+# -- found by a review after the first round --------------------------------------------------------
+def test_special_files_are_refused_not_read(tmp_path, capsys):
+    fifo = tmp_path / "pipe.csv"
+    os.mkfifo(fifo)
+    for p in (str(fifo), "/dev/zero", str(tmp_path)):
+        t = time.perf_counter()
+        code, _, err = run_cli(capsys, "simulate", "--record", p, "--dt", "0.01") if p != str(tmp_path) else run_cli(capsys, "simulate", "--record", p)
+        assert code == 2 and ("not a regular file" in err or "no such file" in err.lower() or "not a" in err), err
+        assert time.perf_counter() - t < 5
+    d = _copy(SHIPPED_PPO, tmp_path / "m")
+    (d / "meta.json").unlink()
+    (d / "meta.json").symlink_to("/dev/zero")
+    with pytest.raises(ModelFileError, match="not a regular file"):
+        load_model(d)
+
+
+@pytest.mark.parametrize("args,needle", [
+    (("bench", "--controller", "passive", "--seeds", "0-1000000000000"), "at most 10000 seeds"),
+    (("compare", "--suite", "artificial", "--pga", "0"), "--pga must be > 0"),
+    (("simulate", "--record", "artificial", "--max-pga", "-1"), "--max-pga must be > 0"),
+])
+def test_cli_arguments_that_used_to_trace_back(capsys, args, needle):
+    code, _, err = run_cli(capsys, *args)
+    assert_one_line_error(code, err, needle)
+
+
+def test_a_failing_user_controller_is_one_line(capsys):
+    code, _, err = run_cli(capsys, "evaluate", "--controller", "os:system", "--record", "artificial", "--set", "tail_s=0.1")
+    assert code == 1 and err.count("\n") == 1 and "Traceback" not in err and "ISOBRIDGE_DEBUG" in err, err
+
+
+@pytest.mark.parametrize("payload", [b"", pickle.dumps({"norm_obs": True}), pickle.dumps([1, 2]), b"garbage"])
+def test_convert_model_on_bad_pickles_names_the_file_and_keeps_it(tmp_path, capsys, payload):
+    d = _copy(SHIPPED_PPO, tmp_path / "m")
+    (d / "normalization.json").unlink()
+    (d / "vecnormalize.pkl").write_bytes(payload)
+    code, _, err = run_cli(capsys, "convert-model", str(d))
+    assert_one_line_error(code, err, "vecnormalize.pkl")
+    assert (d / "vecnormalize.pkl").read_bytes() == payload and not (d / "normalization.json").exists()
+
+
+def test_model_files_that_would_eat_time_or_memory(tmp_path):
+    d = _copy(SHIPPED_PPO, tmp_path / "m")
+    (d / "meta.json").write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(ModelFileError, match="meta.json: JSON nested too deeply"):
+        load_model(d)
+    d = _copy(SHIPPED_PPO, tmp_path / "m2")
+
+    def wide(data):
+        data["policy_kwargs"]["net_arch"] = [4096, 4096]
+
+    _rewrite_data(d / "model.zip", wide)
+    t = time.perf_counter()
+    with pytest.raises(ModelFileError, match="net_arch"):
+        load_model(d)
+    assert time.perf_counter() - t < 5
+    d = _copy(SHIPPED_PPO, tmp_path / "m3")
+    with zipfile.ZipFile(d / "model.zip", "a", compression=zipfile.ZIP_DEFLATED) as z:
+        z.writestr("bomb", b"\0" * (1100 << 20))
+    with pytest.raises(ModelFileError, match="uncompressed"):
+        load_model(d)
+
+
+@pytest.mark.parametrize("edit,needle", [
+    (lambda data: data["observation_space"].update(_shape=[3]), "takes 3 observations"),
+    (lambda data: data["observation_space"].update(low="[nan nan nan nan nan nan nan nan nan nan nan nan]"), "NaN"),
+    (lambda data: data["action_space"].update(high="[1e39]"), "action_space"),
+    (lambda data: data["action_space"].update(high="[2.]"), "action space is"),
+])
+def test_model_spaces_that_are_not_this_envs_name_the_zip(tmp_path, edit, needle):
+    d = _copy(SHIPPED_PPO, tmp_path / "m")
+    _rewrite_data(d / "model.zip", edit)
+    with pytest.raises(ModelFileError, match=needle) as e:
+        load_model(d)
+    assert "model.zip" in str(e.value)
+
+
+def test_old_form_residual_is_checked_naming_meta(tmp_path):
+    d = _copy(SHIPPED_PPO, tmp_path / "m")
+    meta = json.loads((d / "meta.json").read_text())
+    for beta in (float("nan"), 1e308):
+        meta["residual"] = {"controller": "predictor", "beta": beta, "scale": 1.0}
+        (d / "meta.json").write_text(json.dumps(meta))
+        with pytest.raises(ValueError, match="meta.json: residual.beta"):
+            load_model(d)
+
+
+def test_train_out_paths_that_would_fail_after_training(tmp_path, monkeypatch):
+    from isobridge.training import train
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "real").mkdir()
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    for out, needle in ((".", "current folder"), ("", "empty"), ("sub/..", "current folder"), ("link", "symbolic link")):
+        with pytest.raises(ValueError, match=needle):
+            train("ppo", timesteps=64, out_dir=out, progress_bar=False, tensorboard=False, overwrite=True)
+    assert not [p for p in tmp_path.iterdir() if ".partial-" in p.name]
+
+
+def test_python_api_misuse_is_a_value_error_naming_it():
+    motion = isobridge.synthetic(0, duration_s=1.0, rise_s=0.2, strong_end_s=0.6)
+    make = lambda **kw: gym.make("isobridge/SlidingBridge-v0", suite=[motion], **kw)  # noqa: E731
+    for kw, needle in ((dict(params=[1, 2]), "parameters must be a mapping"), (dict(reward_weights=[1]), "`reward_weights` must be a mapping"),
+                       (dict(pga_g=None, scale=(-1e308, 1e308)), "`scale`"), (dict(reward_weights={"termination_per_step": 1e308}), "termination_per_step"),
+                       (dict(inloop_q22=1e308), "inloop_q22")):
+        with pytest.raises(ValueError, match=needle):
+            make(**kw).reset(seed=0)
+    env = make()
+    for opts, needle in (({"fmax": None}, "options['fmax']"), ({"scale": -1e308}, "scale factor"), ({"pga_g": "0.3"}, "options['pga_g']")):
+        with pytest.raises(ValueError, match=re.escape(needle)):
+            env.reset(seed=0, options=opts)
+    with pytest.raises(ValueError, match="synthetic parameter `dt_s`"):
+        isobridge.synthetic(0, dt_s=math.nan)
+    with pytest.raises(ValueError, match="seed"):
+        isobridge.simulate("artificial", seed=None)

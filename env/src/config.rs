@@ -71,8 +71,9 @@ impl EpisodeConfig {
     pub fn validate(&self) -> Result<(), String> {
         let r = &self.reward;
         for (name, v) in [("reward.accel", r.accel), ("reward.disp", r.disp), ("reward.force", r.force), ("reward.termination_per_step", r.termination_per_step), ("reward.peak_accel", r.peak_accel), ("reward.peak_disp", r.peak_disp), ("reward.accel_high", r.accel_high), ("reward.command_rate", r.command_rate)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`{name}` = {v} must be a finite number >= 0"));
+            // Bounded so a reward stays finite even for a diverging episode (1e6 is far past any design).
+            if !(v.is_finite() && (0.0..=1.0e6).contains(&v)) {
+                return Err(format!("`{name}` = {} must be a finite number within [0, 1e6]", crate::units::show(v)));
             }
         }
         for (name, v) in [("obs.vel_scale_m_s", self.obs.vel_scale_m_s), ("obs.delay_scale_s", self.obs.delay_scale_s)] {

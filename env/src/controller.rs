@@ -32,11 +32,12 @@ pub enum Controller {
 /// The gain of equation (14) in SI (kg), for `Q(2,2)` and `R` in the paper's units (lb, in, s) and the
 /// deck weight in N.
 pub fn paper_gain_kg(q22: f64, r: f64, weight_n: f64) -> Result<f64, String> {
-    if !(q22.is_finite() && q22 >= 0.0) {
-        return Err(format!("Q(2,2) = {q22} must be a finite number >= 0"));
+    // Bounded so the gain stays a number (the paper's values are 0-218; 1e6 is far past unstable).
+    if !(q22.is_finite() && (0.0..=1.0e6).contains(&q22)) {
+        return Err(format!("Q(2,2) = {} must be a finite number within [0, 1e6]", crate::units::show(q22)));
     }
-    if !(r.is_finite() && r > 0.0) {
-        return Err(format!("R = {r} must be a finite number > 0"));
+    if !(r.is_finite() && (1.0e-6..=1.0e6).contains(&r)) {
+        return Err(format!("R = {} must be a finite number within [1e-6, 1e6]", crate::units::show(r)));
     }
     if !(weight_n.is_finite() && weight_n > 0.0) {
         return Err(format!("weight_n = {weight_n} must be a finite number > 0"));

@@ -235,16 +235,36 @@ fn accel_unit(stated: &str) -> Result<f64, String> {
     Err(format!("units `{}` not understood (g, cm/s^2 or gal, mm/s^2, m/s^2, in/s^2, ft/s^2)", shorten(stated.trim())))
 }
 
-/// The units a header line states (`... IN UNITS OF CM/SEC/SEC`, `UNITS: G`), if it states any.
-fn stated_units(line: &str) -> Option<&str> {
-    let upper = line.to_ascii_uppercase();
-    for key in ["UNITS OF", "UNITS:", "UNITS ="] {
-        if let Some(k) = upper.find(key) {
-            let rest = line[k + key.len()..].trim();
-            return rest.split_whitespace().next();
+/// The units a header line states, if it states any: after `UNITS OF`, `UNITS:` or `UNITS=`
+/// (any spacing, any case), or a token that is an acceleration unit with a slash (`IN CM/SEC/SEC`)
+/// or `GAL`. Spaces around slashes are dropped first (`CM / SEC / SEC`).
+fn stated_units(line: &str) -> Option<String> {
+    let mut l = line.to_ascii_uppercase();
+    for pat in [" /", "/ "] {
+        while l.contains(pat) {
+            l = l.replace(pat, "/");
         }
     }
-    None
+    let words: Vec<&str> = l.split_whitespace().collect();
+    for (i, w) in words.iter().enumerate() {
+        let (w, rest) = match w.split_once([':', '=']) {
+            Some((a, b)) => (a, b),
+            None => (*w, ""),
+        };
+        if w == "UNITS" || w == "UNIT" {
+            if !rest.is_empty() {
+                return Some(rest.to_string());
+            }
+            let next = words.get(i + 1).copied();
+            let after = if matches!(next, Some("OF") | Some(":") | Some("=")) { words.get(i + 2) } else { words.get(i + 1) };
+            return after.map(|s| s.trim_start_matches([':', '=']).to_string());
+        }
+    }
+    words
+        .iter()
+        .map(|w| w.trim_matches(|c: char| "(),;.".contains(c)))
+        .find(|w| (w.contains('/') && accel_unit(w).is_ok()) || *w == "GAL" || *w == "GALS")
+        .map(str::to_string)
 }
 
 /// Refuse a record whose peak exceeds `max_pga_g`: almost always wrong units. `line_of` gives the
@@ -282,13 +302,21 @@ pub fn parse_at2(text: &str, source: &str, max_pga_g: f64) -> Result<GroundMotio
     if !(MIN_DT_S..=MAX_DT_S).contains(&dt) {
         return Err(err(source, hline + 1, format!("DT = {} s must be within [{MIN_DT_S}, {MAX_DT_S}] s", num(dt))));
     }
-    // The units the header states; refuse velocity/displacement files.
-    let mut unit = (G, "g".to_string());
+    // The units the header states (two lines that disagree are an error); refuse velocity and
+    // displacement files.
+    let mut unit = (G, "g (none stated)".to_string());
+    let mut stated_at: Option<usize> = None;
     for (i, l) in lines.iter().enumerate().take(hline) {
         let u = l.to_ascii_uppercase();
         if let Some(stated) = stated_units(l) {
-            let f = accel_unit(stated).map_err(|m| err(source, i + 1, m))?;
-            unit = (f, stated.to_string());
+            let f = accel_unit(&stated).map_err(|m| err(source, i + 1, m))?;
+            if let Some(j) = stated_at {
+                if f != unit.0 {
+                    return Err(err(source, i + 1, format!("units `{}` disagree with `{}` on line {}", shorten(&stated), shorten(&unit.1), j + 1)));
+                }
+            }
+            unit = (f, stated);
+            stated_at = Some(i);
         } else if u.contains("VELOCITY") || u.contains("DISPLACEMENT") {
             return Err(err(source, i + 1, format!("not an acceleration record (header says: {})", shorten(l.trim()))));
         }
@@ -332,8 +360,19 @@ pub fn read_at2(path: &Path, max_pga_g: f64) -> Result<GroundMotion, MotionError
     parse_at2(&text, &source, max_pga_g)
 }
 
-/// A file's text, with errors that name it (a binary or non-UTF-8 file included).
+/// The largest record file read, bytes (a 1 GB text record is over 10^8 samples).
+pub const MAX_FILE_BYTES: u64 = 1 << 30;
+
+/// A file's text, with errors that name it (a binary or non-UTF-8 file included). Only regular
+/// files are read: a FIFO would block for ever, `/dev/zero` would fill memory.
 fn read_text(path: &Path, source: &str) -> Result<String, MotionError> {
+    let meta = std::fs::metadata(path).map_err(|e| err(source, 0, format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(err(source, 0, "not a regular file (a folder, device or pipe)"));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(err(source, 0, format!("{} bytes: larger than the {MAX_FILE_BYTES}-byte limit for a record file", meta.len())));
+    }
     let bytes = std::fs::read(path).map_err(|e| err(source, 0, format!("cannot read: {e}")))?;
     String::from_utf8(bytes).map_err(|e| {
         let at = e.utf8_error().valid_up_to();
@@ -345,10 +384,12 @@ fn read_text(path: &Path, source: &str) -> Result<String, MotionError> {
 /// A token as an error message shows it: whole if short, else its first characters.
 fn shorten(tok: &str) -> String {
     const MAX: usize = 40;
+    // Control characters (a NUL of a UTF-16 file, an escape sequence) are shown escaped, never raw.
+    let shown: String = tok.chars().take(MAX).flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect();
     if tok.chars().count() <= MAX {
-        tok.to_string()
+        shown
     } else {
-        format!("{}... ({} characters)", tok.chars().take(MAX).collect::<String>(), tok.chars().count())
+        format!("{shown}... ({} characters)", tok.chars().count())
     }
 }
 
@@ -464,6 +505,31 @@ mod tests {
             assert_eq!(e.line, 3, "{e}");
             assert!(e.message.contains(what), "{e}");
         }
+    }
+
+    #[test]
+    fn units_however_they_are_written() {
+        let body = " 0.1 -0.2";
+        let hdr = "NPTS= 2, DT= 0.01 SEC";
+        for line3 in ["ACCELERATION IN UNITS  OF CM/S/S", "ACCELERATION UNITS=CM/S/S", "ACCELERATION IN CM/SEC/SEC", "ACCEL. (CM / SEC / SEC)", "units: gal", "UNITS OF cm/s^2."] {
+            let text = format!("A\nB\n{line3}\n{hdr}\n{body}\n");
+            let m = parse_at2(&text, "u.AT2", NO_BOUND).unwrap_or_else(|e| panic!("{line3}: {e}"));
+            assert!((m.accel[1] - -0.002).abs() < 1e-15, "{line3}: {}", m.accel[1]);
+        }
+        // Two statements that disagree are an error on the second, naming the first.
+        let text = format!("A\nUNITS OF G\nACCELERATION IN UNITS OF CM/S/S\n{hdr}\n{body}\n");
+        let e = parse_at2(&text, "two.AT2", NO_BOUND).unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(e.message.contains("line 2"), "{e}");
+        // A title with dates and slashes is not a unit.
+        let text = format!("PEER\nSan Fernando 2/9/1971, Pacoima Dam, 164\nACCELERATION IN UNITS OF G\n{hdr}\n{body}\n");
+        assert_eq!(parse_at2(&text, "t.AT2", NO_BOUND).unwrap().accel[1], -0.2 * G);
+    }
+
+    #[test]
+    fn control_characters_are_never_echoed_raw() {
+        let e = parse_table("0,1\u{0}\u{1b}[2J\n", "ctl.csv", None, G, NO_BOUND).unwrap_err().to_string();
+        assert!(!e.chars().any(|c| c.is_control()), "{e:?}");
     }
 
     #[test]

@@ -118,6 +118,10 @@ class BenchResult(dict):  # type: ignore[type-arg]
     episodes_table: pd.DataFrame
 
 
+#: The most seeds one benchmark takes (each is a full pass over the split).
+MAX_SEEDS = 10_000
+
+
 def parse_seeds(text: str) -> list[int]:
     """``"0-4"``, ``"0,2,5"`` or ``"3"`` -> seeds."""
     out: list[int] = []
@@ -128,6 +132,8 @@ def parse_seeds(text: str) -> list[int]:
         a, b = int(lo), int(hi) if dash else int(lo)
         if b < a:
             raise ValueError(f"seeds {text!r}: {a}-{b} is empty")
+        if b >= 2**63 or len(out) + (b - a + 1) > MAX_SEEDS:
+            raise ValueError(f"seeds {text!r}: at most {MAX_SEEDS} seeds, each below 2**63")
         out += range(a, b + 1)
     if not out or len(set(out)) != len(out):
         raise ValueError(f"seeds {text!r}: no seeds, or a seed twice")

@@ -78,6 +78,18 @@ def _finite(name: str):
     return parse
 
 
+def _positive(name: str):
+    finite = _finite(name)
+
+    def parse(s: str) -> float:
+        v = finite(s)
+        if v <= 0:
+            raise argparse.ArgumentTypeError(f"{name} must be > 0, got {s!r}")
+        return v
+
+    return parse
+
+
 def _seeds(s: str) -> list[int]:
     from .benchmark import parse_seeds
 
@@ -103,11 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     ps = sub.add_parser("simulate", help="simulate one record with an in-loop controller")
     ps.add_argument("--record", required=True, help="AT2/CSV path, 'artificial[:seed]' or 'fema:<farfield|nearfield>:<id>:<a|b>'")
     g = ps.add_mutually_exclusive_group()
-    g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
+    g.add_argument("--pga", type=_positive("--pga"), help="scale the record to this PGA, g")
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
     ps.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
     ps.add_argument("--unit", choices=sorted(UNITS), default=None, help="acceleration unit of a CSV/text record (default g; an AT2 header states its own)")
-    ps.add_argument("--max-pga", type=_finite("--max-pga"), default=MAX_PGA_G, metavar="G",
+    ps.add_argument("--max-pga", type=_positive("--max-pga"), default=MAX_PGA_G, metavar="G",
                     help=f"refuse a record file whose peak exceeds this, g (default {MAX_PGA_G:g}: a larger peak is almost always wrong units)")
     ps.add_argument("--controller", choices=CONTROLLERS, default="passive")
     ps.add_argument("--q22", type=_finite("--q22"), default=PAPER_Q22_DEFAULT, help=f"Q(2,2) of eq. (14), paper units (default {PAPER_Q22_DEFAULT:g})")
@@ -118,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     pc = sub.add_parser("compare", help="passive vs the paper's law over a suite")
     pc.add_argument("--suite", default="farfield", help="farfield (default), nearfield or artificial")
-    pc.add_argument("--pga", type=_finite("--pga"), default=None, help="scale every record to this PGA, g (default: as recorded)")
+    pc.add_argument("--pga", type=_positive("--pga"), default=None, help="scale every record to this PGA, g (default: as recorded)")
     pc.add_argument("--q22", type=_finite("--q22"), default=PAPER_Q22_DEFAULT)
     pc.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     pc.add_argument("--workers", type=int, default=2, help="threads (the Rust core releases the GIL)")
@@ -129,11 +141,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"a registered name ({', '.join(REGISTRY)}), a model directory / model.zip, or module:attr")
     pe.add_argument("--record", required=True, help="as for simulate")
     g = pe.add_mutually_exclusive_group()
-    g.add_argument("--pga", type=_finite("--pga"), help="scale the record to this PGA, g")
+    g.add_argument("--pga", type=_positive("--pga"), help="scale the record to this PGA, g")
     g.add_argument("--scale", type=_finite("--scale"), help="multiply the record by this factor")
     pe.add_argument("--dt", type=_finite("--dt"), default=None, help="time step of a one-column CSV/text record, s")
     pe.add_argument("--unit", choices=sorted(UNITS), default=None, help="acceleration unit of a CSV/text record (default g; an AT2 header states its own)")
-    pe.add_argument("--max-pga", type=_finite("--max-pga"), default=MAX_PGA_G, metavar="G",
+    pe.add_argument("--max-pga", type=_positive("--max-pga"), default=MAX_PGA_G, metavar="G",
                     help=f"refuse a record file whose peak exceeds this, g (default {MAX_PGA_G:g}: a larger peak is almost always wrong units)")
     pe.add_argument("--q22", type=_finite("--q22"), default=None, help=f"Q(2,2) of the `paper` controller (default {PAPER_Q22_DEFAULT:g})")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
@@ -351,7 +363,15 @@ def cmd_convert_model(args: argparse.Namespace) -> None:
         print(w if w.startswith("(") else f"wrote {w}")
 
 
+def _one_line_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int, line: str | None = None) -> str:
+    return f"isobridge: warning: {category.__name__}: {' '.join(str(message).split())}\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import os
+    import warnings
+
+    warnings.formatwarning = _one_line_warning  # a warning is one line on stderr, like an error
     try:
         args = build_parser().parse_args(argv)
         args.argv = argv
@@ -364,6 +384,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("isobridge: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped to `head`: stop quietly (and flush nothing more at exit)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except Exception as e:  # noqa: BLE001 - anything else (a user's controller, a bug): one line, not a traceback
+        if os.environ.get("ISOBRIDGE_DEBUG"):
+            raise
+        msg = " ".join(str(e).split())[:500]
+        print(f"isobridge: error: {type(e).__name__}: {msg} (ISOBRIDGE_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -54,12 +54,24 @@ class EpisodeSpec(NamedTuple):
 def _range(name: str, v: float | Sequence[float] | None, lo_ok: float = 0.0) -> Range | None:
     if v is None:
         return None
-    if isinstance(v, (int, float)):
+    what = f"`{name}` must be a number or a (low, high) pair with {lo_ok} <= low <= high <= 1e6"
+    if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
         v = (float(v), float(v))
-    v = tuple(float(x) for x in v)
-    if len(v) != 2 or not all(math.isfinite(x) for x in v) or v[0] > v[1] or v[0] < lo_ok:
-        raise ValueError(f"`{name}` must be a number or a (low, high) pair with {lo_ok} <= low <= high, got {v!r}")
+    try:
+        v = tuple(float(x) for x in v)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}, got {v!r}") from None
+    # Bounded so a draw between the ends stays a number (high - low must not overflow).
+    if len(v) != 2 or not all(math.isfinite(x) and abs(x) <= 1e6 for x in v) or v[0] > v[1] or v[0] < lo_ok:
+        raise ValueError(f"{what}, got {v!r}")
     return (v[0], v[1])
+
+
+def _option_number(name: str, v: Any) -> float:
+    """A reset option's value: a real, finite number, or a ValueError naming the option."""
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+        raise ValueError(f"options[{name!r}] must be a finite number, got {v!r}")
+    return float(v)
 
 
 class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -224,8 +236,15 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
                 raise ValueError(f"`{name}` lower end must be > 0 (the loop is on in `params`), got {rng[0]}")
         self._check_draws()
         # The in-loop controller crosses into the core as its serde enum (JSON), built there.
-        self._controller_json = _core.paper_controller_json(float(inloop_q22), 1.0, self.base_params["weight_n"])
+        if isinstance(inloop_q22, bool) or not isinstance(inloop_q22, (int, float, np.integer, np.floating)):
+            raise ValueError(f"`inloop_q22` must be a number, got {inloop_q22!r}")
+        try:
+            self._controller_json = _core.paper_controller_json(float(inloop_q22), 1.0, self.base_params["weight_n"])
+        except ValueError as e:
+            raise ValueError(f"`inloop_q22`: {e}") from None
         cfg = json.loads(_core.default_config_json())
+        if reward_weights is not None and not isinstance(reward_weights, Mapping):
+            raise ValueError(f"`reward_weights` must be a mapping of weight names to numbers, got {reward_weights!r}")
         for k, v in (reward_weights or {}).items():
             if k not in cfg["reward"]:
                 raise ValueError(f"unknown reward weight `{k}`; known: {', '.join(cfg['reward'])}")
@@ -310,14 +329,14 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         elif "scale" in opts:
             scale, pga = opts.pop("scale"), None
         if pga is not None:
-            motion = motion.scaled_to_pga(float(pga))
+            motion = motion.scaled_to_pga(_option_number("pga_g", pga))
         elif scale is not None:
-            motion = motion.scaled(float(scale))
+            motion = motion.scaled(_option_number("scale", scale))
         p = dict(self.base_params)
         for name, v in (("fmax", fmax), ("servo_freq_hz", servo_f), ("servo_damping_ratio", servo_z), ("delay_s", delay)):
             if v is not None:
                 p[name] = v
-        fixed = {k: float(opts.pop(k)) for k in list(opts) if k in p}
+        fixed = {k: _option_number(k, opts.pop(k)) for k in list(opts) if k in p}
         if opts:
             k = next(iter(opts))
             raise ValueError(f"unknown reset option `{k}`; known: record, pga_g, scale, and the parameters {', '.join(p)}")

@@ -66,8 +66,10 @@ class Normalization:
         if not d.get("norm_obs"):
             return None
         rms = d.get("obs_rms")
-        if rms is None or isinstance(rms, dict):
+        if rms is None or isinstance(rms, dict) or not all(hasattr(rms, a) for a in ("mean", "var", "count")):
             raise ModelFileError("only a single Box observation's statistics are supported")
+        if "clip_obs" not in d or "epsilon" not in d:
+            raise ModelFileError("no clip_obs / epsilon")
         return cls(rms.mean, rms.var, rms.count, d["clip_obs"], d["epsilon"], True)
 
 
@@ -113,9 +115,30 @@ def read_normalization(path: str, obs_dim: int | None = None) -> Normalization:
                          _number(d, "epsilon", path, 0.0), norm_obs)
 
 
+#: The largest JSON file of a model folder read, bytes.
+MAX_JSON_BYTES = 64 << 20
+#: The largest uncompressed model.zip read, bytes (the shipped ones are 0.2 MB).
+MAX_ZIP_BYTES = 1 << 30
+
+
+def regular_file(path: str, limit: int) -> None:
+    """Refuse what is not a regular file of at most ``limit`` bytes (a FIFO blocks, a device never ends)."""
+    import stat
+
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        raise ModelFileError(f"{path}: cannot read ({e.strerror or e})") from None
+    if not stat.S_ISREG(st.st_mode):
+        raise ModelFileError(f"{path}: not a regular file (a folder, device or pipe)")
+    if st.st_size > limit:
+        raise ModelFileError(f"{path}: {st.st_size} bytes, more than the {limit}-byte limit")
+
+
 def read_json(path: str, allow_nan: bool = False) -> Any:
-    """A JSON file's content; errors (unreadable, not UTF-8, not JSON, NaN unless ``allow_nan``)
-    name the file."""
+    """A JSON file's content; errors (unreadable, not a regular file, too large, not UTF-8, not JSON,
+    nested too deep, NaN unless ``allow_nan``) name the file."""
+    regular_file(path, MAX_JSON_BYTES)
     try:
         with open(path, "rb") as f:
             raw = f.read()
@@ -133,6 +156,8 @@ def read_json(path: str, allow_nan: bool = False) -> Any:
         return json.loads(text, parse_constant=None if allow_nan else no_constants)
     except json.JSONDecodeError as e:
         raise ModelFileError(f"{path}: not valid JSON ({e.msg} at line {e.lineno}, column {e.colno})") from None
+    except RecursionError:
+        raise ModelFileError(f"{path}: JSON nested too deeply") from None
 
 
 # -- SB3 zips -----------------------------------------------------------------------------------
@@ -147,11 +172,17 @@ _SCHEDULES = ("lr_schedule", "clip_range", "clip_range_vf", "learning_rate", "en
 
 
 def _zip_data(zip_path: str) -> dict[str, Any]:
+    regular_file(zip_path, MAX_ZIP_BYTES)
     try:
         with zipfile.ZipFile(zip_path) as z:
             names = z.namelist()
             if "data" not in names or "policy.pth" not in names:
                 raise ModelFileError(f"{zip_path}: not an SB3 model (it has no `data` or `policy.pth`; entries: {', '.join(names[:8]) or 'none'})")
+            # Sizes as the archive states them, checked before anything is inflated (a zip bomb).
+            total = sum(i.file_size for i in z.infolist())
+            if total > MAX_ZIP_BYTES or z.getinfo("data").file_size > MAX_JSON_BYTES:
+                raise ModelFileError(f"{zip_path}: {total} bytes uncompressed, more than the {MAX_ZIP_BYTES}-byte limit "
+                                     f"(or a `data` entry over {MAX_JSON_BYTES})")
             raw = z.read("data")
     except zipfile.BadZipFile as e:
         raise ModelFileError(f"{zip_path}: not a zip file ({e})") from None
@@ -161,18 +192,27 @@ def _zip_data(zip_path: str) -> dict[str, Any]:
         data = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as e:
         raise ModelFileError(f"{zip_path}: its `data` entry is not JSON ({e})") from None
+    except RecursionError:
+        raise ModelFileError(f"{zip_path}: its `data` entry is nested too deeply") from None
     if not isinstance(data, dict):
         raise ModelFileError(f"{zip_path}: its `data` entry is not a JSON object")
     return data
 
 
-def _floats(text: Any, where: str) -> np.ndarray:
+def _floats(text: Any, where: str) -> np.ndarray | None:
+    """A space's bounds from SB3's plain repr; None when not stated in full (a long repr is
+    abbreviated); NaN or beyond float32 is refused."""
     if not isinstance(text, str) or "..." in text:
-        raise ModelFileError(f"{where}: bounds are not stated in full")
+        return None
     try:
-        return np.array([float(t) for t in text.replace("[", " ").replace("]", " ").split()], dtype=np.float64)
+        a = np.array([float(t) for t in text.replace("[", " ").replace("]", " ").split()], dtype=np.float64)
     except ValueError:
-        raise ModelFileError(f"{where}: bounds {text[:60]!r} are not numbers") from None
+        return None
+    if np.isnan(a).any():
+        raise ModelFileError(f"{where}: a bound is NaN")
+    if (np.abs(a[np.isfinite(a)]) > np.finfo(np.float32).max).any():
+        raise ModelFileError(f"{where}: a bound is beyond float32")
+    return a
 
 
 def _box(entry: Mapping[str, Any], where: str, need_bounds: bool) -> Any:
@@ -187,13 +227,10 @@ def _box(entry: Mapping[str, Any], where: str, need_bounds: bool) -> Any:
     if dtype not in ("float32", "float64"):
         raise ModelFileError(f"{where}: dtype must be float32 or float64, got {dtype!r}")
     n = shape[0]
-    try:
-        low, high = _floats(entry.get("low"), where), _floats(entry.get("high"), where)
-        if low.size not in (1, n) or high.size not in (1, n):
-            raise ModelFileError(f"{where}: bounds do not match the shape {n}")
-    except ModelFileError:
+    low, high = _floats(entry.get("low"), where), _floats(entry.get("high"), where)
+    if low is None or high is None or low.size not in (1, n) or high.size not in (1, n):
         if need_bounds:
-            raise
+            raise ModelFileError(f"{where}: bounds are not stated in full for shape {n}")
         low, high = np.array([-np.inf]), np.array([np.inf])
     return spaces.Box(np.broadcast_to(low, (n,)).astype(dtype), np.broadcast_to(high, (n,)).astype(dtype), (n,), dtype)
 
@@ -215,16 +252,32 @@ def _policy_kwargs(value: Any, where: str) -> dict[str, Any]:
                 raise ModelFileError(f"{where}: policy_kwargs.activation_fn {v!r} is not one of {', '.join(_ACTIVATIONS)}")
             out[k] = getattr(nn, m.group(1))
         elif k == "net_arch":
-            ok = isinstance(v, list) and all(isinstance(x, int) and 0 < x <= 65536 for x in v)
-            ok = ok or (isinstance(v, dict) and all(isinstance(x, list) and all(isinstance(y, int) and 0 < y <= 65536 for y in x) for x in v.values()))
-            if not ok:
-                raise ModelFileError(f"{where}: policy_kwargs.net_arch must be a list of layer widths (or a dict of them), got {v!r}")
+            nets = list(v.values()) if isinstance(v, dict) else [v]
+            if not _small_nets(nets):
+                raise ModelFileError(f"{where}: policy_kwargs.net_arch must be layer widths (a list, or a dict of lists) of at most "
+                                     f"{MAX_LAYERS} layers of at most {MAX_WIDTH} units and {MAX_WEIGHTS:.0e} weights, got {str(v)[:80]}")
             out[k] = v
         elif isinstance(v, (bool, int, float, str)) and not (isinstance(v, str) and v.startswith("<")):
             out[k] = v
         else:
             raise ModelFileError(f"{where}: policy_kwargs.{k} = {str(v)[:60]!r} is a Python object; isobridge loads plain values only")
     return out
+
+
+#: Bounds on a loaded network, so a crafted file cannot make the loader allocate gigabytes (the
+#: shipped policies are two layers of 64).
+MAX_LAYERS, MAX_WIDTH, MAX_WEIGHTS = 16, 4096, 4_000_000
+
+
+def _small_nets(nets: list[Any]) -> bool:
+    for net in nets:
+        if not isinstance(net, list) or len(net) > MAX_LAYERS:
+            return False
+        if not all(isinstance(x, int) and not isinstance(x, bool) and 0 < x <= MAX_WIDTH for x in net):
+            return False
+        if sum(a * b for a, b in zip(net, net[1:])) > MAX_WEIGHTS:
+            return False
+    return True
 
 
 def _constant(entry: Mapping[str, Any]) -> float:
@@ -263,6 +316,15 @@ def safe_objects(zip_path: str, cls: Any) -> dict[str, Any]:
     for key in ("observation_space", "action_space"):
         if key not in objects:
             raise ModelFileError(f"{zip_path}: data has no {key}")
+    # The spaces of this environment: a deck force in [-1, 1], 6 measured signals and the past commands.
+    from . import _core
+
+    act, obs = objects["action_space"], objects["observation_space"]
+    if act.shape != (1,) or not (np.all(act.low == -1.0) and np.all(act.high == 1.0)):
+        raise ModelFileError(f"{zip_path}: the model's action space is {act}; isobridge's is one force in [-1, 1]")
+    if not _core.OBS_MEASURED <= obs.shape[0] <= _core.OBS_MEASURED + _core.MAX_PENDING:
+        raise ModelFileError(f"{zip_path}: the model takes {obs.shape[0]} observations; isobridge's are "
+                             f"{_core.OBS_MEASURED} to {_core.OBS_MEASURED + _core.MAX_PENDING} wide")
     if "policy_class" not in objects:
         raise ModelFileError(f"{zip_path}: data has no policy_class")
     return objects
@@ -290,12 +352,23 @@ def convert_pickled_normalization(folder: str) -> list[str]:
         if not name.endswith(PICKLED_NORMALIZATION):
             continue
         src = os.path.join(folder, name)
-        with open(src, "rb") as f:
-            venv = pickle.load(f)  # noqa: S301 - the documented, explicit trust step
-        norm = Normalization.from_vec_normalize(venv)
+        regular_file(src, MAX_JSON_BYTES)
+        try:
+            with open(src, "rb") as f:
+                venv = pickle.load(f)  # noqa: S301 - the documented, explicit trust step
+            norm = Normalization.from_vec_normalize(venv) if hasattr(venv, "__dict__") else None
+            if not hasattr(venv, "__dict__") or "norm_obs" not in vars(venv):
+                raise ModelFileError("not a VecNormalize")
+        except ModelFileError as e:
+            raise ModelFileError(f"{src}: {e}") from None
+        except Exception as e:  # noqa: BLE001 - a pickle can fail in any way
+            raise ModelFileError(f"{src}: not a readable VecNormalize pickle ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from None
         if norm is not None:  # else it did not normalize observations: nothing to keep
+            if not (np.isfinite(norm.mean).all() and np.isfinite(norm.var).all() and (norm.var >= 0).all()):
+                raise ModelFileError(f"{src}: its statistics are not finite: nothing converted")
             dst = os.path.join(folder, name[: -len(PICKLED_NORMALIZATION)] + NORMALIZATION)
             write_normalization(norm, dst)
+            read_normalization(dst)  # written as it will be read, before the pickle goes
             written.append(dst)
         os.remove(src)
         written.append(f"(removed {src})")

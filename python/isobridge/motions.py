@@ -58,14 +58,17 @@ class Motion:
 
     def scaled(self, factor: float) -> "Motion":
         """Every sample times ``factor``."""
-        if not np.isfinite(factor):
-            raise ValueError(f"scale factor {factor} must be finite")
+        if isinstance(factor, bool) or not isinstance(factor, (int, float, np.integer, np.floating)) or not np.isfinite(factor):
+            raise ValueError(f"scale factor {factor!r} must be a finite number")
+        peak = float(np.abs(self.accel).max()) * abs(float(factor))
+        if not np.isfinite(peak) or peak > 1e6 * G:
+            raise ValueError(f"motion {self.name!r}: scale factor {factor:g} makes the peak {peak / G:.3g} g (at most 1e6 g)")
         return Motion(self.name, self.dt, self.accel * factor)
 
     def scaled_to_pga(self, pga_g: float) -> "Motion":
         """Scaled so that the peak absolute acceleration is ``pga_g`` (g)."""
-        if not (np.isfinite(pga_g) and pga_g >= 0):
-            raise ValueError(f"target PGA {pga_g} g must be a finite number >= 0")
+        if isinstance(pga_g, bool) or not isinstance(pga_g, (int, float, np.integer, np.floating)) or not (np.isfinite(pga_g) and 0 <= pga_g <= 1e6):
+            raise ValueError(f"target PGA {pga_g!r} g must be a finite number within [0, 1e6]")
         peak = self.pga_g
         if peak == 0:
             raise ValueError(f"motion {self.name!r} is all zeros: cannot scale to a PGA")
@@ -116,9 +119,11 @@ def synthetic(seed: int = 0, **spec: float) -> Motion:
     for k, v in spec.items():
         if k not in base:
             raise ValueError(f"unknown synthetic parameter `{k}`; known: {', '.join(base)}")
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+            raise ValueError(f"synthetic parameter `{k}` must be a finite number, got {v!r}")
         base[k] = float(v)
-    if not 0 <= int(seed) < 2**64:
-        raise ValueError(f"seed {seed} must be in [0, 2**64)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed {seed!r} must be a whole number in [0, 2**64)")
     a, dt, name = _core.synthetic(json.dumps(base), int(seed))
     return Motion(name, dt, a)
 

@@ -28,6 +28,8 @@ def default_params() -> dict[str, float]:
 def make_params(base: Mapping[str, Any] | None = None, **overrides: float) -> dict[str, float]:
     """Defaults updated by ``base`` then ``overrides``; validated (ValueError names the field)."""
     p = default_params()
+    if base is not None and not isinstance(base, Mapping):
+        raise ValueError(f"parameters must be a mapping of names to numbers, got {base!r}")
     for src in (base or {}), overrides:
         for k, v in src.items():
             if k not in p:

@@ -12,6 +12,7 @@ nothing is unpickled (see :mod:`isobridge.modelio`).
 
 from __future__ import annotations
 
+import math
 import os
 from typing import Any
 
@@ -100,6 +101,8 @@ def load_model(path: str | os.PathLike[str]) -> LearnedPolicy:
     d, zip_path = _model_files(os.fspath(path))
     meta_path = os.path.join(d, "meta.json")
     meta = read_meta(d)
+    if meta.get("residual") is not None:
+        residual_base(meta["residual"], meta_path)  # checked before the weights are loaded
     try:
         import stable_baselines3 as sb3
     except ImportError as e:  # pragma: no cover - optional dependency
@@ -156,7 +159,10 @@ def residual_base(spec: Any, where: str = "residual") -> Any | None:
             raise ValueError(f"{where}: `residual` {spec!r}: {e}") from None
     if spec.get("controller") != "predictor" or not isinstance(spec.get("beta"), (int, float)):
         raise ValueError(f"{where}: `residual` must name a classical law ({{law: ..., ...}}) or be {{controller: predictor, beta: <number>}}, got {spec!r}")
-    return StiffnessPredictor(float(spec["beta"]))
+    beta = float(spec["beta"])
+    if not (math.isfinite(beta) and 0 <= beta <= 100):
+        raise ValueError(f"{where}: residual.beta must be a finite number within [0, 100], got {spec['beta']!r}")
+    return StiffnessPredictor(beta)
 
 
 __all__ = ["ALGOS", "LearnedPolicy", "ModelFileError", "load_model", "read_meta", "residual_base"]

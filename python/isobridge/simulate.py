@@ -51,8 +51,8 @@ def simulate(
     p = make_params(params)
     gain = paper_gain_kg(q22, r, p["weight_n"]) if controller == "paper" else 0.0
     ctrl_json = _core.paper_controller_json(float(q22), float(r), p["weight_n"]) if controller == "paper" else _core.passive_controller_json()
-    if not 0 <= int(seed) < 2**64:
-        raise ValueError(f"seed {seed} must be in [0, 2**64)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed {seed!r} must be a whole number in [0, 2**64)")
     metrics_json, hist = _core.simulate(params_json(p), m.name, m.dt, m.accel, ctrl_json, int(seed), history)
     out = summarize(json.loads(metrics_json))
     out.update(record=m.name, controller=controller, gain_kg=gain, seed=int(seed), params=p)

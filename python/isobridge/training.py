@@ -82,11 +82,13 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
     path = os.fspath(config) if config is not None else default_config_path(algo)
     if not os.path.isfile(path):
         raise ValueError(f"--config {path}: no such file")
-    with open(path) as f:
-        try:
+    try:
+        with open(path, encoding="utf-8") as f:
             doc = yaml.safe_load(f)
-        except yaml.YAMLError as e:
-            raise ValueError(f"{path}: not valid YAML: {e}") from None
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: not valid YAML: {e}") from None
+    except UnicodeDecodeError as e:
+        raise ValueError(f"{path}: not UTF-8 text (byte {e.start})") from None
     if not isinstance(doc, dict) or env_id not in doc:
         keys = ", ".join(map(str, doc)) if isinstance(doc, dict) else "none"
         raise ValueError(f"{path}: no section for env id {env_id!r} (sections: {keys})")
@@ -224,7 +226,15 @@ def _claim_out(out: str, overwrite: bool) -> str:
     """A fresh staging folder beside ``out``; the run is written there and moved into place at the
     end, so ``out`` never holds files of two runs. An existing ``out`` is refused unless
     ``overwrite``, and even then only if it looks like a run folder."""
+    if not out or not out.strip():
+        raise ValueError("--out: empty path")
+    if os.path.islink(out):
+        raise ValueError(f"--out {out}: a symbolic link; give the folder it points to")
     out = os.path.normpath(out)
+    here = os.path.realpath(os.getcwd())
+    target = os.path.realpath(out)
+    if here == target or here.startswith(target.rstrip(os.sep) + os.sep) or target == os.sep:
+        raise ValueError(f"--out {out}: the current folder or one above it; give a folder of its own for the run")
     if os.path.exists(out):
         if not os.path.isdir(out):
             raise ValueError(f"--out {out}: exists and is not a folder")
@@ -378,7 +388,10 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     torch.set_num_threads(threads)
     set_random_seed(seed)
     t0 = time.time()
-    raw = make_vec_env(n_envs, seed=ENV_SEED_STRIDE * seed, **env_kwargs)
+    try:
+        raw = make_vec_env(n_envs, seed=ENV_SEED_STRIDE * seed, **env_kwargs)
+    except TypeError as e:
+        raise ValueError(f"{source}: env_kwargs: {e}") from None
     residual = resolved.get("residual")
     residual_spec = None
     if residual is not None:
@@ -399,7 +412,10 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     if norm:
         norm_kwargs = dict(norm) if isinstance(norm, dict) else {}
         norm_kwargs.setdefault("gamma", float(algo_kwargs.get("gamma", 0.99)))
-        venv = VecNormalize(venv, **norm_kwargs)
+        try:
+            venv = VecNormalize(venv, **norm_kwargs)
+        except TypeError as e:
+            raise ValueError(f"{source}: normalize: {e}") from None
     noise = resolved.get("noise")
     if noise is not None and algo in ("sac", "td3"):
         if not isinstance(noise, dict) or noise.get("type") != "normal" or not isinstance(noise.get("sigma"), (int, float)):
@@ -411,6 +427,8 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
                     tensorboard_log=os.path.join(out, "tb") if tensorboard else None, **algo_kwargs)
     except TypeError as e:
         raise ValueError(f"{source}: a hyperparameter {algo.upper()} does not take: {e}") from None
+    except (AssertionError, ValueError) as e:  # SB3 checks its arguments with asserts
+        raise ValueError(f"{source}: a hyperparameter {algo.upper()} refuses: {' '.join(str(e).split()) or type(e).__name__}") from None
     if resolved.get("zero_init_action", False):
         _zero_action_layer(model, algo)
     if "init_log_std" in resolved:

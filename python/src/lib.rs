@@ -134,6 +134,7 @@ fn actuator_response(params_json: &str, freq_hz: f64) -> PyResult<(f64, f64)> {
 #[pyo3(signature = (path, max_pga_g=5.0))]
 fn read_at2<'py>(py: Python<'py>, path: &str, max_pga_g: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
     let m = py.detach(|| core::ground::read_at2(std::path::Path::new(path), max_pga_g)).map_err(value_err)?;
+    py.check_signals()?; // a Ctrl-C during the read: KeyboardInterrupt here, cleanly
     Ok(motion_tuple(py, m))
 }
 
@@ -143,6 +144,7 @@ fn read_at2<'py>(py: Python<'py>, path: &str, max_pga_g: f64) -> PyResult<(Bound
 #[pyo3(signature = (path, dt=None, unit_m_s2=9.80665, max_pga_g=5.0))]
 fn read_table<'py>(py: Python<'py>, path: &str, dt: Option<f64>, unit_m_s2: f64, max_pga_g: f64) -> PyResult<(Bound<'py, PyArray1<f64>>, f64, String)> {
     let m = py.detach(|| core::ground::read_table(std::path::Path::new(path), dt, unit_m_s2, max_pga_g)).map_err(value_err)?;
+    py.check_signals()?;
     Ok(motion_tuple(py, m))
 }
 
@@ -394,6 +396,9 @@ impl Batch {
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Load NumPy's C API now: loaded lazily, it would run an import at the first array, and a
+    // Ctrl-C pending at that moment made rust-numpy panic.
+    let _ = PyArray1::<f64>::zeros(m.py(), 1, false);
     m.add_function(wrap_pyfunction!(default_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;

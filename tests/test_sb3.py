@@ -91,3 +91,29 @@ def test_evaluate_an_sb3_model():
         dn = isobridge.evaluate(model, suite=SHORT, seeds=[0, 1], env_kwargs={"params": {"tail_s": 0.2}}, progress=False)
     assert not np.array_equal(dn.peak_force_n.to_numpy(), df.peak_force_n.to_numpy())
     assert df.peak_abs_accel_g.notna().all() and (df.peak_force_n > 0).any()
+
+
+def test_the_vec_env_sets_torch_threads_and_the_user_can_override(monkeypatch):
+    import torch
+
+    from isobridge.sb3 import make_vec_env
+
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        make_vec_env(1, suite="artificial")
+        assert torch.get_num_threads() == 1  # the engine's workers get the other core
+        torch.set_num_threads(2)
+        make_vec_env(1, suite="artificial", torch_threads=None)
+        assert torch.get_num_threads() == 2
+        monkeypatch.setenv("ISOBRIDGE_TORCH_THREADS", "keep")
+        make_vec_env(1, suite="artificial")
+        assert torch.get_num_threads() == 2
+        monkeypatch.setenv("ISOBRIDGE_TORCH_THREADS", "3")
+        make_vec_env(1, suite="artificial")
+        assert torch.get_num_threads() == 3
+        monkeypatch.setenv("ISOBRIDGE_TORCH_THREADS", "lots")
+        with pytest.raises(ValueError, match="ISOBRIDGE_TORCH_THREADS"):
+            make_vec_env(1, suite="artificial")
+    finally:
+        torch.set_num_threads(before)

@@ -8,7 +8,13 @@
 Same-step reset as SB3 expects: when a row's episode ends, ``step_wait`` returns the first observation
 of the next episode, with the last one in ``infos[i]["terminal_observation"]`` and
 ``infos[i]["TimeLimit.truncated"]`` set when the episode was cut by its end rather than terminated.
-Observations are fresh arrays every step (SB3 keeps references). ``seed`` and ``set_options`` take
+Observations are fresh arrays every step (SB3 keeps references).
+
+**PyTorch threads.** Left alone, PyTorch starts one thread per core, and they fight the batch
+engine's workers for the same cores: PPO's frames per second fall about 15x. So the VecEnv sets
+PyTorch to ``torch_threads`` (default 1; the engine uses the other cores) when it is built, unless
+the environment variable ``ISOBRIDGE_TORCH_THREADS`` says otherwise (a number, or ``keep`` to leave
+PyTorch as it is); ``torch_threads=None`` leaves it too. ``seed`` and ``set_options`` take
 effect at the next ``reset``, per SB3's convention; ``get_attr``, ``set_attr`` and ``env_method``
 address the per-row :class:`~isobridge.env.SlidingBridgeEnv` that draws each row's episodes.
 """
@@ -28,10 +34,33 @@ except ImportError as e:  # pragma: no cover - optional dependency
 from .vector import SlidingBridgeVectorEnv
 
 
+def set_torch_threads(n: int | None) -> int | None:
+    """Set PyTorch's CPU threads to ``n`` (None: leave them), ``ISOBRIDGE_TORCH_THREADS`` overriding
+    (a number, or ``keep``). Returns the number set, or None."""
+    import os
+
+    env = os.environ.get("ISOBRIDGE_TORCH_THREADS", "").strip()
+    if env:
+        if env == "keep":
+            return None
+        if not env.isdigit() or int(env) < 1:
+            raise ValueError(f"ISOBRIDGE_TORCH_THREADS must be a whole number >= 1 or 'keep', got {env!r}")
+        n = int(env)
+    if n is None:
+        return None
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"torch_threads must be a whole number >= 1 or None, got {n!r}")
+    import torch
+
+    torch.set_num_threads(n)
+    return n
+
+
 class IsobridgeVecEnv(VecEnv):
     """``n_envs`` bridges for stable-baselines3; keyword arguments are those of ``SlidingBridge-v0``."""
 
-    def __init__(self, n_envs: int = 1, **env_kwargs: Any):
+    def __init__(self, n_envs: int = 1, torch_threads: int | None = 1, **env_kwargs: Any):
+        set_torch_threads(torch_threads)
         self.venv = SlidingBridgeVectorEnv(num_envs=n_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
         super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
         self._actions: np.ndarray | None = None
@@ -112,9 +141,10 @@ class ResidualActionVecEnv(VecEnvWrapper):
         return obs, rewards, dones, infos
 
 
-def make_vec_env(n_envs: int = 1, seed: int | None = None, **env_kwargs: Any) -> IsobridgeVecEnv:
-    """An :class:`IsobridgeVecEnv`; with ``seed``, row ``i`` is seeded ``seed + i`` at the first reset."""
-    venv = IsobridgeVecEnv(n_envs, **env_kwargs)
+def make_vec_env(n_envs: int = 1, seed: int | None = None, torch_threads: int | None = 1, **env_kwargs: Any) -> IsobridgeVecEnv:
+    """An :class:`IsobridgeVecEnv`; with ``seed``, row ``i`` is seeded ``seed + i`` at the first reset.
+    PyTorch is set to ``torch_threads`` (see the module doc)."""
+    venv = IsobridgeVecEnv(n_envs, torch_threads=torch_threads, **env_kwargs)
     if seed is not None:
         venv.seed(seed)
     return venv

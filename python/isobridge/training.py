@@ -385,11 +385,13 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         algo_kwargs["policy_kwargs"] = _policy_kwargs(algo_kwargs["policy_kwargs"])
 
     revision = _git_revision()  # at the start: the code this run imported
-    torch.set_num_threads(threads)
+    from .sb3 import set_torch_threads
+
+    threads = set_torch_threads(threads) or torch.get_num_threads()  # ISOBRIDGE_TORCH_THREADS overrides
     set_random_seed(seed)
     t0 = time.time()
     try:
-        raw = make_vec_env(n_envs, seed=ENV_SEED_STRIDE * seed, **env_kwargs)
+        raw = make_vec_env(n_envs, seed=ENV_SEED_STRIDE * seed, torch_threads=None, **env_kwargs)
     except TypeError as e:
         raise ValueError(f"{source}: env_kwargs: {e}") from None
     residual = resolved.get("residual")

@@ -194,11 +194,12 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
 
 
 def model_dirs(root: str) -> list[str]:
-    """Every finished trained-model folder under ``root`` (``<algo>/seed<S>/`` with model.zip and meta.json)."""
+    """Every finished trained-model folder under ``root`` (``<algo>/seed<S>/`` with meta.json and
+    model.zip, or policy.json for a direct-search policy)."""
     import glob
 
     return [d for d in sorted(glob.glob(os.path.join(root, "*", "seed*")))
-            if os.path.isfile(os.path.join(d, "model.zip")) and os.path.isfile(os.path.join(d, "meta.json"))]
+            if os.path.isfile(os.path.join(d, "meta.json")) and any(os.path.isfile(os.path.join(d, f)) for f in ("model.zip", "policy.json"))]
 
 
 def bench_all(split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,

@@ -84,8 +84,8 @@ def read_meta(folder: str) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ModelFileError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
     algo = meta.get("algo")
-    if algo is not None and algo not in ALGOS:
-        raise ModelFileError(f"{meta_path}: `algo` must be one of {ALGOS}, got {algo!r}")
+    if algo is not None and algo not in ALGOS + ("cma",):
+        raise ModelFileError(f"{meta_path}: `algo` must be one of {ALGOS + ('cma',)}, got {algo!r}")
     for key, kind in (("seed", int), ("n_pending", int), ("normalize_obs", bool), ("env_kwargs", dict)):
         v = meta.get(key)
         if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
@@ -95,10 +95,20 @@ def read_meta(folder: str) -> dict[str, Any]:
     return meta
 
 
-def load_model(path: str | os.PathLike[str]) -> LearnedPolicy:
-    """Load a trained model (directory or ``model.zip``) with its normalization statistics.
+def load_model(path: str | os.PathLike[str]) -> Any:
+    """Load a trained model (directory or ``model.zip``) with its normalization statistics, or a
+    direct-search policy (a directory with ``policy.json``, :mod:`isobridge.search`).
     Nothing is unpickled (see :mod:`isobridge.modelio`); errors name the file."""
-    d, zip_path = _model_files(os.fspath(path))
+    p = os.fspath(path)
+    if os.path.isdir(p) and os.path.isfile(os.path.join(p, "policy.json")) and not os.path.isfile(os.path.join(p, "model.zip")):
+        from .search import load_policy
+
+        return load_policy(p)
+    if os.path.basename(p).endswith("policy.json") and os.path.isfile(p):
+        from .search import load_policy
+
+        return load_policy(os.path.dirname(p) or ".", os.path.basename(p))
+    d, zip_path = _model_files(p)
     meta_path = os.path.join(d, "meta.json")
     meta = read_meta(d)
     if meta.get("residual") is not None:

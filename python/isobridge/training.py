@@ -63,6 +63,9 @@ from .benchmark import disp_limit, objective, score
 from .draws import DEFAULT_RANGES
 from .policies import ALGOS
 
+#: Learners that search policy parameters directly on the batch engine (isobridge.search).
+SEARCH_ALGOS = ("cma",)
+
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 #: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
@@ -70,8 +73,8 @@ ENV_SEED_STRIDE = 10_000
 
 
 def default_config_path(algo: str) -> str:
-    if algo not in ALGOS:
-        raise ValueError(f"--algo must be one of {ALGOS}, got {algo!r}")
+    if algo not in ALGOS + SEARCH_ALGOS:
+        raise ValueError(f"--algo must be one of {ALGOS + SEARCH_ALGOS}, got {algo!r}")
     return str(resources.files("isobridge").joinpath(f"hyperparams/{algo}.yml"))
 
 
@@ -332,8 +335,8 @@ def train(
     """Train ``algo`` (ppo, sac, td3) from ``seed``; returns ``meta.json``'s contents. See the module doc.
     An existing ``out_dir`` is refused unless ``overwrite``; the run is written beside it and moved
     into place when it finishes, so the folder never mixes two runs' files."""
-    if algo not in ALGOS:
-        raise ValueError(f"--algo must be one of {ALGOS}, got {algo!r}")
+    if algo not in ALGOS + SEARCH_ALGOS:
+        raise ValueError(f"--algo must be one of {ALGOS + SEARCH_ALGOS}, got {algo!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
         raise ValueError(f"--seed must be a whole number in [0, 2**31), got {seed!r}")
     hp = load_hyperparams(algo, config)
@@ -352,7 +355,12 @@ def train(
     final_out = os.fspath(out_dir) if out_dir is not None else os.path.join("runs", algo, f"seed{seed}")
     out = _claim_out(final_out, overwrite)
     try:
-        meta = _train_into(out, algo, seed, resolved, source, n_timesteps, n_envs, progress_bar, tensorboard, cmdline)
+        if algo in SEARCH_ALGOS:
+            from .search import search_into
+
+            meta = search_into(out, seed, resolved, source, progress_bar, cmdline)
+        else:
+            meta = _train_into(out, algo, seed, resolved, source, n_timesteps, n_envs, progress_bar, tensorboard, cmdline)
     except KeyboardInterrupt:
         print(f"isobridge: training interrupted; the unfinished run is in {out}", file=sys.stderr)
         raise

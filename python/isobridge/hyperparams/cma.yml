@@ -1,0 +1,16 @@
+# CMA-ES direct policy search (isobridge.search) on the sliding bridge: every key is the search's own.
+# n_timesteps: env steps simulated in all (candidates and the per-generation baselines); n_envs:
+# episodes each candidate meets per generation (records x seeds_per_generation, fresh every
+# generation, the same for every candidate: the ranking is paired).
+isobridge/SlidingBridge-v0:
+  n_timesteps: 20000000
+  n_envs: 32
+  seeds_per_generation: 2
+  popsize: 16
+  sigma0: 0.05
+  env_kwargs:
+    suite: train
+  # A linear correction to the tuned delay-compensated classical law, starting exactly at it.
+  residual: predictor
+  eval_freq: 2000000
+  eval_seeds: [0, 1]

@@ -1,0 +1,252 @@
+"""Direct policy search: CMA-ES over a compact policy family, scored by the benchmark itself.
+
+A fast environment makes the simplest learner natural. Each generation draws a fresh set of paired
+training episodes (records of the train split x seeds, the default randomization), runs every
+candidate of the population on all of them in **one** batch wave (candidate ``c`` owns a block of
+rows), and ranks the candidates by the benchmark's objective on those episodes (J1, the peak deck
+acceleration over the passive system's, when the mean peak displacement stays within the
+low-friction passive system's; :func:`isobridge.benchmark.objective`). There is no reward to shape.
+
+**The family** (``linear-residual``): ``action = clip(base(obs) + w . [obs, 1], -1, 1)``, a linear
+correction in the observation (the six measured signals and the past commands) on top of a
+registered classical law (``residual``; none: from scratch). ``w = 0`` is exactly the base law, so
+the search starts there.
+
+``isobridge train --algo cma`` runs it (hyperparameters in ``hyperparams/cma.yml``); the run folder
+holds ``policy.json`` (the kept weights, chosen on the validation split like every other learner's
+checkpoint), ``final_policy.json`` (the search's mean at the end), ``meta.json``, ``config.yml``,
+``cmdline.txt`` and ``curve.csv`` / ``curve.png``. ``load_model`` and ``bench`` take the folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from . import _core
+
+FAMILY = "linear-residual"
+POLICY_FILE = "policy.json"
+FORMAT = "isobridge-search-policy/1"
+#: Keys of the search's section in its YAML (everything is the search's own; no SB3 arguments).
+SEARCH_KEYS = ("n_timesteps", "n_envs", "seeds_per_generation", "popsize", "sigma0", "residual", "env_kwargs",
+               "eval_freq", "eval_seeds")
+
+
+def _base(spec: Mapping[str, Any] | None) -> Any:
+    from .policies import residual_base
+
+    return residual_base(dict(spec) if spec is not None else None, "residual")
+
+
+class LinearPolicy:
+    """``obs -> clip(base(obs) + obs . w[:-1] + w[-1], -1, 1)``, on one observation or a batch."""
+
+    def __init__(self, weights: Sequence[float], base_spec: Mapping[str, Any] | None, meta: Mapping[str, Any] | None = None,
+                 path: str = "(search)"):
+        w = np.asarray(weights, dtype=np.float64)
+        if w.ndim != 1 or w.size < _core.OBS_MEASURED + 1 or w.size > _core.OBS_MEASURED + _core.MAX_PENDING + 1 or not np.isfinite(w).all():
+            raise ValueError(f"{path}: weights must be {_core.OBS_MEASURED + 1} to {_core.OBS_MEASURED + _core.MAX_PENDING + 1} finite numbers")
+        self.weights = w
+        self.base_spec = dict(base_spec) if base_spec is not None else None
+        self.base = _base(self.base_spec)
+        self.meta = dict(meta or {})
+        self.path = path
+        self.obs_dim = w.size - 1
+        self.n_pending = self.obs_dim - _core.OBS_MEASURED
+        seed = self.meta.get("seed")
+        self.name = "cma" + (f" seed {seed}" if seed is not None else "")
+        self.description = f"CMA-ES {FAMILY} policy from {path}" + (f" (on {self.base_spec.get('controller', 'a classical law')})" if self.base_spec else "")
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float64)
+        if o.shape[-1] != self.obs_dim:
+            raise ValueError(f"{self.path}: the policy takes {self.obs_dim} observations, got {o.shape[-1]} "
+                             f"(evaluate it with n_pending = {self.n_pending})")
+        a = o @ self.weights[:-1] + self.weights[-1]
+        if self.base is not None:
+            a = a + np.asarray(self.base(obs), dtype=np.float64)[..., 0]
+        return np.clip(a, -1.0, 1.0)[..., None].astype(np.float32)
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
+        return self(obs), None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"format": FORMAT, "family": FAMILY, "weights": self.weights.tolist(), "residual": self.base_spec,
+                "features": list(_core.OBS_FIELDS) + [f"pending_{k + 1}" for k in range(self.n_pending)] + ["bias"]}
+
+
+def load_policy(folder: str, name: str = POLICY_FILE) -> LinearPolicy:
+    """A search policy from its folder (``policy.json``, checked; ``meta.json`` if there)."""
+    from .modelio import ModelFileError, read_json
+    from .policies import read_meta
+
+    path = os.path.join(folder, name)
+    d = read_json(path)
+    if not isinstance(d, dict) or d.get("format") != FORMAT or d.get("family") != FAMILY:
+        raise ModelFileError(f"{path}: not a {FAMILY} search policy (format {FORMAT})")
+    w = d.get("weights")
+    if not isinstance(w, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in w):
+        raise ModelFileError(f"{path}: `weights` must be a list of numbers")
+    if d.get("residual") is not None and not isinstance(d["residual"], dict):
+        raise ModelFileError(f"{path}: `residual` must be a mapping or null")
+    try:
+        return LinearPolicy(w, d.get("residual"), read_meta(folder), folder)
+    except ValueError as e:
+        raise ModelFileError(f"{path}: {e}") from None
+
+
+class _Population:
+    """Every candidate at once: candidate ``c`` acts on rows ``[c k, (c + 1) k)`` of one batch wave."""
+
+    def __init__(self, weights: np.ndarray, rows_per_candidate: int, base: Any):
+        self.w = np.asarray(weights, dtype=np.float64)
+        self.k = rows_per_candidate
+        self.base = base
+
+    def __call__(self, obs: np.ndarray) -> np.ndarray:
+        o = np.asarray(obs, dtype=np.float64)
+        w = self.w[np.arange(o.shape[0]) // self.k]
+        a = (o * w[:, :-1]).sum(axis=1) + w[:, -1]
+        if self.base is not None:
+            a = a + np.asarray(self.base(obs), dtype=np.float64)[:, 0]
+        return np.clip(a, -1.0, 1.0)[:, None].astype(np.float32)
+
+
+def _check(hp: Mapping[str, Any], source: str) -> None:
+    unknown = [k for k in hp if k not in SEARCH_KEYS]
+    if unknown:
+        raise ValueError(f"{source}: `{unknown[0]}` is not a key of the search (known: {', '.join(SEARCH_KEYS)})")
+    for key, lo in (("popsize", 4), ("seeds_per_generation", 1)):
+        v = hp.get(key)
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise ValueError(f"{source}: `{key}` must be a whole number >= {lo}, got {v!r}")
+    if hp["n_envs"] % hp["seeds_per_generation"]:
+        raise ValueError(f"{source}: `n_envs` (episodes per candidate per generation) must be a multiple of `seeds_per_generation`")
+    s = hp.get("sigma0")
+    if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 < s <= 1:
+        raise ValueError(f"{source}: `sigma0` must be a number in (0, 1], got {s!r}")
+
+
+def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: bool, cmdline: Sequence[str] | None) -> dict[str, Any]:
+    """Run the search described by ``hp`` (the resolved ``cma.yml`` section) into the folder ``out``."""
+    import platform
+    import shlex
+    import sys
+
+    import yaml
+
+    try:
+        import cma
+    except ImportError as e:  # pragma: no cover - optional dependency
+        raise RuntimeError("the search needs the `cma` package: pip install 'isobridge[search]'") from e
+
+    from . import ENV_ID, __version__
+    from .benchmark import objective, score
+    from .evaluation import evaluate
+    from .registry import LOW_FRICTION, REGISTRY, baseline
+    from .suites import suite as load_suite
+    from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve
+
+    _check(hp, source)
+    env_kwargs = {k: v for k, v in hp["env_kwargs"].items() if k not in ("suite", "reward_weights")}
+    motions = load_suite(hp["env_kwargs"].get("suite", "train"))
+    residual = hp.get("residual")
+    spec = None
+    if residual is not None:
+        bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
+        if residual not in bases:
+            raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
+        spec = {"controller": residual, **baseline(residual).controller.spec(), "scale": 1.0}
+    base = _base(spec)
+    from .env import SlidingBridgeEnv
+
+    n_pending = SlidingBridgeEnv(suite=motions[:1], **env_kwargs).observation_space.shape[0] - _core.OBS_MEASURED
+    dim = _core.OBS_MEASURED + n_pending + 1
+    per_seed = hp["n_envs"] // hp["seeds_per_generation"]
+    lam = hp["popsize"]
+    revision = _git_revision()
+    rng = np.random.default_rng(ENV_SEED_STRIDE * seed)  # the generations' episodes
+    es = cma.CMAEvolutionStrategy(np.zeros(dim), float(hp["sigma0"]), {"popsize": lam, "seed": seed + 1, "verbose": -9})
+    tracker = ValidationTracker(hp["env_kwargs"], hp.get("eval_seeds", [0]), n_pending)
+    eval_freq = int(hp.get("eval_freq", max(hp["n_timesteps"] // 10, 1)))
+    rows: list[dict[str, Any]] = []
+    best: dict[str, Any] | None = None
+    t0 = time.time()
+    steps = candidate_steps = gen = 0
+    next_eval = 0
+    kw = {**env_kwargs, "n_pending": n_pending}
+
+    def validate() -> None:
+        nonlocal best
+        pol = LinearPolicy(es.mean, spec, {"seed": seed}, "(search)")
+        v = tracker(pol)
+        row = {"timesteps": steps, "wall_s": round(time.time() - t0, 2), "generation": gen,
+               "train_ep_return_mean": float(-es.best.f) if es.best.f is not None else float("nan"), "train_episodes": gen * lam * hp["n_envs"], **v}
+        better = gen > 0 and (best is None or v["val_objective"] < best["val_objective"])
+        row["kept"] = bool(better)
+        if better:
+            best = row
+            _write_policy(pol, os.path.join(out, POLICY_FILE))
+        rows.append(row)
+        _write_curve(rows, out)
+        if progress:
+            print(f"  gen {gen:4d}  steps {steps:>11,}  val J1 {v['val_peak_accel_ratio']:.4f}  disp {v['val_peak_disp_m'] / v['val_disp_limit_m']:.3f} of limit"
+                  f"{'  kept' if better else ''}", file=sys.stderr, flush=True)
+
+    while steps < hp["n_timesteps"]:
+        if steps >= next_eval:
+            validate()
+            next_eval = steps + eval_freq
+        pick = [motions[i] for i in rng.choice(len(motions), size=min(per_seed, len(motions)), replace=False)]
+        seeds = [int(s) for s in rng.integers(0, 2**31, size=hp["seeds_per_generation"])]
+        passive = evaluate("passive", suite=pick, seeds=seeds, env_kwargs=kw, progress=False)
+        lowfric = evaluate("passive", suite=pick, seeds=seeds, env_kwargs=kw, options=LOW_FRICTION, progress=False)
+        cands = es.ask()
+        k = len(pick) * len(seeds)
+        df = evaluate(_Population(np.array(cands), k, base), suite=pick * lam, seeds=seeds, env_kwargs=kw, progress=False,
+                      n_envs=lam * k, name="population")
+        block = df.record_index.to_numpy() // len(pick)
+        f = [objective(score(df[block == c], passive, lowfric)) for c in range(lam)]
+        es.tell(cands, f)
+        gen += 1
+        candidate_steps += int(df.steps.sum())
+        steps += int(df.steps.sum() + passive.steps.sum() + lowfric.steps.sum())
+    validate()
+    if best is None:  # a run too short for any candidate: keep its end
+        rows[-1]["kept"] = True
+        best = rows[-1]
+        _write_policy(LinearPolicy(es.mean, spec, {"seed": seed}), os.path.join(out, POLICY_FILE))
+        _write_curve(rows, out)
+    _write_policy(LinearPolicy(es.mean, spec, {"seed": seed}), os.path.join(out, "final_" + POLICY_FILE))
+    wall = time.time() - t0
+    with open(os.path.join(out, "config.yml"), "w") as fh:
+        yaml.safe_dump({ENV_ID: hp}, fh, sort_keys=False)
+    with open(os.path.join(out, "cmdline.txt"), "w") as fh:
+        fh.write(shlex.join(cmdline if cmdline is not None else sys.argv) + "\n")
+    plot_curve(rows, os.path.join(out, "curve.png"), f"CMA-ES ({FAMILY}) seed {seed}")
+    meta = {
+        "algo": "cma", "family": FAMILY, "env_id": ENV_ID, "seed": seed, "env_seed": ENV_SEED_STRIDE * seed,
+        "n_timesteps": hp["n_timesteps"], "timesteps_done": steps, "candidate_timesteps": candidate_steps, "generations": gen,
+        "popsize": lam, "episodes_per_candidate_per_generation": hp["n_envs"],
+        "kept_checkpoint": {k: v for k, v in best.items() if k != "kept"}, "wall_time_s": round(wall, 1),
+        "env_kwargs": hp["env_kwargs"], "n_pending": n_pending, "residual": spec, "normalize_obs": False,
+        "config_source": source, "git_revision": revision,
+        "versions": {"isobridge": __version__, "cma": cma.__version__, "numpy": np.__version__, "python": platform.python_version()},
+        "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()},
+    }
+    with open(os.path.join(out, "meta.json"), "w") as fh:
+        json.dump(_plain_json(meta), fh, indent=2, allow_nan=False)
+    return meta
+
+
+def _write_policy(pol: LinearPolicy, path: str) -> None:
+    with open(path, "w") as f:
+        json.dump(pol.to_json(), f, indent=1)
+
+
+__all__ = ["FAMILY", "LinearPolicy", "load_policy", "search_into"]

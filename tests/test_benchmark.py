@@ -122,3 +122,15 @@ def test_registry_feeds_names_and_bad_specs_are_named():
     with pytest.raises(ValueError, match="split"):
         isobridge.bench("passive", split="moon")
     assert np.isfinite(isobridge.bench("paper-ideal", split="validation", seeds=[0], progress=False)["j1"])
+
+
+def test_the_friction_reversal_floor_is_fmax_over_the_passive_peak():
+    p = isobridge.bench("passive", split="validation", seeds=[0], progress=False)
+    ep = p.episodes_table
+    assert np.allclose(ep.J1_floor, ep.fmax / ep.peak_abs_accel_g, rtol=1e-12)
+    assert p["floor_reached"] == 0.0 and 0 < p["j1_floor"] < 1
+    q = isobridge.bench("predictor", split="validation", seeds=[0], progress=False)
+    # Paired: the same episodes have the same floor, whoever controls them.
+    assert np.allclose(q.episodes_table.J1_floor.to_numpy(), ep.J1_floor.to_numpy(), rtol=1e-12)
+    want = np.mean((1 - q.episodes_table.J1) / (1 - ep.J1_floor.to_numpy()))
+    assert q["floor_reached"] == pytest.approx(want, rel=1e-12)

@@ -29,7 +29,6 @@ across training seeds, ``J1_episode_std`` (spread over episodes), ``worst_J1(_re
 from __future__ import annotations
 
 import argparse
-import glob
 import json
 import math
 import os
@@ -41,7 +40,7 @@ import pandas as pd
 
 import isobridge
 from isobridge.registry import BASELINE_NAMES, baseline, controller
-from isobridge.benchmark import paired_ratio, with_j
+from isobridge.benchmark import model_dirs as finished_runs, paired_ratio, with_j
 from isobridge.draws import NO_RANDOMIZATION, describe
 from isobridge.evaluation import evaluate
 from isobridge.splits import split_motions
@@ -69,10 +68,10 @@ METRICS = {  # column -> (header, scale)
 
 
 def model_dirs(models_root: str) -> dict[str, list[str]]:
+    """The finished runs (isobridge.benchmark.model_dirs), grouped by algorithm."""
     out: dict[str, list[str]] = {}
-    for d in sorted(glob.glob(os.path.join(models_root, "*", "seed*"))):
-        if os.path.isfile(os.path.join(d, "model.zip")) and os.path.isfile(os.path.join(d, "meta.json")):  # finished runs
-            out.setdefault(os.path.basename(os.path.dirname(d)), []).append(d)
+    for d in finished_runs(models_root):
+        out.setdefault(os.path.basename(os.path.dirname(d)), []).append(d)
     return out
 
 
@@ -311,7 +310,8 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
             with open(os.path.join(d, "meta.json")) as f:
                 metas.append(json.load(f))
     budget = [f"- {m['algo'].upper()} seed {m['seed']}: {m['timesteps_done']:,} env steps in {m['wall_time_s'] / 60:.1f} min "
-              f"({m['machine']['cpus']} CPUs, {m['machine']['torch_threads']} torch thread), kept checkpoint at "
+              f"({m['machine']['cpus']} CPUs, " + (f"{m['machine']['torch_threads']} torch thread" if "torch_threads" in m["machine"] else
+                                                   f"{m['generations']} generations of {m['popsize']}") + "), kept checkpoint at "
               f"{m['kept_checkpoint'].get('timesteps', 0):,} steps (validation J1 {m['kept_checkpoint'].get('val_peak_accel_ratio', float('nan')):.3f})"
               for m in metas]
     pm = ["| model | J1 | J2 | J3 | peak accel / predictor (95 % CI, paired) | episodes below predictor (%) | peak disp (mm) | peak force (% W) | worst J1 (record) |",

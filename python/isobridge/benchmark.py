@@ -56,10 +56,16 @@ def paired_ratio(df: pd.DataFrame, base: pd.DataFrame, column: str) -> np.ndarra
 
 
 def with_j(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
-    """A copy of ``df`` with per-episode J1, J2, J3 against ``passive``."""
+    """A copy of ``df`` with per-episode J1, J2, J3 against ``passive``, and ``J1_floor``: the
+    friction-reversal floor, ``fmax g`` over the passive peak (the deck's acceleration when the
+    bearings slide at full friction; a causal law behind the actuator's delay cannot cancel the
+    friction's jumps at each velocity reversal, so its J1 rarely goes below it)."""
     out = df.copy()
     for j, col in J_COLUMNS.items():
         out[j] = paired_ratio(df, passive, col)
+    if "fmax" in df.columns:
+        passive_peak = df.peak_abs_accel_g.to_numpy(dtype=float) / out.J1.to_numpy()
+        out["J1_floor"] = df.fmax.to_numpy(dtype=float) / passive_peak
     return out
 
 
@@ -85,6 +91,10 @@ def score(df: pd.DataFrame, passive: pd.DataFrame, lowfric: pd.DataFrame) -> dic
         v = j[name].to_numpy()
         out[name.lower()] = float(v.mean())
         out[f"{name.lower()}_std"] = float(v.std(ddof=1)) if v.size > 1 else float("nan")
+    if "J1_floor" in j.columns:
+        # How far down from passive (1) to the floor the controller gets, episode by episode (1: at it).
+        floor = j.J1_floor.to_numpy()
+        out.update(j1_floor=float(floor.mean()), floor_reached=float(np.mean((1.0 - j.J1.to_numpy()) / np.maximum(1.0 - floor, 1e-9))))
     out.update(j1_max=float(j.J1.max()), mean_peak_accel_g=float(df.peak_abs_accel_g.mean()), mean_peak_disp_m=float(df.peak_rel_disp_m.mean()),
                disp_limit_m=limit, admissible=admissible(df, limit), stroke_exceeded=int(df.stroke_exceeded.sum()), episodes=int(len(df)))
     return out
@@ -220,15 +230,18 @@ def table(results: Sequence[Mapping[str, Any]]) -> str:
     ranked = sorted((r for r in results if r["ranked"]), key=lambda r: r["j1"])
     refs = [r for r in results if not r["ranked"]]
     lines = ["| rank | controller | J1 peak accel / passive | J2 RMS accel / passive | J3 peak disp / passive | mean peak disp (mm) | "
-             "admissible (within low-friction passive's) | episodes |", "|" + "---|" * 8]
+             "admissible (within low-friction passive's) | way to the friction floor | episodes |", "|" + "---|" * 9]
     for i, r in enumerate(ranked + refs):
         rank = str(i + 1) if r["ranked"] else ("(in-loop reference)" if r["in_loop"] else "(reference)")
+        floor = f"{r['floor_reached']:.2f}" if "floor_reached" in r else "-"
         lines.append(f"| {rank} | {r['controller']} | {r['j1']:.3f} ± {r['j1_std']:.3f} | {r['j2']:.3f} | {r['j3']:.3f} | "
-                     f"{1000 * r['mean_peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {r['episodes']} |")
+                     f"{1000 * r['mean_peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {floor} | {r['episodes']} |")
     if results:
         r0 = results[0]
         lines += ["", f"Split `{r0['split']}`, seeds {r0['seeds']}; displacement limit {1000 * r0['disp_limit_m']:.1f} mm; J means ± std over episodes, "
-                      "each a ratio to the passive system on the same (record, seed) episode."]
+                      "each a ratio to the passive system on the same (record, seed) episode."
+                      + (f" The friction-reversal floor (fmax g over the passive peak) is J1 = {r0['j1_floor']:.3f} on average; "
+                         "'way to the floor' is the mean of (1 - J1) / (1 - floor): 0 is passive, 1 is at the floor." if "j1_floor" in r0 else "")]
     return "\n".join(lines)
 
 

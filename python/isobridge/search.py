@@ -180,13 +180,14 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     steps = candidate_steps = gen = 0
     next_eval = 0
     kw = {**env_kwargs, "n_pending": n_pending}
+    last_f = (float("nan"), float("nan"))  # the latest generation's mean and best objective (training episodes)
 
     def validate() -> None:
         nonlocal best
         pol = LinearPolicy(es.mean, spec, {"seed": seed}, "(search)")
         v = tracker(pol)
         row = {"timesteps": steps, "wall_s": round(time.time() - t0, 2), "generation": gen,
-               "train_ep_return_mean": float(-es.best.f) if es.best.f is not None else float("nan"), "train_episodes": gen * lam * hp["n_envs"], **v}
+               "train_objective_mean": last_f[0], "train_objective_best": last_f[1], "train_episodes": gen * lam * hp["n_envs"], **v}
         better = gen > 0 and (best is None or v["val_objective"] < best["val_objective"])
         row["kept"] = bool(better)
         if better:
@@ -213,6 +214,7 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
         block = df.record_index.to_numpy() // len(pick)
         f = [objective(score(df[block == c], passive, lowfric)) for c in range(lam)]
         es.tell(cands, f)
+        last_f = (float(np.mean(f)), float(np.min(f)))
         gen += 1
         candidate_steps += int(df.steps.sum())
         steps += int(df.steps.sum() + passive.steps.sum() + lowfric.steps.sum())
@@ -228,7 +230,8 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
         yaml.safe_dump({ENV_ID: hp}, fh, sort_keys=False)
     with open(os.path.join(out, "cmdline.txt"), "w") as fh:
         fh.write(shlex.join(cmdline if cmdline is not None else sys.argv) + "\n")
-    plot_curve(rows, os.path.join(out, "curve.png"), f"CMA-ES ({FAMILY}) seed {seed}")
+    plot_curve(rows, os.path.join(out, "curve.png"), f"CMA-ES ({FAMILY}) seed {seed}", left_key="train_objective_best",
+               left_label="best candidate's training J1 (latest generation)")
     meta = {
         "algo": "cma", "family": FAMILY, "env_id": ENV_ID, "seed": seed, "env_seed": ENV_SEED_STRIDE * seed,
         "n_timesteps": hp["n_timesteps"], "timesteps_done": steps, "candidate_timesteps": candidate_steps, "generations": gen,

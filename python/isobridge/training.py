@@ -486,7 +486,8 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     return meta
 
 
-def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str) -> None:
+def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str, left_key: str = "train_ep_return_mean",
+               left_label: str = "training episode return (mean of last 100)") -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -495,9 +496,9 @@ def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str) -> None
     t = np.array([r["timesteps"] for r in rows], dtype=float)
     fig = Figure(figsize=(8, 3.2), dpi=110)
     ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(t, [r["train_ep_return_mean"] for r in rows], marker=".")
+    ax1.plot(t, [r[left_key] for r in rows], marker=".")
     ax1.set_xlabel("env steps")
-    ax1.set_ylabel("training episode return (mean of last 100)")
+    ax1.set_ylabel(left_label)
     ax2.plot(t, [r["val_peak_accel_ratio"] for r in rows], marker=".", label="peak accel / passive")
     ax2.plot(t, [r["val_peak_disp_m"] / r["val_disp_limit_m"] for r in rows], marker=".", label="peak disp / low-friction passive")
     kept = [i for i, r in enumerate(rows) if r["kept"]]

@@ -3,14 +3,15 @@
 # episodes each candidate meets per generation (records x seeds_per_generation, fresh every
 # generation, the same for every candidate: the ranking is paired).
 isobridge/SlidingBridge-v0:
-  n_timesteps: 20000000
+  n_timesteps: 150000000  # about 17 minutes on 2 cores
   n_envs: 32
   seeds_per_generation: 2
   popsize: 16
-  sigma0: 0.05
+  # The classical law's own command is about 1 % of the force limit: start the search on that scale.
+  sigma0: 0.003
   env_kwargs:
     suite: train
   # A linear correction to the tuned delay-compensated classical law, starting exactly at it.
   residual: predictor
-  eval_freq: 2000000
+  eval_freq: 10000000
   eval_seeds: [0, 1]

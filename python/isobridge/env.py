@@ -14,7 +14,7 @@ from . import _core
 from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, resolve
 from .suites import suite as load_suite
-from .params import G, make_params, params_json
+from .params import G, is_real, make_params, params_json
 from .simulate import summarize
 
 Range = tuple[float, float]
@@ -69,7 +69,7 @@ def _range(name: str, v: float | Sequence[float] | None, lo_ok: float = 0.0) -> 
 
 def _option_number(name: str, v: Any) -> float:
     """A reset option's value: a real, finite number, or a ValueError naming the option."""
-    if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+    if not is_real(v) or not math.isfinite(v):
         raise ValueError(f"options[{name!r}] must be a finite number, got {v!r}")
     return float(v)
 
@@ -236,7 +236,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
                 raise ValueError(f"`{name}` lower end must be > 0 (the loop is on in `params`), got {rng[0]}")
         self._check_draws()
         # The in-loop controller crosses into the core as its serde enum (JSON), built there.
-        if isinstance(inloop_q22, bool) or not isinstance(inloop_q22, (int, float, np.integer, np.floating)):
+        if not is_real(inloop_q22):
             raise ValueError(f"`inloop_q22` must be a number, got {inloop_q22!r}")
         try:
             self._controller_json = _core.paper_controller_json(float(inloop_q22), 1.0, self.base_params["weight_n"])
@@ -248,7 +248,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         for k, v in (reward_weights or {}).items():
             if k not in cfg["reward"]:
                 raise ValueError(f"unknown reward weight `{k}`; known: {', '.join(cfg['reward'])}")
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+            if not is_real(v) or not math.isfinite(v):
                 raise ValueError(f"reward weight `{k}` must be a finite number, got {v!r}")
             cfg["reward"][k] = float(v)
         if n_pending is None:

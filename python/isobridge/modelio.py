@@ -356,9 +356,9 @@ def convert_pickled_normalization(folder: str) -> list[str]:
         try:
             with open(src, "rb") as f:
                 venv = pickle.load(f)  # noqa: S301 - the documented, explicit trust step
-            norm = Normalization.from_vec_normalize(venv) if hasattr(venv, "__dict__") else None
             if not hasattr(venv, "__dict__") or "norm_obs" not in vars(venv):
                 raise ModelFileError("not a VecNormalize")
+            norm = Normalization.from_vec_normalize(venv)
         except ModelFileError as e:
             raise ModelFileError(f"{src}: {e}") from None
         except Exception as e:  # noqa: BLE001 - a pickle can fail in any way

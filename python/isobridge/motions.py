@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from .params import G
+from .params import G, check_seed, is_real
 
 FEMA_SUITES = ("farfield", "nearfield")
 
@@ -58,7 +58,7 @@ class Motion:
 
     def scaled(self, factor: float) -> "Motion":
         """Every sample times ``factor``."""
-        if isinstance(factor, bool) or not isinstance(factor, (int, float, np.integer, np.floating)) or not np.isfinite(factor):
+        if not is_real(factor) or not np.isfinite(factor):
             raise ValueError(f"scale factor {factor!r} must be a finite number")
         peak = float(np.abs(self.accel).max()) * abs(float(factor))
         if not np.isfinite(peak) or peak > 1e6 * G:
@@ -67,7 +67,7 @@ class Motion:
 
     def scaled_to_pga(self, pga_g: float) -> "Motion":
         """Scaled so that the peak absolute acceleration is ``pga_g`` (g)."""
-        if isinstance(pga_g, bool) or not isinstance(pga_g, (int, float, np.integer, np.floating)) or not (np.isfinite(pga_g) and 0 <= pga_g <= 1e6):
+        if not is_real(pga_g) or not (np.isfinite(pga_g) and 0 <= pga_g <= 1e6):
             raise ValueError(f"target PGA {pga_g!r} g must be a finite number within [0, 1e6]")
         peak = self.pga_g
         if peak == 0:
@@ -119,12 +119,10 @@ def synthetic(seed: int = 0, **spec: float) -> Motion:
     for k, v in spec.items():
         if k not in base:
             raise ValueError(f"unknown synthetic parameter `{k}`; known: {', '.join(base)}")
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
+        if not is_real(v) or not np.isfinite(v):
             raise ValueError(f"synthetic parameter `{k}` must be a finite number, got {v!r}")
         base[k] = float(v)
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
-        raise ValueError(f"seed {seed!r} must be a whole number in [0, 2**64)")
-    a, dt, name = _core.synthetic(json.dumps(base), int(seed))
+    a, dt, name = _core.synthetic(json.dumps(base), check_seed(seed))
     return Motion(name, dt, a)
 
 

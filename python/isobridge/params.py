@@ -9,6 +9,8 @@ import json
 import math
 from typing import Any, Mapping
 
+import numpy as np
+
 from . import _core
 
 #: Units, exported by the core (``env/src/units.rs``): standard gravity m/s^2, the inch m, the pound-force N.
@@ -18,6 +20,18 @@ LBF: float = _core.LBF
 
 #: Index of each measured entry of the observation, by name (``_core.OBS_FIELDS``: the core's layout).
 OBS = {name: i for i, name in enumerate(_core.OBS_FIELDS)}
+
+
+def is_real(v: Any) -> bool:
+    """A real number as an argument may be: a Python or NumPy int or float, not a bool."""
+    return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
+
+
+def check_seed(seed: Any) -> int:
+    """A 64-bit episode or noise seed, or a ValueError naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed {seed!r} must be a whole number in [0, 2**64)")
+    return int(seed)
 
 
 def default_params() -> dict[str, float]:

@@ -100,19 +100,20 @@ def load_model(path: str | os.PathLike[str]) -> Any:
     direct-search policy (a directory with ``policy.json``, :mod:`isobridge.search`).
     Nothing is unpickled (see :mod:`isobridge.modelio`); errors name the file."""
     p = os.fspath(path)
+    search = None
     if os.path.isdir(p) and os.path.isfile(os.path.join(p, "policy.json")) and not os.path.isfile(os.path.join(p, "model.zip")):
+        search = (p, "policy.json")
+    elif os.path.basename(p).endswith("policy.json") and os.path.isfile(p):
+        search = (os.path.dirname(p) or ".", os.path.basename(p))
+    if search is not None:
         from .search import load_policy
 
-        return load_policy(p)
-    if os.path.basename(p).endswith("policy.json") and os.path.isfile(p):
-        from .search import load_policy
-
-        return load_policy(os.path.dirname(p) or ".", os.path.basename(p))
+        return load_policy(*search)
     d, zip_path = _model_files(p)
     meta_path = os.path.join(d, "meta.json")
     meta = read_meta(d)
-    if meta.get("residual") is not None:
-        residual_base(meta["residual"], meta_path)  # checked before the weights are loaded
+    spec = meta.get("residual")
+    base = residual_base(spec, meta_path)  # checked before the weights are loaded
     try:
         import stable_baselines3 as sb3
     except ImportError as e:  # pragma: no cover - optional dependency
@@ -144,11 +145,10 @@ def load_model(path: str | os.PathLike[str]) -> Any:
                              f"its source, convert it once: isobridge convert-model {d}")
     elif meta.get("normalize_obs"):
         raise ModelFileError(f"{meta_path}: says the model was trained on normalized observations, but {norm_path} is missing")
-    spec = meta.get("residual")
     scale = spec.get("scale", 1.0) if isinstance(spec, dict) else 1.0
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
         raise ModelFileError(f"{meta_path}: residual.scale must be a number in (0, 1], got {scale!r}")
-    return LearnedPolicy(model, normalizer, meta, os.fspath(path), residual_base(spec, meta_path), float(scale))
+    return LearnedPolicy(model, normalizer, meta, os.fspath(path), base, float(scale))
 
 
 def residual_base(spec: Any, where: str = "residual") -> Any | None:

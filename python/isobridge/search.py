@@ -43,6 +43,17 @@ def _base(spec: Mapping[str, Any] | None) -> Any:
     return residual_base(dict(spec) if spec is not None else None, "residual")
 
 
+def _act(obs: np.ndarray, w: np.ndarray, base: Any) -> np.ndarray:
+    """``clip(base(obs) + obs . w[..., :-1] + w[..., -1], -1, 1)`` as (..., 1) float32: ``w`` one
+    weight vector, or one per row (the population). The search ranks and the kept policy acts with
+    the same arithmetic."""
+    o = np.asarray(obs, dtype=np.float64)
+    a = (o * w[..., :-1]).sum(axis=-1) + w[..., -1]
+    if base is not None:
+        a = a + np.asarray(base(obs), dtype=np.float64)[..., 0]
+    return np.clip(a, -1.0, 1.0)[..., None].astype(np.float32)
+
+
 class LinearPolicy:
     """``obs -> clip(base(obs) + obs . w[:-1] + w[-1], -1, 1)``, on one observation or a batch."""
 
@@ -63,14 +74,11 @@ class LinearPolicy:
         self.description = f"CMA-ES {FAMILY} policy from {path}" + (f" (on {self.base_spec.get('controller', 'a classical law')})" if self.base_spec else "")
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        o = np.asarray(obs, dtype=np.float64)
-        if o.shape[-1] != self.obs_dim:
-            raise ValueError(f"{self.path}: the policy takes {self.obs_dim} observations, got {o.shape[-1]} "
+        d = np.shape(obs)[-1]
+        if d != self.obs_dim:
+            raise ValueError(f"{self.path}: the policy takes {self.obs_dim} observations, got {d} "
                              f"(evaluate it with n_pending = {self.n_pending})")
-        a = o @ self.weights[:-1] + self.weights[-1]
-        if self.base is not None:
-            a = a + np.asarray(self.base(obs), dtype=np.float64)[..., 0]
-        return np.clip(a, -1.0, 1.0)[..., None].astype(np.float32)
+        return _act(obs, self.weights, self.base)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return self(obs), None
@@ -109,12 +117,7 @@ class _Population:
         self.base = base
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        o = np.asarray(obs, dtype=np.float64)
-        w = self.w[np.arange(o.shape[0]) // self.k]
-        a = (o * w[:, :-1]).sum(axis=1) + w[:, -1]
-        if self.base is not None:
-            a = a + np.asarray(self.base(obs), dtype=np.float64)[:, 0]
-        return np.clip(a, -1.0, 1.0)[:, None].astype(np.float32)
+        return _act(obs, self.w[np.arange(len(obs)) // self.k], self.base)
 
 
 def _check(hp: Mapping[str, Any], source: str) -> None:
@@ -148,23 +151,16 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     from . import ENV_ID, __version__
     from .benchmark import objective, score
     from .evaluation import evaluate
-    from .registry import LOW_FRICTION, REGISTRY, baseline
+    from .env import SlidingBridgeEnv
+    from .registry import LOW_FRICTION
     from .suites import suite as load_suite
-    from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve
+    from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve, residual_spec_of
 
     _check(hp, source)
     env_kwargs = {k: v for k, v in hp["env_kwargs"].items() if k not in ("suite", "reward_weights")}
     motions = load_suite(hp["env_kwargs"].get("suite", "train"))
-    residual = hp.get("residual")
-    spec = None
-    if residual is not None:
-        bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
-        if residual not in bases:
-            raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
-        spec = {"controller": residual, **baseline(residual).controller.spec(), "scale": 1.0}
+    spec = residual_spec_of(hp.get("residual"), source)
     base = _base(spec)
-    from .env import SlidingBridgeEnv
-
     n_pending = SlidingBridgeEnv(suite=motions[:1], **env_kwargs).observation_space.shape[0] - _core.OBS_MEASURED
     dim = _core.OBS_MEASURED + n_pending + 1
     per_seed = hp["n_envs"] // hp["seeds_per_generation"]

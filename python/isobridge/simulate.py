@@ -10,7 +10,7 @@ import numpy as np
 from . import _core
 from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
 from .motions import MAX_PGA_G, Motion, resolve
-from .params import G, INCH, make_params, params_json
+from .params import G, INCH, check_seed, make_params, params_json
 
 CONTROLLERS = ("passive", "paper")
 
@@ -51,9 +51,8 @@ def simulate(
     p = make_params(params)
     gain = paper_gain_kg(q22, r, p["weight_n"]) if controller == "paper" else 0.0
     ctrl_json = _core.paper_controller_json(float(q22), float(r), p["weight_n"]) if controller == "paper" else _core.passive_controller_json()
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
-        raise ValueError(f"seed {seed!r} must be a whole number in [0, 2**64)")
-    metrics_json, hist = _core.simulate(params_json(p), m.name, m.dt, m.accel, ctrl_json, int(seed), history)
+    seed = check_seed(seed)
+    metrics_json, hist = _core.simulate(params_json(p), m.name, m.dt, m.accel, ctrl_json, seed, history)
     out = summarize(json.loads(metrics_json))
     out.update(record=m.name, controller=controller, gain_kg=gain, seed=int(seed), params=p)
     if controller == "paper":

@@ -201,6 +201,21 @@ def _write_curve(rows: Sequence[Mapping[str, Any]], out_dir: str) -> None:
         w.writerows(rows)
 
 
+def residual_spec_of(residual: Any, source: str, scale: Any = 1.0) -> dict[str, Any] | None:
+    """The classical base a residual policy is trained on, by its registered name (None: none),
+    with the law's constants frozen and the correction's ``scale``: what ``meta.json`` stores."""
+    if residual is None:
+        return None
+    from .registry import REGISTRY, baseline
+
+    bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
+    if residual not in bases:
+        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
+        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
+    return {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
+
+
 def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
     """The model and its normalization statistics (as JSON numbers, never a pickle)."""
     from stable_baselines3.common.vec_env import VecNormalize
@@ -403,19 +418,9 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     except TypeError as e:
         raise ValueError(f"{source}: env_kwargs: {e}") from None
     residual = resolved.get("residual")
-    residual_spec = None
-    if residual is not None:
-        from .registry import REGISTRY, baseline
-
-        bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
-        if residual not in bases:
-            raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
-        scale = resolved.get("residual_scale", 1.0)
-        if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
-            raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
-        residual_spec = {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
-    elif "residual_scale" in resolved:
+    if residual is None and "residual_scale" in resolved:
         raise ValueError(f"{source}: `residual_scale` needs `residual`")
+    residual_spec = residual_spec_of(residual, source, resolved.get("residual_scale", 1.0))
     base = residual_base(residual_spec)
     venv: Any = VecMonitor(ResidualActionVecEnv(raw, base, residual_spec["scale"]) if residual_spec else raw)
     norm = resolved.get("normalize", False)

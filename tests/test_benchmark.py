@@ -132,5 +132,7 @@ def test_the_friction_reversal_floor_is_fmax_over_the_passive_peak():
     q = isobridge.bench("predictor", split="validation", seeds=[0], progress=False)
     # Paired: the same episodes have the same floor, whoever controls them.
     assert np.allclose(q.episodes_table.J1_floor.to_numpy(), ep.J1_floor.to_numpy(), rtol=1e-12)
-    want = np.mean((1 - q.episodes_table.J1) / (1 - ep.J1_floor.to_numpy()))
+    want = (1 - q.episodes_table.J1.mean()) / (1 - ep.J1_floor.mean())
     assert q["floor_reached"] == pytest.approx(want, rel=1e-12)
+    # Finite even where some passive decks barely slide (floor near 1): the ratio of the means.
+    assert 0 < q["floor_reached"] < 2

@@ -92,9 +92,11 @@ def score(df: pd.DataFrame, passive: pd.DataFrame, lowfric: pd.DataFrame) -> dic
         out[name.lower()] = float(v.mean())
         out[f"{name.lower()}_std"] = float(v.std(ddof=1)) if v.size > 1 else float("nan")
     if "J1_floor" in j.columns:
-        # How far down from passive (1) to the floor the controller gets, episode by episode (1: at it).
-        floor = j.J1_floor.to_numpy()
-        out.update(j1_floor=float(floor.mean()), floor_reached=float(np.mean((1.0 - j.J1.to_numpy()) / np.maximum(1.0 - floor, 1e-9))))
+        # How far down from passive (1) to the floor the controller gets on average (1: at it): the
+        # ratio of the means. Per episode the ratio is ill-posed: where the passive deck barely slides,
+        # its peak is near fmax g and the floor near 1, and (1 - J1) / (1 - floor) explodes.
+        floor = float(j.J1_floor.mean())
+        out.update(j1_floor=floor, floor_reached=(1.0 - out["j1"]) / (1.0 - floor) if floor < 1.0 else float("nan"))
     out.update(j1_max=float(j.J1.max()), mean_peak_accel_g=float(df.peak_abs_accel_g.mean()), mean_peak_disp_m=float(df.peak_rel_disp_m.mean()),
                disp_limit_m=limit, admissible=admissible(df, limit), stroke_exceeded=int(df.stroke_exceeded.sum()), episodes=int(len(df)))
     return out
@@ -233,7 +235,7 @@ def table(results: Sequence[Mapping[str, Any]]) -> str:
              "admissible (within low-friction passive's) | way to the friction floor | episodes |", "|" + "---|" * 9]
     for i, r in enumerate(ranked + refs):
         rank = str(i + 1) if r["ranked"] else ("(in-loop reference)" if r["in_loop"] else "(reference)")
-        floor = f"{r['floor_reached']:.2f}" if "floor_reached" in r else "-"
+        floor = f"{r['floor_reached']:.2f}" if np.isfinite(r.get("floor_reached", np.nan)) else "-"
         lines.append(f"| {rank} | {r['controller']} | {r['j1']:.3f} ± {r['j1_std']:.3f} | {r['j2']:.3f} | {r['j3']:.3f} | "
                      f"{1000 * r['mean_peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {floor} | {r['episodes']} |")
     if results:
@@ -241,7 +243,7 @@ def table(results: Sequence[Mapping[str, Any]]) -> str:
         lines += ["", f"Split `{r0['split']}`, seeds {r0['seeds']}; displacement limit {1000 * r0['disp_limit_m']:.1f} mm; J means ± std over episodes, "
                       "each a ratio to the passive system on the same (record, seed) episode."
                       + (f" The friction-reversal floor (fmax g over the passive peak) is J1 = {r0['j1_floor']:.3f} on average; "
-                         "'way to the floor' is the mean of (1 - J1) / (1 - floor): 0 is passive, 1 is at the floor." if "j1_floor" in r0 else "")]
+                         "'way to the floor' is (1 - J1) / (1 - floor) of the means: 0 is passive, 1 is at the floor." if "j1_floor" in r0 else "")]
     return "\n".join(lines)
 
 

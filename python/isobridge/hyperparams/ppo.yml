@@ -4,7 +4,8 @@
 # These are design ZA of the design study (experiments/results/designs/DESIGNS.md), whose rows say
 # why each choice was made.
 isobridge/SlidingBridge-v0:
-  n_timesteps: 300000
+  # 5 M env-steps per seed: about 17 min alone on 2 cores, 30 min beside a second run.
+  n_timesteps: 5000000
   n_envs: 16
   policy: MlpPolicy
   normalize: {norm_obs: true, norm_reward: true}
@@ -19,7 +20,7 @@ isobridge/SlidingBridge-v0:
   # Learn a correction to the tuned delay-compensated classical law, starting exactly at it.
   residual: predictor
   zero_init_action: true
-  eval_freq: 25000
+  eval_freq: 50000
   eval_seeds: [0, 1]
   torch_threads: 1
   n_steps: 512

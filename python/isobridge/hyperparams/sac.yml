@@ -3,7 +3,8 @@
 # zero_init_action, init_log_std) are documented in isobridge/training.py; every other key is a SAC
 # argument. These are design ZC of the design study (experiments/results/designs/DESIGNS.md).
 isobridge/SlidingBridge-v0:
-  n_timesteps: 60000
+  # As far as SAC goes in PPO's wall time (5 M PPO steps): about 600 k steps at ~580 fps on 2 cores.
+  n_timesteps: 600000
   n_envs: 4
   policy: MlpPolicy
   # The observations are already O(1); running statistics of at-rest episode starts blow them up to
@@ -22,7 +23,7 @@ isobridge/SlidingBridge-v0:
   # SB3's SAC ignores log_std_init without gSDE: start the policy's std at 0.1 % of the force limit
   # (exp(-4.7) = 0.009 of the 10 % correction range).
   init_log_std: -4.7
-  eval_freq: 10000
+  eval_freq: 25000
   eval_seeds: [0, 1]
   torch_threads: 1
   buffer_size: 200000

@@ -108,7 +108,9 @@ def test_residual_wrapper_with_zero_correction_is_its_base():
 
 # -- hyperparameters ------------------------------------------------------------------------------
 def test_shipped_hyperparameters_load():
-    for algo in ("ppo", "sac", "td3"):
+    from isobridge.policies import ALGOS, SEARCH_ALGOS
+
+    for algo in ALGOS + SEARCH_ALGOS:
         hp = load_hyperparams(algo)
         assert hp["n_timesteps"] >= 1 and hp["env_kwargs"]["suite"] == "train"
 
@@ -181,28 +183,55 @@ def test_saved_model_loads_and_evaluates_like_the_cli(short_run, pacoima):
         pol(np.zeros((1, 11), np.float32))
 
 
-@pytest.mark.parametrize("algo", ["td3", "sac"])
-def test_off_policy_algorithms_train_briefly_and_start_at_their_base(tmp_path, algo):
+def _train_briefly_from_base(tmp_path, algo, timesteps, **updates):
+    """Train ``algo`` for a few steps; check it started exactly at its base (zero_init_action: before
+    any update the policy is the tuned predictor) and return its loaded folder and hyperparameters."""
     from isobridge.training import train
 
     hp = load_hyperparams(algo)
     hp.pop("_source")
-    hp.update(n_envs=2, learning_starts=100, batch_size=64, eval_freq=10**9, eval_seeds=[0])
+    hp.update(eval_freq=10**9, eval_seeds=[0], **updates)
     hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 0.0})
     cfg = tmp_path / "c.yml"
     cfg.write_text(yaml.safe_dump({ENV_ID: hp}))
-    meta = train(algo, seed=1, timesteps=300, config=cfg, out_dir=tmp_path / "m", progress_bar=False, tensorboard=False)
-    assert meta["timesteps_done"] >= 300 and (tmp_path / "m" / "model.zip").is_file()
+    meta = train(algo, seed=1, timesteps=timesteps, config=cfg, out_dir=tmp_path / "m", progress_bar=False, tensorboard=False)
+    assert meta["algo"] == algo and meta["timesteps_done"] >= timesteps and (tmp_path / "m" / "model.zip").is_file()
     curve = (tmp_path / "m" / "curve.csv").read_text().splitlines()
     start = dict(zip(curve[0].split(","), curve[1].split(",")))
-    # zero_init_action: before any update the policy is exactly its base, the tuned predictor
-    base = isobridge.evaluate(StiffnessPredictor(tuned()["predictor_beta"]), suite="validation", seeds=[0],
-                              env_kwargs={k: v for k, v in hp["env_kwargs"].items() if k != "suite"}, progress=False)
-    passive = isobridge.evaluate("passive", suite="validation", seeds=[0],
-                                 env_kwargs={k: v for k, v in hp["env_kwargs"].items() if k != "suite"}, progress=False)
+    kwargs = {k: v for k, v in hp["env_kwargs"].items() if k != "suite"}
+    base = isobridge.evaluate(StiffnessPredictor(tuned()["predictor_beta"]), suite="validation", seeds=[0], env_kwargs=kwargs, progress=False)
+    passive = isobridge.evaluate("passive", suite="validation", seeds=[0], env_kwargs=kwargs, progress=False)
     ratio = (base.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()).mean()
     assert float(start["val_peak_accel_ratio"]) == pytest.approx(ratio, rel=1e-9)
-    assert load_model(tmp_path / "m").base is not None
+    pol = load_model(tmp_path / "m")
+    assert pol.base is not None
+    return pol, meta
+
+
+@pytest.mark.parametrize("algo", ["td3", "sac", "tqc"])
+def test_off_policy_algorithms_train_briefly_and_start_at_their_base(tmp_path, algo):
+    pol, meta = _train_briefly_from_base(tmp_path, algo, 300, n_envs=2, learning_starts=100, batch_size=64)
+    assert not pol.recurrent
+    assert ("sb3_contrib" in meta["versions"]) == (algo == "tqc")
+
+
+def test_recurrent_ppo_carries_its_state(tmp_path, pacoima):
+    pol, meta = _train_briefly_from_base(tmp_path, "ppo_lstm", 512, n_envs=2, n_steps=128, batch_size=128, n_epochs=1)
+    assert pol.recurrent and meta["versions"]["sb3_contrib"]
+    obs = np.random.default_rng(0).uniform(-1, 1, (3, pol.obs_dim)).astype(np.float32)
+    a1, s1 = pol.predict(obs, episode_start=np.ones(3, bool))
+    a2, s2 = pol.predict(obs, state=s1, episode_start=np.zeros(3, bool))
+    assert a1.shape == (3, 1) and np.all(np.abs(a1) <= 1)
+    # the LSTM's state moves on from step to step, and a new episode starts it afresh
+    assert not np.array_equal(s1[0], s2[0])
+    a3, s3 = pol.predict(obs, state=s2, episode_start=np.ones(3, bool))
+    np.testing.assert_array_equal(a3, a1)
+    np.testing.assert_array_equal(s3[0], s1[0])
+    with pytest.raises(TypeError, match="recurrent"):
+        pol(obs)
+    r = cli("evaluate", "--controller", str(tmp_path / "m"), "--record", str(pacoima), "--pga", "0.3", "--set", "tail_s=0", "--json")
+    assert r.returncode == 0, r.stderr
+    assert np.isfinite(json.loads(r.stdout)["peak_abs_accel_g"])
 
 
 def test_missing_model_is_a_clear_error(tmp_path):

@@ -14,8 +14,8 @@
 - ``isobridge bench --controller SPEC [--split test|validation|train] [--seeds 0-4] [--set NAME=VALUE ...]
   [--json]``: the official score of one controller (a registered name, a trained-model folder or
   ``module:attr``) on a split: J1-J3, the displacement limit, admissibility (``isobridge.benchmark``);
-- ``isobridge train --algo {ppo,sac,td3,cma} [--seed S] [--timesteps N] [--config FILE] [--out DIR]
-  [--overwrite]``: stable-baselines3 training (``isobridge.training``), or CMA-ES direct policy
+- ``isobridge train --algo {ppo,sac,td3,tqc,ppo_lstm,cma} [--seed S] [--timesteps N] [--config FILE] [--out DIR]
+  [--overwrite]``: stable-baselines3 / sb3-contrib training (``isobridge.training``), or CMA-ES direct policy
   search (``isobridge.search``);
 - ``isobridge convert-model DIR``: rewrite a model folder's pickled ``vecnormalize.pkl`` as
   ``normalization.json`` (this one step unpickles: only for folders you trust).
@@ -33,6 +33,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Sequence
 
 from .registry import REGISTRY
+from .policies import ALGOS, SEARCH_ALGOS
 from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
 from .motions import MAX_PGA_G, UNITS, resolve
 from .suites import suite as load_suite
@@ -168,7 +169,8 @@ def build_parser() -> argparse.ArgumentParser:
     pb.add_argument("--models", default="baselines/models", help="with --all: the folder of <algo>/seed<S>/ trained models (default baselines/models)")
 
     pt = sub.add_parser("train", help="train a policy with stable-baselines3")
-    pt.add_argument("--algo", required=True, choices=("ppo", "sac", "td3", "cma"), help="an SB3 learner, or cma: direct policy search (isobridge.search)")
+    pt.add_argument("--algo", required=True, choices=ALGOS + SEARCH_ALGOS,
+                    help="an SB3 learner (tqc and ppo_lstm, RecurrentPPO, from sb3-contrib), or cma: direct policy search (isobridge.search)")
     pt.add_argument("--seed", type=_seed, default=0)
     pt.add_argument("--timesteps", type=int, default=None, help="training budget in env steps (default: the config's n_timesteps)")
     pt.add_argument("--config", default=None, help="hyperparameter YAML, keyed by env id (default: the shipped one for --algo)")

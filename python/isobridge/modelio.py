@@ -166,7 +166,7 @@ def read_json(path: str, allow_nan: bool = False) -> Any:
 _ACTIVATIONS = ("Tanh", "ReLU", "ELU", "LeakyReLU", "GELU", "SiLU", "Sigmoid", "Softplus", "Mish")
 #: Pickled entries of ``data`` that prediction never reads: replaced by None (SB3 rebuilds them).
 _UNUSED = ("_last_obs", "_last_episode_starts", "_last_original_obs", "ep_info_buffer", "ep_success_buffer",
-           "rollout_buffer_class", "replay_buffer_class", "action_noise")
+           "rollout_buffer_class", "replay_buffer_class", "action_noise", "_last_lstm_states")
 #: Pickled schedules: replaced by their constant when the zip's plain JSON states it.
 _SCHEDULES = ("lr_schedule", "clip_range", "clip_range_vf", "learning_rate", "ent_coef_schedule")
 
@@ -297,9 +297,11 @@ def safe_objects(zip_path: str, cls: Any) -> dict[str, Any]:
             continue
         where = f"{zip_path}: data.{key}"
         if key == "policy_class":
-            policy = cls.policy_aliases["MlpPolicy"]
+            from .policies import mlp_policy_name
+
+            policy = cls.policy_aliases[mlp_policy_name(cls)]
             if entry.get("__module__") != policy.__module__:
-                raise ModelFileError(f"{where}: a policy from {entry.get('__module__')!r}; {cls.__name__}'s MlpPolicy is from {policy.__module__}")
+                raise ModelFileError(f"{where}: a policy from {entry.get('__module__')!r}; {cls.__name__}'s {policy.__name__} is from {policy.__module__}")
             objects[key] = policy
         elif key == "policy_kwargs":
             objects[key] = _policy_kwargs(entry, where)

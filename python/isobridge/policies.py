@@ -21,11 +21,41 @@ import numpy as np
 from . import _core
 from .modelio import NORMALIZATION, PICKLED_NORMALIZATION, ModelFileError, load_sb3, read_json, read_normalization
 
-ALGOS = ("ppo", "sac", "td3")
+#: The SB3 learners ``isobridge train`` runs, by rl-baselines3-zoo's names: ``tqc`` and ``ppo_lstm``
+#: (RecurrentPPO) come from sb3-contrib.
+ALGOS = ("ppo", "sac", "td3", "tqc", "ppo_lstm")
+#: Learners that search policy parameters directly on the batch engine (isobridge.search).
+SEARCH_ALGOS = ("cma",)
+
+
+def algo_class(algo: str) -> Any:
+    """The SB3 class that trains and loads ``algo`` (one of :data:`ALGOS`)."""
+    if algo not in ALGOS:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    try:
+        import stable_baselines3 as sb3
+    except ImportError as e:  # pragma: no cover - optional dependency
+        raise RuntimeError("training or loading a model needs stable-baselines3: pip install 'isobridge[sb3]'") from e
+    if algo in ("tqc", "ppo_lstm"):
+        try:
+            import sb3_contrib
+        except ImportError as e:  # pragma: no cover - optional dependency
+            raise RuntimeError(f"{algo} is sb3-contrib's: pip install 'isobridge[sb3]'") from e
+        return {"tqc": sb3_contrib.TQC, "ppo_lstm": sb3_contrib.RecurrentPPO}[algo]
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def mlp_policy_name(cls: Any) -> str:
+    """The multilayer-perceptron policy of an SB3 class (``MlpLstmPolicy`` for RecurrentPPO)."""
+    return "MlpLstmPolicy" if "MlpLstmPolicy" in cls.policy_aliases else "MlpPolicy"
 
 
 class LearnedPolicy:
-    """A loaded SB3 model with its normalization; ``policy(obs)`` or ``policy.predict(obs)``."""
+    """A loaded SB3 model with its normalization; ``policy(obs)`` or ``policy.predict(obs)``.
+
+    A recurrent model (``ppo_lstm``) carries its LSTM state: ``predict(obs, state, episode_start)``
+    returns it with the action, as SB3's do (``isobridge.evaluate`` passes it along); calling it
+    as ``policy(obs)`` then raises, since one observation alone does not determine its action."""
 
     def __init__(self, model: Any, normalizer: Any | None, meta: dict[str, Any], path: str,
                  base: Any | None = None, residual_scale: float = 1.0):
@@ -44,24 +74,34 @@ class LearnedPolicy:
         seed = meta.get("seed")
         self.name = f"{algo}" + (f" seed {seed}" if seed is not None else "")
         self.description = f"{algo.upper()} policy from {path}" + (" (residual on a classical base)" if base is not None else "")
+        self.recurrent = bool(getattr(model.policy, "lstm_actor", None) is not None)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)
         return obs if self.normalizer is None else np.asarray(self.normalizer.normalize_obs(obs), dtype=np.float32)
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
+        if self.recurrent:
+            raise TypeError(f"{self.path}: a recurrent policy; call predict(obs, state, episode_start), which returns its state")
+        return self.predict(obs)[0]
+
+    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        """The deterministic command for ``obs`` (one row or a batch) and the policy's next state
+        (None unless recurrent). ``deterministic`` is accepted for SB3's signature; the command is
+        always the deterministic one."""
         obs = np.asarray(obs, dtype=np.float32)
         if obs.shape[-1] != self.obs_dim:
             raise ValueError(f"{self.path}: the model takes {self.obs_dim} observations, got {obs.shape[-1]} "
                              f"(evaluate it with n_pending = {self.n_pending})")
-        action, _ = self.model.predict(self.normalize(obs), deterministic=True)
+        if self.recurrent:
+            action, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start, deterministic=True)
+        else:
+            action, _ = self.model.predict(self.normalize(obs), deterministic=True)
+            state = None
         action = np.asarray(action, dtype=np.float32)
         if self.base is not None:
             action = np.clip(np.asarray(self.base(obs), dtype=np.float32).reshape(action.shape) + self.residual_scale * action, -1.0, 1.0)
-        return action
-
-    def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
-        return self(obs), None
+        return action, state
 
 
 def _model_files(path: str) -> tuple[str, str]:
@@ -84,8 +124,8 @@ def read_meta(folder: str) -> dict[str, Any]:
     if not isinstance(meta, dict):
         raise ModelFileError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
     algo = meta.get("algo")
-    if algo is not None and algo not in ALGOS + ("cma",):
-        raise ModelFileError(f"{meta_path}: `algo` must be one of {ALGOS + ('cma',)}, got {algo!r}")
+    if algo is not None and algo not in ALGOS + SEARCH_ALGOS:
+        raise ModelFileError(f"{meta_path}: `algo` must be one of {', '.join(ALGOS + SEARCH_ALGOS)}, got {algo!r}")
     for key, kind in (("seed", int), ("n_pending", int), ("normalize_obs", bool), ("env_kwargs", dict)):
         v = meta.get(key)
         if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
@@ -114,13 +154,9 @@ def load_model(path: str | os.PathLike[str]) -> Any:
     meta = read_meta(d)
     spec = meta.get("residual")
     base = residual_base(spec, meta_path)  # checked before the weights are loaded
-    try:
-        import stable_baselines3 as sb3
-    except ImportError as e:  # pragma: no cover - optional dependency
-        raise RuntimeError("loading a model needs stable-baselines3: pip install 'isobridge[sb3]'") from e
-    classes = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}
     algo = meta.get("algo")
-    candidates = [classes[algo]] if algo else list(classes.values())
+    # Without a meta.json, try the classes of stable-baselines3 itself (sb3-contrib's need it).
+    candidates = [algo_class(algo)] if algo else [algo_class(a) for a in ("ppo", "sac", "td3")]
     model = None
     errors = []
     for cls in candidates:
@@ -175,4 +211,4 @@ def residual_base(spec: Any, where: str = "residual") -> Any | None:
     return StiffnessPredictor(beta)
 
 
-__all__ = ["ALGOS", "LearnedPolicy", "ModelFileError", "load_model", "read_meta", "residual_base"]
+__all__ = ["ALGOS", "SEARCH_ALGOS", "LearnedPolicy", "algo_class", "mlp_policy_name", "ModelFileError", "load_model", "read_meta", "residual_base"]

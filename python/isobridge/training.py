@@ -1,19 +1,20 @@
 """Training learned controllers with stable-baselines3 (``isobridge train``).
 
 Hyperparameters come from one YAML file per algorithm, keyed by env id as in rl-baselines3-zoo
-(the defaults ship in ``isobridge/hyperparams/{ppo,sac,td3}.yml``). Under the env id, these keys are
+(the defaults ship in ``isobridge/hyperparams/{ppo,sac,td3,tqc,ppo_lstm}.yml``; ``tqc`` and ``ppo_lstm``,
+RecurrentPPO, are sb3-contrib's). Under the env id, these keys are
 isobridge's; every other key goes to the SB3 algorithm's constructor:
 
 - ``n_timesteps``: training budget in env steps (``--timesteps`` overrides);
 - ``n_envs``: rows of the Rust batch env;
-- ``policy``: the SB3 policy (``MlpPolicy``); ``policy_kwargs`` is a mapping (``activation_fn`` by name:
+- ``policy``: the SB3 policy (``MlpPolicy``; ``MlpLstmPolicy`` for ``ppo_lstm``); ``policy_kwargs`` is a mapping (``activation_fn`` by name:
   ``tanh``, ``relu``, ``elu``);
 - ``normalize``: ``false``, ``true`` or the keyword arguments of ``VecNormalize``;
 - ``env_kwargs``: arguments of ``SlidingBridge-v0`` for training (the validation env copies them,
   with ``suite: validation``);
 - ``eval_freq`` (env steps) and ``eval_seeds``: the periodic validation evaluation;
 - ``torch_threads``: PyTorch CPU threads (default 1: the batch env uses the other core);
-- ``noise``: for SAC/TD3, ``{type: normal, sigma: 0.1}`` action noise;
+- ``noise``: for SAC/TD3/TQC, ``{type: normal, sigma: 0.1}`` action noise;
 - ``residual``: a registered sampled classical law (``predictor``, ``paper``, ``paper-retuned``: the
   registry of :mod:`isobridge.registry`) to learn a correction on top of (residual policy learning;
   the command is ``clip(base + residual_scale * action)``; the law's constants are frozen with the
@@ -22,8 +23,8 @@ isobridge's; every other key goes to the SB3 algorithm's constructor:
 - ``zero_init_action``: start the deterministic action at exactly 0 (the action layer's weights and
   bias zeroed), so that a residual policy starts as its base: SB3's default initialization leaves a
   jitter of ~1 % of the force limit, which alone raises the peak acceleration by ~10 %;
-- ``init_log_std``: SAC without gSDE only: start the policy's log standard deviation at this value
-  (its layer zeroed, bias set), since SB3's SAC ignores ``log_std_init`` unless ``use_sde``.
+- ``init_log_std``: SAC and TQC without gSDE only: start the policy's log standard deviation at this value
+  (its layer zeroed, bias set), since their actors ignore ``log_std_init`` unless ``use_sde``.
 
 Every run writes, in its output directory: ``model.zip`` and ``normalization.json`` (the checkpoint
 chosen on the validation split), ``final_model.zip`` / ``final_normalization.json``, ``config.yml`` (the
@@ -61,10 +62,7 @@ from . import ENV_ID, __version__, _core
 from .registry import LOW_FRICTION
 from .benchmark import disp_limit, objective, score
 from .draws import DEFAULT_RANGES
-from .policies import ALGOS
-
-#: Learners that search policy parameters directly on the batch engine (isobridge.search).
-SEARCH_ALGOS = ("cma",)
+from .policies import ALGOS, SEARCH_ALGOS, algo_class
 
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
@@ -184,7 +182,7 @@ class ValidationTracker:
 def _zero_action_layer(model: Any, algo: str) -> None:
     import torch
 
-    layer = model.policy.action_net if algo == "ppo" else model.actor.mu
+    layer = model.policy.action_net if algo in ("ppo", "ppo_lstm") else model.actor.mu
     if isinstance(layer, torch.nn.Sequential):  # TD3: the whole MLP then Tanh; SAC with gSDE: Linear then Hardtanh
         layer = [m for m in layer if isinstance(m, torch.nn.Linear)][-1]
     with torch.no_grad():
@@ -347,7 +345,7 @@ def train(
     cmdline: Sequence[str] | None = None,
     overwrite: bool = False,
 ) -> dict[str, Any]:
-    """Train ``algo`` (ppo, sac, td3) from ``seed``; returns ``meta.json``'s contents. See the module doc.
+    """Train ``algo`` (one of ``ALGOS`` or ``SEARCH_ALGOS``) from ``seed``; returns ``meta.json``'s contents. See the module doc.
     An existing ``out_dir`` is refused unless ``overwrite``; the run is written beside it and moved
     into place when it finishes, so the folder never mixes two runs' files."""
     if algo not in ALGOS + SEARCH_ALGOS:
@@ -403,7 +401,7 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     eval_seeds = list(resolved.get("eval_seeds", [0]))
     threads = int(resolved.get("torch_threads", 1))
     algo_kwargs = {k: v for k, v in resolved.items() if k not in ISOBRIDGE_KEYS}
-    policy = resolved.get("policy", "MlpPolicy")
+    policy = resolved.get("policy")
     if "policy_kwargs" in algo_kwargs:
         algo_kwargs["policy_kwargs"] = _policy_kwargs(algo_kwargs["policy_kwargs"])
 
@@ -432,11 +430,15 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         except TypeError as e:
             raise ValueError(f"{source}: normalize: {e}") from None
     noise = resolved.get("noise")
-    if noise is not None and algo in ("sac", "td3"):
+    if noise is not None and algo in ("sac", "td3", "tqc"):
         if not isinstance(noise, dict) or noise.get("type") != "normal" or not isinstance(noise.get("sigma"), (int, float)):
             raise ValueError(f"{source}: `noise` must be {{type: normal, sigma: <number>}}, got {noise!r}")
         algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(1), np.full(1, float(noise["sigma"])))
-    cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+    cls = algo_class(algo)
+    if policy is None:
+        from .policies import mlp_policy_name
+
+        policy = mlp_policy_name(cls)
     try:
         model = cls(policy, venv, seed=seed, device="cpu", verbose=0,
                     tensorboard_log=os.path.join(out, "tb") if tensorboard else None, **algo_kwargs)
@@ -448,8 +450,8 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         _zero_action_layer(model, algo)
     if "init_log_std" in resolved:
         v = resolved["init_log_std"]
-        if algo != "sac" or resolved.get("use_sde", False) or isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f"{source}: `init_log_std` is a number, for SAC without use_sde only (got {v!r} with {algo})")
+        if algo not in ("sac", "tqc") or resolved.get("use_sde", False) or isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"{source}: `init_log_std` is a number, for SAC or TQC without use_sde only (got {v!r} with {algo})")
         with torch.no_grad():
             model.actor.log_std.weight.zero_()
             model.actor.log_std.bias.fill_(float(v))
@@ -482,13 +484,20 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         "normalize_obs": bool(norm) and bool(getattr(venv, "norm_obs", False)),
         "config_source": source,
         "git_revision": revision,
-        "versions": {"isobridge": __version__, "stable_baselines3": sb3.__version__, "torch": torch.__version__,
-                     "numpy": np.__version__, "python": platform.python_version()},
+        "versions": {"isobridge": __version__, "stable_baselines3": sb3.__version__,
+                     **({"sb3_contrib": _contrib_version()} if cls.__module__.startswith("sb3_contrib") else {}),
+                     "torch": torch.__version__, "numpy": np.__version__, "python": platform.python_version()},
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": threads},
     }
     with open(os.path.join(out, "meta.json"), "w") as f:
         json.dump(_plain_json(meta), f, indent=2, allow_nan=False)
     return meta
+
+
+def _contrib_version() -> str:
+    import sb3_contrib
+
+    return str(sb3_contrib.__version__)
 
 
 def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str, left_key: str = "train_ep_return_mean",

@@ -1,8 +1,10 @@
-"""Train the shipped models: PPO and SAC, seeds 0, 1, 2, into ``baselines/models/<algo>/seed<S>/``.
+"""Train the shipped models: PPO, SAC, RecurrentPPO (ppo_lstm) and the direct search (cma), seeds
+0, 1, 2, into ``baselines/models/<algo>/seed<S>/``.
 
 Each run is ``isobridge train --algo A --seed S --out baselines/models/A/seedS`` with the shipped
 hyperparameters (``python/isobridge/hyperparams/``). Runs go ``--jobs`` at a time (default 2: on a
-2-core machine one PPO and one SAC run side by side, each with one PyTorch thread).
+2-core machine two runs side by side, each with one PyTorch thread). The whole set takes about
+2.5 hours on 2 cores (``baselines/README.md`` gives each run's time).
 
     python baselines/train_all.py                  # the shipped set (see baselines/README.md for the time)
     python baselines/train_all.py --algos ppo --seeds 0
@@ -33,7 +35,7 @@ def run(algo: str, seed: int, extra: list[str]) -> tuple[str, int, float, str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--algos", nargs="+", default=["ppo", "sac"])
+    ap.add_argument("--algos", nargs="+", default=["ppo", "sac", "ppo_lstm", "cma"])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--timesteps", type=int, default=None)

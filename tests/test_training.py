@@ -319,11 +319,20 @@ def test_compare_quick_writes_the_documented_tables(tmp_path):
     assert set(BASELINE_NAMES) <= set(s.controller)
     assert s.set_index("controller").loc["passive", "J1"] == pytest.approx(1.0)
     if SHIPPED:
-        assert {"ppo", "sac"} <= set(s.controller)
-    for f in ("episodes.csv", "per_model.csv", "per_record.csv", "summary.md", "bars.png", "time_history.png", "RESULTS.md"):
+        assert {"ppo", "sac", "cma"} <= set(s.controller)
+    for f in ("episodes.csv", "per_model.csv", "per_record.csv", "summary.md", "floor.csv", "bars.png", "time_history.png", "RESULTS.md"):
         assert (tmp_path / f).is_file(), f
     text = (tmp_path / "RESULTS.md").read_text()
     assert "## Who wins where" in text and "**predictor**" in text
+    # the target is decided from the numbers, and the floor is reported under both actuators
+    assert "The target is **met**" in text or "The target is **missed**" in text
+    floors = pd.read_csv(tmp_path / "floor.csv")
+    assert set(floors.actuator) == {"calibrated actuator", "pure delay"}
+    assert set(floors.controller) >= {"passive", "predictor"} and "passive-lowfriction" not in set(floors.controller)
+    p = floors.set_index(["actuator", "controller"])
+    assert p.loc[("pure delay", "passive"), "J1"] == pytest.approx(1.0) and p.loc[("pure delay", "passive"), "floor_reached"] == pytest.approx(0.0)
+    # the pure delay is a different actuator: the predictor's J1 moves
+    assert p.loc[("pure delay", "predictor"), "J1"] != p.loc[("calibrated actuator", "predictor"), "J1"]
 
 
 @pytest.mark.parametrize("name", ["predictor", "paper", "paper-retuned"])

@@ -14,7 +14,10 @@ Writes into ``experiments/results/comparison/`` (or ``--out``):
   mean over training seeds of the per-seed means, +- the std across training seeds;
 - ``per_model.csv``: every trained model on its own;
 - ``per_record.csv``: J1 (peak accel / passive) per test record, mean over seeds;
-- ``bars.png``, ``time_history.png``; ``RESULTS.md``: who wins where, from the numbers above.
+- ``floor.csv``: per model, J1, the friction-reversal floor and the way to it, under the calibrated
+  actuator and under the pure delay (every ranked contender run again with ``PURE_DELAY``);
+- ``bars.png``, ``time_history.png``; ``RESULTS.md``: who wins where, from the numbers above, and
+  whether the learned-policy target (issue 12: J1 <= 0.90 x the best classical law's) is met.
 
 J criteria, per episode and then averaged (benchmark style, relative to the passive system on the same
 episode): J1 peak |deck accel|, J2 RMS deck accel, J3 peak |displacement|; J4 is the peak force as a
@@ -40,9 +43,10 @@ import pandas as pd
 
 import isobridge
 from isobridge.registry import BASELINE_NAMES, baseline, controller
-from isobridge.benchmark import model_dirs as finished_runs, paired_ratio, with_j
-from isobridge.draws import NO_RANDOMIZATION, describe
+from isobridge.benchmark import floor_reached, model_dirs as finished_runs, paired_ratio, with_j
+from isobridge.draws import DEFAULT_RANGES, NO_RANDOMIZATION, describe
 from isobridge.evaluation import evaluate
+from isobridge.params import make_params
 from isobridge.splits import split_motions
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # experiments/: the shared helper
@@ -52,6 +56,11 @@ OUT = os.path.join(ROOT, "experiments", "results", "comparison")
 SEEDS = (0, 1, 2, 3, 4)
 HISTORY_RECORD = "fema:farfield:7:a"  # Kobe, Nishi-Akashi: a test-split record
 HISTORY_PGA = 0.5
+#: The pure-delay variant (docs/MODEL.md): no servo loop, the spring real; the identified delay
+#: drawn per episode is then a transport delay.
+PURE_DELAY = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
+#: The learned-policy target of issue 12: J1 at most this times the best classical law's.
+TARGET_FACTOR = 0.90
 
 METRICS = {  # column -> (header, scale)
     "peak_abs_accel_g": ("peak accel (g)", 1.0),
@@ -84,21 +93,28 @@ def add_ratios(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
     return df
 
 
-def run_all(seeds: list[int], models_root: str, n_records: int | None, max_models: int | None) -> tuple[pd.DataFrame, dict[str, str]]:
+def run_all(seeds: list[int], models_root: str, n_records: int | None, max_models: int | None,
+            overrides: dict[str, float] | None = None, names: tuple[str, ...] = BASELINE_NAMES) -> tuple[pd.DataFrame, dict[str, str]]:
+    """Every baseline of ``names`` and every model on the test split; ``overrides``: parameters
+    changed from the defaults for all of them (as ``isobridge bench --set`` does)."""
     motions = split_motions("test")
     if n_records is not None:
         motions = motions[:n_records]
+    p = make_params(overrides) if overrides else None
+    extra = {"params": p} if p else {}
     frames = []
     kinds: dict[str, str] = {}
-    for name in BASELINE_NAMES:
-        b = baseline(name)
-        frames.append(evaluate(b.controller, suite=motions, seeds=seeds, options=b.options, env_kwargs=b.env_kwargs, progress=False, name=name))
+    for name in names:
+        b = baseline(name, params=p)
+        frames.append(evaluate(b.controller, suite=motions, seeds=seeds, options=b.options, env_kwargs={**extra, **b.env_kwargs}, progress=False,
+                               name=name))
         frames[-1]["group"] = name
         kinds[name] = "baseline"
     for algo, dirs in model_dirs(models_root).items():
         for d in dirs[:max_models]:
             c = controller(d)
-            df = evaluate(c.controller, suite=motions, seeds=seeds, env_kwargs=c.env_kwargs, progress=False, name=f"{algo}/{os.path.basename(d)}")
+            df = evaluate(c.controller, suite=motions, seeds=seeds, env_kwargs={**extra, **c.env_kwargs}, progress=False,
+                          name=f"{algo}/{os.path.basename(d)}")
             df["group"] = algo
             frames.append(df)
             kinds[algo] = "learned"
@@ -231,6 +247,79 @@ def plot_history(models_root: str, path: str) -> None:
     plt.close(fig)
 
 
+def floor_rows(df: pd.DataFrame, actuator: str) -> pd.DataFrame:
+    """Per model: mean J1, the mean friction-reversal floor of its episodes and the way down to it
+    (``isobridge.benchmark.floor_reached``). The low-friction bearings (their own, lower floor) and the
+    in-loop reference are left out."""
+    keep = df[~df.controller.isin([n for n in BASELINE_NAMES if not baseline(n).ranked])]
+    g = keep.groupby(["group", "controller"], sort=False)
+    out = pd.DataFrame({"J1": g.J1.mean(), "J1_floor": g.J1_floor.mean(), "episodes": g.size()}).reset_index()
+    out["floor_reached"] = [floor_reached(j, f) for j, f in zip(out.J1, out.J1_floor)]
+    out.insert(0, "actuator", actuator)
+    return out
+
+
+def floor_markdown(rows: pd.DataFrame) -> str:
+    """One line per controller (learned: mean ± std over training seeds), both actuators side by side."""
+    acts = list(dict.fromkeys(rows.actuator))
+    heads = ["controller"] + [f"{a}: {h}" for a in acts for h in ("J1", "floor J1", "way to the floor")]
+    lines = ["| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
+    for group in dict.fromkeys(rows.group):
+        cells = [group]
+        for a in acts:
+            sub = rows[(rows.group == group) & (rows.actuator == a)]
+            if sub.empty:
+                cells += ["", "", ""]
+                continue
+            sd = (lambda c: float(sub[c].std(ddof=1)) if len(sub) > 1 else float("nan"))
+            cells += [fmt(float(sub.J1.mean()), sd("J1"), 3), f"{sub.J1_floor.mean():.3f}", fmt(float(sub.floor_reached.mean()), sd("floor_reached"), 2)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _delays() -> str:
+    lo, hi = DEFAULT_RANGES["equivalent_delay_range_s"]
+    return f"{1000 * lo:g}-{1000 * hi:g} ms"
+
+
+def target_lines(df: pd.DataFrame, summary: pd.DataFrame, per_model: pd.DataFrame) -> list[str]:
+    """Issue 12's target, decided from the numbers: the best shipped learned model's J1 at most
+    TARGET_FACTOR x the best classical law's, with a mean peak displacement within the low-friction
+    passive system's; and, if missed, by how much and where the friction-reversal floor lies."""
+    s = summary.set_index("controller")
+    lf = s.loc["passive-lowfriction", "peak_rel_disp_m"]
+    classical = [n for n in BASELINE_NAMES if baseline(n).ranked and not baseline(n).in_loop and n != "passive" and s.loc[n, "peak_rel_disp_m"] <= lf]
+    if not classical:
+        return ["- No classical law keeps the displacement within the low-friction passive system's: the target is undefined."]
+    best_c = min(classical, key=lambda n: s.loc[n, "J1"])
+    j_c = float(s.loc[best_c, "J1"])
+    target = TARGET_FACTOR * j_c
+    learned = per_model[~per_model.group.isin(BASELINE_NAMES)]
+    ok = learned[learned.peak_rel_disp_m <= lf]
+    head = (f"- **The target**: the best shipped learned policy with J1 <= {TARGET_FACTOR:.2f} x the best classical law's "
+            f"(**{best_c}**, J1 {j_c:.3f}), i.e. J1 <= **{target:.3f}**, with a mean peak displacement within the low-friction passive "
+            f"system's {1000 * lf:.1f} mm.")
+    if ok.empty:
+        return [head, "- No learned model keeps its displacement within that limit: the target is **missed**."]
+    best = ok.loc[ok.J1.idxmin()]
+    met = float(best.J1) <= target
+    ep = df[df.controller == best_c]
+    below = float((ep.J1_floor > TARGET_FACTOR * ep.J1).mean())
+    best_ep = df[df.controller == best.controller]
+    out = [head,
+           f"- **Best learned model**: **{best.controller}**, J1 {best.J1:.3f} = {best.J1 / j_c:.3f} x {best_c}'s "
+           f"(mean peak displacement {1000 * best.peak_rel_disp_m:.1f} mm). The target is **{'met' if met else 'missed'}**"
+           + ("." if met else f": its J1 would have to fall a further {100 * (1 - target / best.J1):.1f} % (by {best.J1 - target:.3f}).")]
+    if not met:
+        out.append(f"- **Why**: the friction-reversal floor (fmax g over the passive peak, per episode) averages {ep.J1_floor.mean():.3f} on these "
+                   f"episodes, above the target's {target:.3f}. On {100 * below:.0f} % of the episodes the floor lies above {TARGET_FACTOR:.2f} x "
+                   f"{best_c}'s J1 on the same episode, so meeting the target there means going below the floor, which takes cancelling the "
+                   f"friction's jump at each velocity reversal through the actuator's {_delays()}. {best_c} goes "
+                   f"{floor_reached(j_c, float(ep.J1_floor.mean())):.2f} of the way from passive to the floor, {best.controller} "
+                   f"{floor_reached(float(best.J1), float(best_ep.J1_floor.mean())):.2f} (the table below).")
+    return out
+
+
 def verdicts(summary: pd.DataFrame) -> list[str]:
     """Plain statements, each computed from the summary."""
     s = summary.set_index("controller")
@@ -286,6 +375,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     df, kinds = run_all(seeds, args.models, n_records, 1 if args.quick else None)
     summary, per_model = summarize(df, kinds)
+    # The ranked contenders again under the pure delay, for the floor table.
+    pure, _ = run_all(seeds, args.models, n_records, 1 if args.quick else None, overrides=PURE_DELAY,
+                      names=tuple(n for n in BASELINE_NAMES if not baseline(n).in_loop))
+    floors = pd.concat([floor_rows(df, "calibrated actuator"), floor_rows(pure, "pure delay")], ignore_index=True)
+    floors.to_csv(os.path.join(args.out, "floor.csv"), index=False)
     n_rec = df.record.nunique()
     df.drop(columns=[c for c in ("history",) if c in df]).to_csv(os.path.join(args.out, "episodes.csv"), index=False)
     summary.to_csv(os.path.join(args.out, "summary.csv"), index=False)
@@ -296,14 +390,15 @@ def main(argv: list[str] | None = None) -> int:
         f.write(table)
     plot_bars(summary, os.path.join(args.out, "bars.png"))
     plot_history(args.models, os.path.join(args.out, "time_history.png"))
-    write_results(os.path.join(args.out, "RESULTS.md"), summary, per_model, table, n_rec, seeds, args.models, by_suite_markdown(df))
+    write_results(os.path.join(args.out, "RESULTS.md"), summary, per_model, table, n_rec, seeds, args.models, by_suite_markdown(df),
+                  target_lines(df, summary, per_model), floor_markdown(floors))
     print(table)
     print(f"compare: {len(df)} episodes in {time.time() - t0:.0f} s -> {args.out}")
     return 0
 
 
 def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, table: str, n_rec: int, seeds: list[int], models_root: str,
-                  suites: str) -> None:
+                  suites: str, target: list[str], floors: str) -> None:
     metas = []
     for algo, dirs in model_dirs(models_root).items():
         for d in dirs:
@@ -342,6 +437,18 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "",
         *verdicts(summary),
         "",
+        "## Learned policies against the best classical law, and the friction-reversal floor",
+        "",
+        *target,
+        "",
+        "The floor is `fmax g` over the passive peak on the same episode: the deck's acceleration while the bearings slide at full "
+        "friction, which a causal law behind the actuator's delay cannot cancel at each velocity reversal. \"Way to the floor\" is "
+        "(1 - mean J1) / (1 - mean floor): 0 is passive, 1 is the floor (`isobridge bench` reports both). Every ranked contender "
+        "ran twice: on the calibrated actuator (the default, as above) and on the pure delay (`servo_freq_hz = 0`, "
+        "`spring_through_actuator = 0`: the identified delay as a bare transport delay, the spring real; the learned models were "
+        "trained on the calibrated actuator only).",
+        "",
+        floors,
         "## Summary",
         "",
         table,

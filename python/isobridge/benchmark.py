@@ -92,14 +92,19 @@ def score(df: pd.DataFrame, passive: pd.DataFrame, lowfric: pd.DataFrame) -> dic
         out[name.lower()] = float(v.mean())
         out[f"{name.lower()}_std"] = float(v.std(ddof=1)) if v.size > 1 else float("nan")
     if "J1_floor" in j.columns:
-        # How far down from passive (1) to the floor the controller gets on average (1: at it): the
-        # ratio of the means. Per episode the ratio is ill-posed: where the passive deck barely slides,
-        # its peak is near fmax g and the floor near 1, and (1 - J1) / (1 - floor) explodes.
         floor = float(j.J1_floor.mean())
-        out.update(j1_floor=floor, floor_reached=(1.0 - out["j1"]) / (1.0 - floor) if floor < 1.0 else float("nan"))
+        out.update(j1_floor=floor, floor_reached=floor_reached(out["j1"], floor))
     out.update(j1_max=float(j.J1.max()), mean_peak_accel_g=float(df.peak_abs_accel_g.mean()), mean_peak_disp_m=float(df.peak_rel_disp_m.mean()),
                disp_limit_m=limit, admissible=admissible(df, limit), stroke_exceeded=int(df.stroke_exceeded.sum()), episodes=int(len(df)))
     return out
+
+
+def floor_reached(mean_j1: float, mean_floor: float) -> float:
+    """How far down from passive (1) to the friction-reversal floor a controller gets (1: at it),
+    from the means over its episodes: ``(1 - mean J1) / (1 - mean floor)``. Per episode the ratio is
+    ill-posed: where the passive deck barely slides, its peak is near fmax g and the floor near 1,
+    and the ratio explodes."""
+    return (1.0 - float(mean_j1)) / (1.0 - float(mean_floor)) if mean_floor < 1.0 else float("nan")
 
 
 def objective(s: Mapping[str, Any]) -> float:
@@ -247,5 +252,5 @@ def table(results: Sequence[Mapping[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "bench_all", "disp_limit", "load_spec", "model_dirs",
+__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "bench_all", "disp_limit", "floor_reached", "load_spec", "model_dirs",
            "objective", "paired_ratio", "parse_seeds", "resolve_controller", "score", "select_best", "table", "with_j"]

@@ -7,10 +7,15 @@ rows), and ranks the candidates by the benchmark's objective on those episodes (
 acceleration over the passive system's, when the mean peak displacement stays within the
 low-friction passive system's; :func:`isobridge.benchmark.objective`). There is no reward to shape.
 
-**The family** (``linear-residual``): ``action = clip(base(obs) + w . [obs, 1], -1, 1)``, a linear
-correction in the observation (the six measured signals and the past commands) on top of a
-registered classical law (``residual``; none: from scratch). ``w = 0`` is exactly the base law, so
-the search starts there.
+**The families** (``family``), each a correction on top of a registered classical law (``residual``;
+none: from scratch) in the observation (the six measured signals and the past commands):
+
+- ``linear-residual``: ``action = clip(base(obs) + w . [obs, 1], -1, 1)``; ``w = 0`` is exactly the
+  base law, so the search starts there;
+- ``mlp-residual``: ``action = clip(base(obs) + v . tanh(W obs + b) + c, -1, 1)``, one hidden layer of
+  ``hidden`` units; it starts at the base law too (``v = 0``, ``c = 0``) with ``W`` drawn from the
+  seed (scale ``1/sqrt(n_obs)``), ``b = 0``, and the search explores the hidden layer at
+  ``hidden_sigma`` and the output layer at ``sigma0``.
 
 ``isobridge train --algo cma`` runs it (hyperparameters in ``hyperparams/cma.yml``); the run folder
 holds ``policy.json`` (the kept weights, chosen on the validation split like every other learner's
@@ -29,12 +34,86 @@ import numpy as np
 
 from . import _core
 
-FAMILY = "linear-residual"
 POLICY_FILE = "policy.json"
 FORMAT = "isobridge-search-policy/1"
 #: Keys of the search's section in its YAML (everything is the search's own; no SB3 arguments).
 SEARCH_KEYS = ("n_timesteps", "n_envs", "seeds_per_generation", "popsize", "sigma0", "residual", "env_kwargs",
-               "eval_freq", "eval_seeds")
+               "eval_freq", "eval_seeds", "family", "hidden", "hidden_sigma")
+#: The most hidden units an ``mlp-residual`` policy may have.
+MAX_HIDDEN = 256
+
+
+class Family:
+    """A policy family: how many parameters a policy of ``n_obs`` inputs has, and its correction
+    ``f(obs; w)`` for one parameter vector or one per row (``w`` of shape (P,) or (N, P))."""
+
+    name = "linear-residual"
+    hidden = 0
+
+    def size(self, n_obs: int) -> int:
+        return n_obs + 1
+
+    def n_obs(self, size: int) -> int | None:
+        """The inputs of a policy with ``size`` parameters (None: no whole number fits)."""
+        return size - 1
+
+    def correction(self, o: np.ndarray, w: np.ndarray) -> np.ndarray:
+        return (o * w[..., :-1]).sum(axis=-1) + w[..., -1]
+
+    def start(self, n_obs: int, sigma0: float, hidden_sigma: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """The search's first mean (the base law itself) and each parameter's initial spread."""
+        return np.zeros(self.size(n_obs)), np.full(self.size(n_obs), sigma0)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"family": self.name}
+
+
+class MlpFamily(Family):
+    name = "mlp-residual"
+
+    def __init__(self, hidden: int):
+        self.hidden = int(hidden)
+
+    def size(self, n_obs: int) -> int:
+        return self.hidden * (n_obs + 2) + 1
+
+    def n_obs(self, size: int) -> int | None:
+        d, r = divmod(size - 1 - 2 * self.hidden, self.hidden)
+        return d if r == 0 and d >= 1 else None
+
+    def correction(self, o: np.ndarray, w: np.ndarray) -> np.ndarray:
+        h, d = self.hidden, o.shape[-1]
+        W = w[..., : h * d].reshape(w.shape[:-1] + (h, d))
+        b, v, c = w[..., h * d: h * d + h], w[..., h * d + h: h * d + 2 * h], w[..., -1]
+        z = np.tanh(np.einsum("...hd,...d->...h", W, o) + b)
+        return (z * v).sum(axis=-1) + c
+
+    def start(self, n_obs: int, sigma0: float, hidden_sigma: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        h = self.hidden
+        x0 = np.zeros(self.size(n_obs))
+        x0[: h * n_obs] = rng.normal(scale=1.0 / np.sqrt(n_obs), size=h * n_obs)
+        spread = np.full(self.size(n_obs), sigma0)
+        spread[: h * n_obs + h] = hidden_sigma
+        return x0, spread
+
+    def to_json(self) -> dict[str, Any]:
+        return {"family": self.name, "hidden": self.hidden}
+
+
+FAMILIES = ("linear-residual", "mlp-residual")
+
+
+def family_of(name: Any, hidden: Any = None, where: str = "family") -> Family:
+    """The family called ``name`` (``hidden`` units for ``mlp-residual``); errors name ``where``."""
+    if name == "linear-residual":
+        if hidden is not None:
+            raise ValueError(f"{where}: `hidden` is for the mlp-residual family only")
+        return Family()
+    if name == "mlp-residual":
+        if isinstance(hidden, bool) or not isinstance(hidden, int) or not 1 <= hidden <= MAX_HIDDEN:
+            raise ValueError(f"{where}: `hidden` must be a whole number of units in [1, {MAX_HIDDEN}], got {hidden!r}")
+        return MlpFamily(hidden)
+    raise ValueError(f"{where}: `family` must be one of {', '.join(FAMILIES)}, got {name!r}")
 
 
 def _base(spec: Mapping[str, Any] | None) -> Any:
@@ -43,67 +122,77 @@ def _base(spec: Mapping[str, Any] | None) -> Any:
     return residual_base(dict(spec) if spec is not None else None, "residual")
 
 
-def _act(obs: np.ndarray, w: np.ndarray, base: Any) -> np.ndarray:
-    """``clip(base(obs) + obs . w[..., :-1] + w[..., -1], -1, 1)`` as (..., 1) float32: ``w`` one
-    weight vector, or one per row (the population). The search ranks and the kept policy acts with
-    the same arithmetic."""
+def _act(obs: np.ndarray, w: np.ndarray, base: Any, family: Family) -> np.ndarray:
+    """``clip(base(obs) + f(obs; w), -1, 1)`` as (..., 1) float32: ``w`` one parameter vector, or one
+    per row (the population). The search ranks and the kept policy acts with the same arithmetic."""
     o = np.asarray(obs, dtype=np.float64)
-    a = (o * w[..., :-1]).sum(axis=-1) + w[..., -1]
+    a = family.correction(o, w)
     if base is not None:
         a = a + np.asarray(base(obs), dtype=np.float64)[..., 0]
     return np.clip(a, -1.0, 1.0)[..., None].astype(np.float32)
 
 
-class LinearPolicy:
-    """``obs -> clip(base(obs) + obs . w[:-1] + w[-1], -1, 1)``, on one observation or a batch."""
+class SearchPolicy:
+    """``obs -> clip(base(obs) + f(obs; w), -1, 1)`` of a :class:`Family`, on one observation or a batch."""
 
     def __init__(self, weights: Sequence[float], base_spec: Mapping[str, Any] | None, meta: Mapping[str, Any] | None = None,
-                 path: str = "(search)"):
+                 path: str = "(search)", family: Family | None = None):
+        self.family = family if family is not None else Family()
         w = np.asarray(weights, dtype=np.float64)
-        if w.ndim != 1 or w.size < _core.OBS_MEASURED + 1 or w.size > _core.OBS_MEASURED + _core.MAX_PENDING + 1 or not np.isfinite(w).all():
-            raise ValueError(f"{path}: weights must be {_core.OBS_MEASURED + 1} to {_core.OBS_MEASURED + _core.MAX_PENDING + 1} finite numbers")
+        n_obs = self.family.n_obs(w.size) if w.ndim == 1 else None
+        if n_obs is None or not _core.OBS_MEASURED <= n_obs <= _core.OBS_MEASURED + _core.MAX_PENDING or not np.isfinite(w).all():
+            lo, hi = self.family.size(_core.OBS_MEASURED), self.family.size(_core.OBS_MEASURED + _core.MAX_PENDING)
+            raise ValueError(f"{path}: weights must be {self.family.size(_core.OBS_MEASURED)} + "
+                             f"{self.family.size(_core.OBS_MEASURED + 1) - lo} k finite numbers (k past commands), at most {hi}, for the "
+                             f"{self.family.name} family; got {w.size}")
         self.weights = w
         self.base_spec = dict(base_spec) if base_spec is not None else None
         self.base = _base(self.base_spec)
         self.meta = dict(meta or {})
         self.path = path
-        self.obs_dim = w.size - 1
+        self.obs_dim = n_obs
         self.n_pending = self.obs_dim - _core.OBS_MEASURED
         seed = self.meta.get("seed")
         self.name = "cma" + (f" seed {seed}" if seed is not None else "")
-        self.description = f"CMA-ES {FAMILY} policy from {path}" + (f" (on {self.base_spec.get('controller', 'a classical law')})" if self.base_spec else "")
+        self.description = f"CMA-ES {self.family.name} policy from {path}" + (f" (on {self.base_spec.get('controller', 'a classical law')})" if self.base_spec else "")
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
         d = np.shape(obs)[-1]
         if d != self.obs_dim:
             raise ValueError(f"{self.path}: the policy takes {self.obs_dim} observations, got {d} "
                              f"(evaluate it with n_pending = {self.n_pending})")
-        return _act(obs, self.weights, self.base)
+        return _act(obs, self.weights, self.base, self.family)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return self(obs), None
 
     def to_json(self) -> dict[str, Any]:
-        return {"format": FORMAT, "family": FAMILY, "weights": self.weights.tolist(), "residual": self.base_spec,
-                "features": list(_core.OBS_FIELDS) + [f"pending_{k + 1}" for k in range(self.n_pending)] + ["bias"]}
+        # What each weight multiplies (linear), or the hidden layer's inputs (mlp): for the reader, not read back.
+        inputs = list(_core.OBS_FIELDS) + [f"pending_{k + 1}" for k in range(self.n_pending)]
+        return {"format": FORMAT, **self.family.to_json(), "weights": self.weights.tolist(), "residual": self.base_spec,
+                "features": inputs + (["bias"] if self.family.hidden == 0 else [])}
 
 
-def load_policy(folder: str, name: str = POLICY_FILE) -> LinearPolicy:
+def load_policy(folder: str, name: str = POLICY_FILE) -> SearchPolicy:
     """A search policy from its folder (``policy.json``, checked; ``meta.json`` if there)."""
     from .modelio import ModelFileError, read_json
     from .policies import read_meta
 
     path = os.path.join(folder, name)
     d = read_json(path)
-    if not isinstance(d, dict) or d.get("format") != FORMAT or d.get("family") != FAMILY:
-        raise ModelFileError(f"{path}: not a {FAMILY} search policy (format {FORMAT})")
+    if not isinstance(d, dict) or d.get("format") != FORMAT:
+        raise ModelFileError(f"{path}: not a search policy (format {FORMAT})")
+    try:
+        family = family_of(d.get("family"), d.get("hidden"), path)
+    except ValueError as e:
+        raise ModelFileError(str(e)) from None
     w = d.get("weights")
     if not isinstance(w, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in w):
         raise ModelFileError(f"{path}: `weights` must be a list of numbers")
     if d.get("residual") is not None and not isinstance(d["residual"], dict):
         raise ModelFileError(f"{path}: `residual` must be a mapping or null")
     try:
-        return LinearPolicy(w, d.get("residual"), read_meta(folder), folder)
+        return SearchPolicy(w, d.get("residual"), read_meta(folder), folder, family)
     except ValueError as e:
         raise ModelFileError(f"{path}: {e}") from None
 
@@ -111,13 +200,14 @@ def load_policy(folder: str, name: str = POLICY_FILE) -> LinearPolicy:
 class _Population:
     """Every candidate at once: candidate ``c`` acts on rows ``[c k, (c + 1) k)`` of one batch wave."""
 
-    def __init__(self, weights: np.ndarray, rows_per_candidate: int, base: Any):
+    def __init__(self, weights: np.ndarray, rows_per_candidate: int, base: Any, family: Family | None = None):
         self.w = np.asarray(weights, dtype=np.float64)
         self.k = rows_per_candidate
         self.base = base
+        self.family = family if family is not None else Family()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return _act(obs, self.w[np.arange(len(obs)) // self.k], self.base)
+        return _act(obs, self.w[np.arange(len(obs)) // self.k], self.base, self.family)
 
 
 def _check(hp: Mapping[str, Any], source: str) -> None:
@@ -130,9 +220,13 @@ def _check(hp: Mapping[str, Any], source: str) -> None:
             raise ValueError(f"{source}: `{key}` must be a whole number >= {lo}, got {v!r}")
     if hp["n_envs"] % hp["seeds_per_generation"]:
         raise ValueError(f"{source}: `n_envs` (episodes per candidate per generation) must be a multiple of `seeds_per_generation`")
-    s = hp.get("sigma0")
-    if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 < s <= 1:
-        raise ValueError(f"{source}: `sigma0` must be a number in (0, 1], got {s!r}")
+    for key in ("sigma0", "hidden_sigma"):
+        s = hp.get(key, 0.1)
+        if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 < s <= 1:
+            raise ValueError(f"{source}: `{key}` must be a number in (0, 1], got {s!r}")
+    if "hidden_sigma" in hp and hp.get("family") != "mlp-residual":
+        raise ValueError(f"{source}: `hidden_sigma` is for the mlp-residual family only")
+    family_of(hp.get("family", "linear-residual"), hp.get("hidden"), source)
 
 
 def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: bool, cmdline: Sequence[str] | None) -> dict[str, Any]:
@@ -162,12 +256,14 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     spec = residual_spec_of(hp.get("residual"), source)
     base = _base(spec)
     n_pending = SlidingBridgeEnv(suite=motions[:1], **env_kwargs).observation_space.shape[0] - _core.OBS_MEASURED
-    dim = _core.OBS_MEASURED + n_pending + 1
+    family = family_of(hp.get("family", "linear-residual"), hp.get("hidden"), source)
     per_seed = hp["n_envs"] // hp["seeds_per_generation"]
     lam = hp["popsize"]
     revision = _git_revision()
     rng = np.random.default_rng(ENV_SEED_STRIDE * seed)  # the generations' episodes
-    es = cma.CMAEvolutionStrategy(np.zeros(dim), float(hp["sigma0"]), {"popsize": lam, "seed": seed + 1, "verbose": -9})
+    sigma0 = float(hp["sigma0"])
+    x0, spread = family.start(_core.OBS_MEASURED + n_pending, sigma0, float(hp.get("hidden_sigma", 0.1)), np.random.default_rng([seed, 1]))
+    es = cma.CMAEvolutionStrategy(x0, sigma0, {"popsize": lam, "seed": seed + 1, "verbose": -9, "CMA_stds": spread / sigma0})
     tracker = ValidationTracker(hp["env_kwargs"], hp.get("eval_seeds", [0]), n_pending)
     eval_freq = int(hp.get("eval_freq", max(hp["n_timesteps"] // 10, 1)))
     rows: list[dict[str, Any]] = []
@@ -180,7 +276,7 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
 
     def validate() -> None:
         nonlocal best
-        pol = LinearPolicy(es.mean, spec, {"seed": seed}, "(search)")
+        pol = SearchPolicy(es.mean, spec, {"seed": seed}, "(search)", family)
         v = tracker(pol)
         row = {"timesteps": steps, "wall_s": round(time.time() - t0, 2), "generation": gen,
                "train_objective_mean": last_f[0], "train_objective_best": last_f[1], "train_episodes": gen * lam * hp["n_envs"], **v}
@@ -205,7 +301,7 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
         lowfric = evaluate("passive", suite=pick, seeds=seeds, env_kwargs=kw, options=LOW_FRICTION, progress=False)
         cands = es.ask()
         k = len(pick) * len(seeds)
-        df = evaluate(_Population(np.array(cands), k, base), suite=pick * lam, seeds=seeds, env_kwargs=kw, progress=False,
+        df = evaluate(_Population(np.array(cands), k, base, family), suite=pick * lam, seeds=seeds, env_kwargs=kw, progress=False,
                       n_envs=lam * k, name="population")
         block = df.record_index.to_numpy() // len(pick)
         f = [objective(score(df[block == c], passive, lowfric)) for c in range(lam)]
@@ -218,18 +314,18 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     if best is None:  # a run too short for any candidate: keep its end
         rows[-1]["kept"] = True
         best = rows[-1]
-        _write_policy(LinearPolicy(es.mean, spec, {"seed": seed}), os.path.join(out, POLICY_FILE))
+        _write_policy(SearchPolicy(es.mean, spec, {"seed": seed}, family=family), os.path.join(out, POLICY_FILE))
         _write_curve(rows, out)
-    _write_policy(LinearPolicy(es.mean, spec, {"seed": seed}), os.path.join(out, "final_" + POLICY_FILE))
+    _write_policy(SearchPolicy(es.mean, spec, {"seed": seed}, family=family), os.path.join(out, "final_" + POLICY_FILE))
     wall = time.time() - t0
     with open(os.path.join(out, "config.yml"), "w") as fh:
         yaml.safe_dump({ENV_ID: hp}, fh, sort_keys=False)
     with open(os.path.join(out, "cmdline.txt"), "w") as fh:
         fh.write(shlex.join(cmdline if cmdline is not None else sys.argv) + "\n")
-    plot_curve(rows, os.path.join(out, "curve.png"), f"CMA-ES ({FAMILY}) seed {seed}", left_key="train_objective_best",
+    plot_curve(rows, os.path.join(out, "curve.png"), f"CMA-ES ({family.name}) seed {seed}", left_key="train_objective_best",
                left_label="best candidate's training J1 (latest generation)")
     meta = {
-        "algo": "cma", "family": FAMILY, "env_id": ENV_ID, "seed": seed, "env_seed": ENV_SEED_STRIDE * seed,
+        "algo": "cma", **family.to_json(), "env_id": ENV_ID, "seed": seed, "env_seed": ENV_SEED_STRIDE * seed,
         "n_timesteps": hp["n_timesteps"], "timesteps_done": steps, "candidate_timesteps": candidate_steps, "generations": gen,
         "popsize": lam, "episodes_per_candidate_per_generation": hp["n_envs"],
         "kept_checkpoint": {k: v for k, v in best.items() if k != "kept"}, "wall_time_s": round(wall, 1),
@@ -243,9 +339,9 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     return meta
 
 
-def _write_policy(pol: LinearPolicy, path: str) -> None:
+def _write_policy(pol: SearchPolicy, path: str) -> None:
     with open(path, "w") as f:
         json.dump(pol.to_json(), f, indent=1)
 
 
-__all__ = ["FAMILY", "LinearPolicy", "load_policy", "search_into"]
+__all__ = ["FAMILIES", "Family", "MlpFamily", "SearchPolicy", "family_of", "load_policy", "search_into"]

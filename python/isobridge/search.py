@@ -221,7 +221,7 @@ def _check(hp: Mapping[str, Any], source: str) -> None:
     if hp["n_envs"] % hp["seeds_per_generation"]:
         raise ValueError(f"{source}: `n_envs` (episodes per candidate per generation) must be a multiple of `seeds_per_generation`")
     for key in ("sigma0", "hidden_sigma"):
-        s = hp.get(key, 0.1)
+        s = hp.get(key, 0.1 if key == "hidden_sigma" else None)
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 < s <= 1:
             raise ValueError(f"{source}: `{key}` must be a number in (0, 1], got {s!r}")
     if "hidden_sigma" in hp and hp.get("family") != "mlp-residual":

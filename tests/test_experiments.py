@@ -118,3 +118,17 @@ def test_design_table_is_built_from_the_runs(tmp_path):
     for cfg in (ROOT / "baselines" / "designs").glob("*.yml"):
         assert f"| {cfg.stem} |" in text
     assert "not run" not in text  # every design listed has its curve
+
+
+def test_return_noise_decomposes_the_return_term_by_term(tmp_path):
+    import json
+
+    r = subprocess.run([sys.executable, str(ROOT / "experiments/learning/return_noise.py"), "--episodes", "3", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "return_noise.json").read_text())
+    assert res["episodes"] == 3 and res["return_std_across_episodes"] > 0
+    # the return is linear in the reward weights: the terms, each run alone, add up to the whole
+    assert set(res["terms"]) == {k for k, v in res["reward_weights"].items() if v}
+    assert abs(res["terms_sum_check"]) < 1e-6 * max(1.0, abs(res["return_mean_predictor"]))
+    assert "Term by term" in (tmp_path / "return_noise.md").read_text()

@@ -1,24 +1,33 @@
 isobridge/SlidingBridge-v0:
-  n_timesteps: 300000
+  n_timesteps: 5000000
   n_envs: 16
   policy: MlpPolicy
   normalize:
     norm_obs: true
     norm_reward: true
   env_kwargs:
-    suite: train
     pga_g:
     - 0.2
     - 0.6
+    scale: null
     fmax_range:
     - 0.17
     - 0.22
     fmin_range:
     - 0.01
     - 0.06
+    df_range: null
     equivalent_delay_range_s:
     - 0.04
     - 0.056
+    delay_range_s: null
+    servo_freq_range_hz:
+    - 6.5
+    - 9.5
+    servo_damping_range:
+    - 0.75
+    - 1.05
+    suite: train
     reward_weights:
       accel: 0.0
       disp: 1.0
@@ -29,7 +38,7 @@ isobridge/SlidingBridge-v0:
       termination_per_step: 1.0
   residual: predictor
   zero_init_action: true
-  eval_freq: 25000
+  eval_freq: 50000
   eval_seeds:
   - 0
   - 1

@@ -1,24 +1,33 @@
 isobridge/SlidingBridge-v0:
-  n_timesteps: 60000
+  n_timesteps: 600000
   n_envs: 4
   policy: MlpPolicy
   normalize:
     norm_obs: false
     norm_reward: true
   env_kwargs:
-    suite: train
     pga_g:
     - 0.2
     - 0.6
+    scale: null
     fmax_range:
     - 0.17
     - 0.22
     fmin_range:
     - 0.01
     - 0.06
+    df_range: null
     equivalent_delay_range_s:
     - 0.04
     - 0.056
+    delay_range_s: null
+    servo_freq_range_hz:
+    - 6.5
+    - 9.5
+    servo_damping_range:
+    - 0.75
+    - 1.05
+    suite: train
     reward_weights:
       accel: 0.0
       disp: 1.0
@@ -31,7 +40,7 @@ isobridge/SlidingBridge-v0:
   residual_scale: 0.1
   zero_init_action: true
   init_log_std: -4.7
-  eval_freq: 10000
+  eval_freq: 25000
   eval_seeds:
   - 0
   - 1

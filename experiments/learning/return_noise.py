@@ -87,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     # (what an advantage estimate over independent episodes faces) and paired (what the search ranks by).
     res["episodes_needed_unpaired"] = float(2 * (2 * r0.std(ddof=1) / abs(d.mean())) ** 2) if d.mean() else float("inf")
     res["episodes_needed_paired"] = float((2 * d.std(ddof=1) / abs(d.mean())) ** 2) if d.mean() else float("inf")
+    dpk = p1 - p0
+    res["peak_episodes_needed_unpaired"] = float(2 * (2 * p0.std(ddof=1) / abs(dpk.mean())) ** 2) if dpk.mean() else float("inf")
+    res["peak_episodes_needed_paired"] = float((2 * dpk.std(ddof=1) / abs(dpk.mean())) ** 2) if dpk.mean() else float("inf")
     terms = {}
     for k, v in kw["reward_weights"].items():
         if v == 0:
@@ -115,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
         f"| episodes where the better policy's return is higher | {res['better_return_higher_pct']:.0f} % |",
         f"| signal / spread (mean paired difference over the std across episodes) | {res['signal_to_spread']:.4f} |",
         f"| peak acceleration, better / predictor, paired: mean ± standard error | {res['peak_ratio_mean']:.4f} ± {res['peak_ratio_sem']:.4f} |",
-        f"| episodes to resolve the difference at 2 standard errors: unpaired / paired | {res['episodes_needed_unpaired']:,.0f} / {res['episodes_needed_paired']:,.0f} |",
+        f"| episodes to resolve the return's difference at 2 standard errors: unpaired / paired | {res['episodes_needed_unpaired']:,.0f} / {res['episodes_needed_paired']:,.0f} |",
+        f"| episodes to resolve the peak acceleration's difference at 2 standard errors: unpaired / paired | {res['peak_episodes_needed_unpaired']:,.0f} / {res['peak_episodes_needed_paired']:,.1f} |",
         "",
         "Term by term (each the return with that weight alone; they sum to the difference above within "
         f"{abs(res['terms_sum_check']):.2g}):",

@@ -427,8 +427,10 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "table's computer ran the paper's law: sampled every 10 ms from the measured signals, its command held over the period. "
         "The peak force includes the virtual spring's, which the actuator carries for every controller (passive's is the spring alone).",
         "",
-        "The learned models were trained on this actuator (the calibrated default of issue 9), with the settings the design study "
-        "chose under the former pure-delay actuator; the design study itself (`experiments/results/designs/`) was not rerun.",
+        "The learned models were trained on this actuator (the calibrated default of issue 9). PPO's and SAC's settings are those the "
+        "design study chose under the former pure-delay actuator (`experiments/results/designs/`; its rows since then are marked "
+        "\"calibrated actuator\"); RecurrentPPO's are PPO's with an LSTM; the search's were set on the validation split "
+        "(`baselines/README.md`).",
         "",
         "## Who wins where",
         "",
@@ -462,8 +464,8 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "## Training budget",
         "",
         *(budget or ["- no trained models found"]),
-        *([f"- Total: {sum(m['wall_time_s'] for m in metas) / 60:.1f} min of training (wall time of each run, measured while "
-           "`baselines/train_all.py` ran two at a time on the 2 cores, one PyTorch thread each)."] if metas else []),
+        *([f"- Total: {sum(m['wall_time_s'] for m in metas) / 60:.1f} min of training (the wall time of each run as its meta.json "
+           "records it; how the shipped runs shared the 2 cores is in `baselines/README.md`)."] if metas else []),
         "",
         "Design study (what was tried before these settings): `baselines/README.md`.",
         "",

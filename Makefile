@@ -26,7 +26,7 @@ $(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
 	@touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
-# randomization, seeds 0-4), ranked, through `isobridge bench` (a few minutes on 2 cores).
+# randomization, seeds 0-4), ranked, through `isobridge bench` (about a minute per shipped model: 12 min measured on 2 cores, beside a training run, with 12 models).
 run: setup
 	$(VENV)/bin/isobridge bench --all
 
@@ -54,7 +54,7 @@ reproduce: setup
 	$(PY) experiments/paper/reproduce.py
 
 # The controller comparison on the test split: baselines and every model under baselines/models/
-# (a few minutes); writes experiments/results/comparison/ (RESULTS.md) and the design-study table.
+# (about 10 min on 2 cores: every contender twice, on the calibrated actuator and the pure delay); writes experiments/results/comparison/ (RESULTS.md) and the design-study table.
 compare: setup
 	$(PY) experiments/comparison/comparison.py
 	$(PY) experiments/comparison/designs.py

@@ -3,7 +3,7 @@
 # SAC's design (sac.yml, design ZC of experiments/results/designs/DESIGNS.md) with TQC's critics:
 # truncated mixtures of quantiles, which damp the overestimation that SAC's twin critics only bound.
 isobridge/SlidingBridge-v0:
-  # As far as TQC goes in PPO's wall time (12-15 min per seed): about 200 steps/s beside a second run.
+  # As far as TQC goes in PPO's wall time (12-15 min per seed): 120-195 steps/s measured beside other runs.
   n_timesteps: 150000
   n_envs: 4
   policy: MlpPolicy

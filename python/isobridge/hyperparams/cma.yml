@@ -3,7 +3,7 @@
 # episodes each candidate meets per generation (records x seeds_per_generation, fresh every
 # generation, the same for every candidate: the ranking is paired).
 isobridge/SlidingBridge-v0:
-  n_timesteps: 150000000  # about 17 minutes on 2 cores
+  n_timesteps: 150000000  # 14-16 min measured alone on 2 cores
   n_envs: 32
   seeds_per_generation: 2
   popsize: 16

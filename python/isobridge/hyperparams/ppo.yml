@@ -4,7 +4,7 @@
 # These are design ZA of the design study (experiments/results/designs/DESIGNS.md), whose rows say
 # why each choice was made.
 isobridge/SlidingBridge-v0:
-  # 5 M env-steps per seed: about 17 min alone on 2 cores, 30 min beside a second run.
+  # 5 M env-steps per seed: 12-15 min measured on 2 cores beside a second run (5,600-6,900 steps/s).
   n_timesteps: 5000000
   n_envs: 16
   policy: MlpPolicy

@@ -4,7 +4,7 @@
 # actuator's servo state (the force's rate) and its drawn loop frequency and damping are not observed,
 # and a memory can estimate them from the commands and the measured force.
 isobridge/SlidingBridge-v0:
-  # PPO's wall time and more: 1 M steps at ~650 fps beside a second run (the LSTM costs 10x PPO's frame time).
+  # About PPO's wall time and more: 1 M steps in 16-21 min measured beside a second run (800-1,050 steps/s, 6-7x PPO's frame time).
   n_timesteps: 1000000
   n_envs: 16
   policy: MlpLstmPolicy

@@ -3,7 +3,7 @@
 # zero_init_action, init_log_std) are documented in isobridge/training.py; every other key is a SAC
 # argument. These are design ZC of the design study (experiments/results/designs/DESIGNS.md).
 isobridge/SlidingBridge-v0:
-  # As far as SAC goes in PPO's wall time (5 M PPO steps): about 600 k steps at ~580 fps on 2 cores.
+  # As far as SAC goes in PPO's wall time (5 M PPO steps): 600 k steps in 16-20 min measured beside a second run (500-610 steps/s).
   n_timesteps: 600000
   n_envs: 4
   policy: MlpPolicy

@@ -5,8 +5,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
+
+import isobridge
 
 PARAM_KEYS = ["weight_n", "period_s", "damping_ratio", "fmax", "df", "friction_rate_s_per_m", "wen_y_m", "wen_gamma",
               "wen_beta", "incline_deg", "force_limit_n", "delay_s", "servo_freq_hz", "servo_damping_ratio", "actuator_lag_s",
@@ -133,3 +136,19 @@ def test_classical_laws_follow_the_set_parameters():
         r = cli(*args, *extra)
         assert r.returncode == 0, r.stderr
         assert json.loads(r.stdout)["peak_force_n"] == pytest.approx(base, rel=2e-3), extra
+
+
+def test_version_license_and_citation_agree_with_the_package():
+    import tomllib
+
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    project = tomllib.loads((root / "pyproject.toml").read_text())["project"]
+    r = subprocess.run([sys.executable, "-m", "isobridge.cli", "--version"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == f"isobridge {project['version']}" == f"isobridge {isobridge.__version__}"
+    assert (root / "LICENSE").read_text().splitlines()[0] == f"{project['license']['text']} License"
+    cff = yaml.safe_load((root / "CITATION.cff").read_text())
+    assert cff["version"] == project["version"] and cff["license"] == project["license"]["text"]
+    paper = cff["preferred-citation"]
+    assert (paper["journal"], paper["volume"], paper["issue"], paper["start"], paper["year"]) == ("Journal of Engineering Mechanics", 119, 11, 2317, 1993)

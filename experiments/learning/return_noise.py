@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 import isobridge
+from isobridge.params import G
 from isobridge.policies import load_model
 from isobridge.registry import baseline
 from isobridge.training import load_hyperparams
@@ -52,10 +53,20 @@ def episode_returns(policy, n: int, seed: int, env_kwargs: dict) -> tuple[np.nda
         a = np.asarray(policy(obs), dtype=np.float32).reshape(n, 1)
         obs, r, term, trunc, info = venv.step(np.where(live[:, None], a, 0.0).astype(np.float32))
         ret += np.where(live, r, 0.0)
-        peak = np.where(live, np.maximum(peak, np.abs(info["abs_accel_m_s2"]) / 9.80665), peak)
+        peak = np.where(live, np.maximum(peak, np.abs(info["abs_accel_m_s2"]) / G), peak)
         live &= ~(term | trunc)
     venv.close()
     return ret, peak
+
+
+def episodes_needed(spread: float, diff: np.ndarray) -> tuple[float, float]:
+    """Episodes to resolve a mean paired difference ``diff`` at 2 standard errors: unpaired, each
+    policy on its own episodes whose values spread by ``spread`` (what an advantage estimate over
+    independent episodes faces), and paired, both on the same episodes (what the search ranks by)."""
+    m = abs(float(diff.mean()))
+    if m == 0:
+        return float("inf"), float("inf")
+    return float(2 * (2 * spread / m) ** 2), float((2 * diff.std(ddof=1) / m) ** 2)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -83,13 +94,8 @@ def main(argv: list[str] | None = None) -> int:
         "peak_signal_to_spread": float((p1 - p0).mean() / p0.std(ddof=1)),
         "better_return_higher_pct": float(100 * (d > 0).mean()),
     }
-    # Episodes a learner must average over to see the difference at 2 standard errors, unpaired
-    # (what an advantage estimate over independent episodes faces) and paired (what the search ranks by).
-    res["episodes_needed_unpaired"] = float(2 * (2 * r0.std(ddof=1) / abs(d.mean())) ** 2) if d.mean() else float("inf")
-    res["episodes_needed_paired"] = float((2 * d.std(ddof=1) / abs(d.mean())) ** 2) if d.mean() else float("inf")
-    dpk = p1 - p0
-    res["peak_episodes_needed_unpaired"] = float(2 * (2 * p0.std(ddof=1) / abs(dpk.mean())) ** 2) if dpk.mean() else float("inf")
-    res["peak_episodes_needed_paired"] = float((2 * dpk.std(ddof=1) / abs(dpk.mean())) ** 2) if dpk.mean() else float("inf")
+    res["episodes_needed_unpaired"], res["episodes_needed_paired"] = episodes_needed(float(r0.std(ddof=1)), d)
+    res["peak_episodes_needed_unpaired"], res["peak_episodes_needed_paired"] = episodes_needed(float(p0.std(ddof=1)), p1 - p0)
     terms = {}
     for k, v in kw["reward_weights"].items():
         if v == 0:

@@ -21,28 +21,26 @@ import numpy as np
 from . import _core
 from .modelio import NORMALIZATION, PICKLED_NORMALIZATION, ModelFileError, load_sb3, read_json, read_normalization
 
-#: The SB3 learners ``isobridge train`` runs, by rl-baselines3-zoo's names: ``tqc`` and ``ppo_lstm``
-#: (RecurrentPPO) come from sb3-contrib.
-ALGOS = ("ppo", "sac", "td3", "tqc", "ppo_lstm")
+#: The SB3 learners ``isobridge train`` runs, by rl-baselines3-zoo's names, and where each class lives:
+#: ``tqc`` and ``ppo_lstm`` (RecurrentPPO) come from sb3-contrib.
+_CLASSES = {"ppo": ("stable_baselines3", "PPO"), "sac": ("stable_baselines3", "SAC"), "td3": ("stable_baselines3", "TD3"),
+            "tqc": ("sb3_contrib", "TQC"), "ppo_lstm": ("sb3_contrib", "RecurrentPPO")}
+ALGOS = tuple(_CLASSES)
 #: Learners that search policy parameters directly on the batch engine (isobridge.search).
 SEARCH_ALGOS = ("cma",)
 
 
 def algo_class(algo: str) -> Any:
     """The SB3 class that trains and loads ``algo`` (one of :data:`ALGOS`)."""
-    if algo not in ALGOS:
+    import importlib
+
+    if algo not in _CLASSES:
         raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    package, name = _CLASSES[algo]
     try:
-        import stable_baselines3 as sb3
+        return getattr(importlib.import_module(package), name)
     except ImportError as e:  # pragma: no cover - optional dependency
-        raise RuntimeError("training or loading a model needs stable-baselines3: pip install 'isobridge[sb3]'") from e
-    if algo in ("tqc", "ppo_lstm"):
-        try:
-            import sb3_contrib
-        except ImportError as e:  # pragma: no cover - optional dependency
-            raise RuntimeError(f"{algo} is sb3-contrib's: pip install 'isobridge[sb3]'") from e
-        return {"tqc": sb3_contrib.TQC, "ppo_lstm": sb3_contrib.RecurrentPPO}[algo]
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+        raise RuntimeError(f"{algo} needs {package.replace('_', '-')}: pip install 'isobridge[sb3]'") from e
 
 
 def mlp_policy_name(cls: Any) -> str:

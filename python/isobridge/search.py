@@ -41,6 +41,8 @@ SEARCH_KEYS = ("n_timesteps", "n_envs", "seeds_per_generation", "popsize", "sigm
                "eval_freq", "eval_seeds", "family", "hidden", "hidden_sigma")
 #: The most hidden units an ``mlp-residual`` policy may have.
 MAX_HIDDEN = 256
+#: ``hidden_sigma`` when the config does not give it.
+HIDDEN_SIGMA = 0.1
 
 
 class Family:
@@ -142,7 +144,7 @@ class SearchPolicy:
         n_obs = self.family.n_obs(w.size) if w.ndim == 1 else None
         if n_obs is None or not _core.OBS_MEASURED <= n_obs <= _core.OBS_MEASURED + _core.MAX_PENDING or not np.isfinite(w).all():
             lo, hi = self.family.size(_core.OBS_MEASURED), self.family.size(_core.OBS_MEASURED + _core.MAX_PENDING)
-            raise ValueError(f"{path}: weights must be {self.family.size(_core.OBS_MEASURED)} + "
+            raise ValueError(f"{path}: weights must be {lo} + "
                              f"{self.family.size(_core.OBS_MEASURED + 1) - lo} k finite numbers (k past commands), at most {hi}, for the "
                              f"{self.family.name} family; got {w.size}")
         self.weights = w
@@ -210,7 +212,8 @@ class _Population:
         return _act(obs, self.w[np.arange(len(obs)) // self.k], self.base, self.family)
 
 
-def _check(hp: Mapping[str, Any], source: str) -> None:
+def _check(hp: Mapping[str, Any], source: str) -> Family:
+    """The search's settings checked (errors name ``source``); returns its policy family."""
     unknown = [k for k in hp if k not in SEARCH_KEYS]
     if unknown:
         raise ValueError(f"{source}: `{unknown[0]}` is not a key of the search (known: {', '.join(SEARCH_KEYS)})")
@@ -221,12 +224,12 @@ def _check(hp: Mapping[str, Any], source: str) -> None:
     if hp["n_envs"] % hp["seeds_per_generation"]:
         raise ValueError(f"{source}: `n_envs` (episodes per candidate per generation) must be a multiple of `seeds_per_generation`")
     for key in ("sigma0", "hidden_sigma"):
-        s = hp.get(key, 0.1 if key == "hidden_sigma" else None)
+        s = hp.get(key, HIDDEN_SIGMA if key == "hidden_sigma" else None)
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 < s <= 1:
             raise ValueError(f"{source}: `{key}` must be a number in (0, 1], got {s!r}")
     if "hidden_sigma" in hp and hp.get("family") != "mlp-residual":
         raise ValueError(f"{source}: `hidden_sigma` is for the mlp-residual family only")
-    family_of(hp.get("family", "linear-residual"), hp.get("hidden"), source)
+    return family_of(hp.get("family", "linear-residual"), hp.get("hidden"), source)
 
 
 def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: bool, cmdline: Sequence[str] | None) -> dict[str, Any]:
@@ -250,19 +253,18 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     from .suites import suite as load_suite
     from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve, residual_spec_of
 
-    _check(hp, source)
+    family = _check(hp, source)
     env_kwargs = {k: v for k, v in hp["env_kwargs"].items() if k not in ("suite", "reward_weights")}
     motions = load_suite(hp["env_kwargs"].get("suite", "train"))
     spec = residual_spec_of(hp.get("residual"), source)
     base = _base(spec)
     n_pending = SlidingBridgeEnv(suite=motions[:1], **env_kwargs).observation_space.shape[0] - _core.OBS_MEASURED
-    family = family_of(hp.get("family", "linear-residual"), hp.get("hidden"), source)
     per_seed = hp["n_envs"] // hp["seeds_per_generation"]
     lam = hp["popsize"]
     revision = _git_revision()
     rng = np.random.default_rng(ENV_SEED_STRIDE * seed)  # the generations' episodes
     sigma0 = float(hp["sigma0"])
-    x0, spread = family.start(_core.OBS_MEASURED + n_pending, sigma0, float(hp.get("hidden_sigma", 0.1)), np.random.default_rng([seed, 1]))
+    x0, spread = family.start(_core.OBS_MEASURED + n_pending, sigma0, float(hp.get("hidden_sigma", HIDDEN_SIGMA)), np.random.default_rng([seed, 1]))
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"popsize": lam, "seed": seed + 1, "verbose": -9, "CMA_stds": spread / sigma0})
     tracker = ValidationTracker(hp["env_kwargs"], hp.get("eval_seeds", [0]), n_pending)
     eval_freq = int(hp.get("eval_freq", max(hp["n_timesteps"] // 10, 1)))

@@ -62,7 +62,7 @@ from . import ENV_ID, __version__, _core
 from .registry import LOW_FRICTION
 from .benchmark import disp_limit, objective, score
 from .draws import DEFAULT_RANGES
-from .policies import ALGOS, SEARCH_ALGOS, algo_class
+from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name
 
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
@@ -179,16 +179,18 @@ class ValidationTracker:
         }
 
 
-def _zero_action_layer(model: Any, algo: str) -> None:
+def _zero_action_layer(model: Any) -> None:
     import torch
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 
-    layer = model.policy.action_net if algo in ("ppo", "ppo_lstm") else model.actor.mu
+    # PPO and RecurrentPPO: the policy's action head; the off-policy learners: the actor's mean.
+    layer = model.policy.action_net if isinstance(model, OnPolicyAlgorithm) else model.actor.mu
     if isinstance(layer, torch.nn.Sequential):  # TD3: the whole MLP then Tanh; SAC with gSDE: Linear then Hardtanh
         layer = [m for m in layer if isinstance(m, torch.nn.Linear)][-1]
     with torch.no_grad():
         layer.weight.zero_()
         layer.bias.zero_()
-    if algo == "td3":  # the target actor starts as the actor
+    if getattr(model, "actor_target", None) is not None:  # TD3: the target actor starts as the actor
         model.actor_target.load_state_dict(model.actor.state_dict())
 
 
@@ -390,6 +392,7 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     import stable_baselines3 as sb3
     import torch
     from stable_baselines3.common.noise import NormalActionNoise
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
@@ -429,15 +432,13 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
             venv = VecNormalize(venv, **norm_kwargs)
         except TypeError as e:
             raise ValueError(f"{source}: normalize: {e}") from None
+    cls = algo_class(algo)
     noise = resolved.get("noise")
-    if noise is not None and algo in ("sac", "td3", "tqc"):
+    if noise is not None and issubclass(cls, OffPolicyAlgorithm):
         if not isinstance(noise, dict) or noise.get("type") != "normal" or not isinstance(noise.get("sigma"), (int, float)):
             raise ValueError(f"{source}: `noise` must be {{type: normal, sigma: <number>}}, got {noise!r}")
         algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(1), np.full(1, float(noise["sigma"])))
-    cls = algo_class(algo)
     if policy is None:
-        from .policies import mlp_policy_name
-
         policy = mlp_policy_name(cls)
     try:
         model = cls(policy, venv, seed=seed, device="cpu", verbose=0,
@@ -447,10 +448,12 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     except (AssertionError, ValueError) as e:  # SB3 checks its arguments with asserts
         raise ValueError(f"{source}: a hyperparameter {algo.upper()} refuses: {' '.join(str(e).split()) or type(e).__name__}") from None
     if resolved.get("zero_init_action", False):
-        _zero_action_layer(model, algo)
+        _zero_action_layer(model)
     if "init_log_std" in resolved:
         v = resolved["init_log_std"]
-        if algo not in ("sac", "tqc") or resolved.get("use_sde", False) or isinstance(v, bool) or not isinstance(v, (int, float)):
+        # SAC's and TQC's actors without gSDE have a log-std layer; with gSDE it is a parameter.
+        log_std = getattr(getattr(model, "actor", None), "log_std", None)
+        if not isinstance(log_std, torch.nn.Linear) or isinstance(v, bool) or not isinstance(v, (int, float)):
             raise ValueError(f"{source}: `init_log_std` is a number, for SAC or TQC without use_sde only (got {v!r} with {algo})")
         with torch.no_grad():
             model.actor.log_std.weight.zero_()

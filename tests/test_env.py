@@ -101,7 +101,10 @@ def test_friction_and_delay_draw_options_are_checked():
 
 
 def test_reset_options_fix_everything():
-    env = make()
+    # A 48 ms transport delay on top of the servo loop is beyond the draws' 56 ms: the observation's bound must cover it.
+    with pytest.raises(ValueError, match="beyond this env's observation bound.*max_delay_s"):
+        make().reset(seed=3, options={"delay_s": 0.048})
+    env = make(max_delay_s=0.1)
     _, info = env.reset(seed=3, options={"record": 2, "pga_g": 0.4, "fmax": 0.2, "df": 0.18, "delay_s": 0.048, "tail_s": 1.0})
     assert info["record"] == env.unwrapped.motions[2].name
     assert info["pga_g"] == pytest.approx(0.4)

@@ -120,8 +120,21 @@ def test_bad_hyperparameter_files_are_named(tmp_path):
     f.write_text("other-env: {n_timesteps: 10, n_envs: 1}\n")
     with pytest.raises(ValueError, match=r"h\.yml.*no section for env id"):
         load_hyperparams("ppo", f)
-    f.write_text(f"{ENV_ID}: {{n_timesteps: 10, n_envs: 1, policy_kwargs: 'dict(net_arch=[8])'}}\n")
-    with pytest.raises(ValueError, match="policy_kwargs"):
+    # The zoo's string form is read, never evaluated: code in it is refused.
+    f.write_text(f"{ENV_ID}: {{n_timesteps: 10, n_envs: 1, policy_kwargs: 'dict(net_arch=[8], activation_fn=nn.ReLU)'}}\n")
+    assert load_hyperparams("ppo", f)["policy_kwargs"] == {"net_arch": [8], "activation_fn": "relu"}
+    for bad in ("__import__('os').system('true')", "dict(net_arch=[8], activation_fn=os.system)", "dict(**x)", "dict(net_arch=f())"):
+        f.write_text(yaml.safe_dump({ENV_ID: {"n_timesteps": 10, "n_envs": 1, "policy_kwargs": bad}}))
+        with pytest.raises(ValueError, match="policy_kwargs.*read, not evaluated"):
+            load_hyperparams("ppo", f)
+    f.write_text(yaml.safe_dump({ENV_ID: {"n_timesteps": 10, "n_envs": 1}, "isobridge": {"n_steps": 64}}))
+    with pytest.raises(ValueError, match="'isobridge': unknown key `n_steps`"):
+        load_hyperparams("ppo", f)
+    f.write_text(yaml.safe_dump({ENV_ID: {"n_timesteps": 10, "n_envs": 1, "eval_freq": 5}, "isobridge": {"eval_freq": 9}}))
+    with pytest.raises(ValueError, match="`eval_freq` is given in both"):
+        load_hyperparams("ppo", f)
+    f.write_text(yaml.safe_dump({ENV_ID: {"n_timesteps": 10, "n_envs": 1, "env_wrapper": "gymnasium.wrappers.ClipAction"}}))
+    with pytest.raises(ValueError, match="env_wrapper.*may hold only isobridge.wrappers.ResidualAction"):
         load_hyperparams("ppo", f)
     f.write_text(f"{ENV_ID}: {{n_timesteps: -3, n_envs: 1}}\n")
     with pytest.raises(ValueError, match="n_timesteps"):

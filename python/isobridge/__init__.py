@@ -30,6 +30,11 @@ ENV_ID = "isobridge/SlidingBridge-v0"
 if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="isobridge.env:SlidingBridgeEnv", vector_entry_point="isobridge.vector:SlidingBridgeVectorEnv")
 
+# Ray's env registry too, so that RLlib's remote env runners resolve the plain id (isobridge.rllib).
+from .rllib import install_hook as _install_hook  # noqa: E402
+
+_install_hook()
+
 __all__ = [
     "ENV_ID",
     "Motion",

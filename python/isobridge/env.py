@@ -110,9 +110,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     | 2   | deck velocity relative to the table             | 0.5 m/s              | -10  | 10  |
     | 3   | table (ground) acceleration (filtered)          | g                    | -10  | 10  |
     | 4   | actuator force now (load cells)                 | force limit          | -1   | 1   |
-    | 5   | equivalent actuator delay of this episode       | 0.1 s                | 0    | 100 |
+    | 5   | equivalent actuator delay of this episode       | 0.1 s                | 0    | dmax |
     | 6+k | command issued k+1 steps ago (k < n_pending)    | force limit          | -1   | 1   |
 
+    ``dmax`` is the largest equivalent delay this env's draws give (``max_delay_s`` raises it), plus
+    one physics step, in units of 0.1 s: 0.561 by default (56 ms). A reset whose options would exceed
+    it is refused, so the observation never leaves its space.
     ``n_pending = ceil(max delay / control period)`` (6 by default), so every command still in the
     transport delay line is observed. Friction (fmax, df, the Wen variable) and the servo loop's
     internal state are not observed. Sensor noise is optional (``params``: ``accel_noise_m_s2``, ...).
@@ -177,6 +180,11 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     - ``stop_at_stroke``: end the episode when the stroke is exceeded (default ``True``). Training
       may turn it off: then exceeding the stroke cannot be used to escape the rest of the episode's
       cost, and the displacement cost does the work (``info["stroke_exceeded"]`` is still set).
+    - ``window_s``: train on windows of long records: each episode runs ``window_s`` seconds of the
+      (scaled) record from a start drawn uniformly over it (``options["window_start_s"]`` fixes it),
+      then the tail (``params``' ``tail_s``). The start is drawn after everything else, so the other
+      draws of a seed are those of the whole-record episode. Default ``None``: the whole record.
+    - ``max_delay_s``: raise the delay channel's observation bound (for resets that fix a longer delay).
     - ``render_mode``: ``"rgb_array"`` draws the time histories so far.
 
     ## Version History
@@ -205,6 +213,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         n_pending: int | None = None,
         record_history: bool = False,
         stop_at_stroke: bool = True,
+        window_s: float | None = None,
+        max_delay_s: float | None = None,
         render_mode: str | None = None,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -234,7 +244,15 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         for name, rng in (("servo_freq_range_hz", self.servo_freq_range), ("servo_damping_range", self.servo_damping_range)):
             if rng is not None and rng[0] <= 0:
                 raise ValueError(f"`{name}` lower end must be > 0 (the loop is on in `params`), got {rng[0]}")
+        if window_s is not None and (not is_real(window_s) or not (math.isfinite(window_s) and window_s > 0)):
+            raise ValueError(f"`window_s` must be a number of seconds > 0 or None, got {window_s!r}")
+        self.window_s = None if window_s is None else float(window_s)
         self._check_draws()
+        if max_delay_s is not None:
+            if not is_real(max_delay_s) or not (math.isfinite(max_delay_s) and max_delay_s >= self.max_equivalent_delay_s):
+                raise ValueError(f"`max_delay_s` must be a number of seconds >= the largest equivalent delay the draws give "
+                                 f"({self.max_equivalent_delay_s * 1000:.2f} ms), got {max_delay_s!r}")
+            self.max_equivalent_delay_s = float(max_delay_s)
         # The in-loop controller crosses into the core as its serde enum (JSON), built there.
         if not is_real(inloop_q22):
             raise ValueError(f"`inloop_q22` must be a number, got {inloop_q22!r}")
@@ -274,6 +292,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         # Sensor ranges (in the scaled units of the table in the docstring); readings are clipped to them.
         high = np.ones(n_obs, dtype=np.float32)
         high[: _core.OBS_MEASURED] = OBS_HIGH
+        # The delay channel is bounded by the largest equivalent delay this env can have (plus one physics
+        # step: the transport delay is rounded to it); a reset that would exceed it is refused.
+        high[5] = np.float32((self.max_equivalent_delay_s + self.base_params["physics_dt_s"]) / cfg["obs"]["delay_scale_s"])
         low = -high
         low[5] = 0.0
         self.observation_space = spaces.Box(low, high, (n_obs,), np.float32)
@@ -322,6 +343,11 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         servo_f = self._uniform(self.servo_freq_range)
         servo_z = self._uniform(self.servo_damping_range)
         noise_seed = int(self.np_random.integers(0, 2**63))
+        # Drawn last and only with a window, so that the episodes without one are unchanged.
+        window_u = self._uniform((0.0, 1.0)) if self.window_s is not None else None
+        window_start = opts.pop("window_start_s", None)
+        if window_start is not None and self.window_s is None:
+            raise ValueError("options['window_start_s'] needs the env's `window_s`")
         if "pga_g" in opts and "scale" in opts:
             raise ValueError("options: give either pga_g or scale, not both")
         if "pga_g" in opts:
@@ -332,6 +358,10 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             motion = motion.scaled_to_pga(_option_number("pga_g", pga))
         elif scale is not None:
             motion = motion.scaled(_option_number("scale", scale))
+        if self.window_s is not None:  # after scaling: the PGA is the whole record's
+            start = _option_number("window_start_s", window_start) if window_start is not None else \
+                window_u * max(motion.duration - self.window_s, 0.0)  # type: ignore[operator]
+            motion = motion.window(start, self.window_s)
         p = dict(self.base_params)
         for name, v in (("fmax", fmax), ("servo_freq_hz", servo_f), ("servo_damping_ratio", servo_z), ("delay_s", delay)):
             if v is not None:
@@ -358,7 +388,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             p["delay_s"] = fixed["delay_s"]
         elif delay is None and eq_u is not None:
             p["delay_s"] = self._transport_delay(p, eq_u)
-        return EpisodeSpec(make_params(p), motion, noise_seed)
+        spec = EpisodeSpec(make_params(p), motion, noise_seed)
+        eq = equivalent_delay_s(spec.params)
+        if eq > self.max_equivalent_delay_s + self.base_params["physics_dt_s"]:
+            raise ValueError(f"reset options give an equivalent delay of {eq * 1000:.2f} ms, beyond this env's observation bound "
+                             f"({self.max_equivalent_delay_s * 1000:.2f} ms, from its draws): build the env with max_delay_s >= {eq:.4g}")
+        return spec
 
     def _transport_delay(self, p: Mapping[str, float], u: float) -> float:
         """The transport delay that gives the actuator chain of ``p`` an equivalent delay at the
@@ -387,10 +422,13 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
                           ("servo_damping_ratio", self.servo_damping_range)):
             if rng is not None:
                 corners = [dict(c, **{name: v}) for c in corners for v in rng]
+        # The largest equivalent delay a drawn episode can have: the delay channel's observation bound.
+        self.max_equivalent_delay_s = 0.0
         for c in corners:
             p = make_params(self.base_params, **c, df=0.0)
             if self.equivalent_delay_range is not None:
-                self._transport_delay(p, 1.0)
+                p = dict(p, delay_s=self._transport_delay(p, 1.0))
+            self.max_equivalent_delay_s = max(self.max_equivalent_delay_s, equivalent_delay_s(p))
 
     def episode_args(self, spec: EpisodeSpec) -> tuple[Any, ...]:
         """Arguments of ``_core.Episode`` / ``_core.Batch.set`` for ``spec``."""

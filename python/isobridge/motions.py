@@ -65,6 +65,19 @@ class Motion:
             raise ValueError(f"motion {self.name!r}: scale factor {factor:g} makes the peak {peak / G:.3g} g (at most 1e6 g)")
         return Motion(self.name, self.dt, self.accel * factor)
 
+    def window(self, start_s: float, length_s: float) -> "Motion":
+        """The samples from ``start_s`` for ``length_s`` seconds (to the record's end at most), named
+        ``"<name> [start-end s]"``; the acceleration is not rescaled."""
+        if not is_real(start_s) or not is_real(length_s) or not (np.isfinite(start_s) and np.isfinite(length_s)):
+            raise ValueError(f"window start {start_s!r} s and length {length_s!r} s must be finite numbers")
+        if not 0 <= start_s < self.duration or length_s <= 0:
+            raise ValueError(f"motion {self.name!r}: window [{start_s:g}, {start_s + length_s:g}] s must start within the record "
+                             f"(0 to {self.duration:g} s) and have a length > 0")
+        i0 = int(round(start_s / self.dt))
+        i1 = min(self.accel.size, max(i0 + 1, i0 + int(round(length_s / self.dt))))
+        i0 = min(i0, i1 - 1)
+        return Motion(f"{self.name} [{i0 * self.dt:.2f}-{i1 * self.dt:.2f} s]", self.dt, self.accel[i0:i1])
+
     def scaled_to_pga(self, pga_g: float) -> "Motion":
         """Scaled so that the peak absolute acceleration is ``pga_g`` (g)."""
         if not is_real(pga_g) or not (np.isfinite(pga_g) and 0 <= pga_g <= 1e6):

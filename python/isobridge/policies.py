@@ -185,6 +185,21 @@ def load_model(path: str | os.PathLike[str]) -> Any:
     return LearnedPolicy(model, normalizer, meta, os.fspath(path), base, float(scale))
 
 
+def residual_spec_of(residual: Any, source: str, scale: Any = 1.0) -> dict[str, Any] | None:
+    """The classical base a residual policy is trained on, by its registered name (None: none),
+    with the law's constants frozen and the correction's ``scale``: what ``meta.json`` stores."""
+    if residual is None:
+        return None
+    from .registry import REGISTRY, baseline
+
+    bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
+    if residual not in bases:
+        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
+        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
+    return {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
+
+
 def residual_base(spec: Any, where: str = "residual") -> Any | None:
     """The classical controller a residual policy adds to: ``None``, or the registered name it was
     built from with the law's constants frozen (``{"controller": name, "law": ..., ..., "scale": s}``,
@@ -209,4 +224,4 @@ def residual_base(spec: Any, where: str = "residual") -> Any | None:
     return StiffnessPredictor(beta)
 
 
-__all__ = ["ALGOS", "SEARCH_ALGOS", "LearnedPolicy", "algo_class", "mlp_policy_name", "ModelFileError", "load_model", "read_meta", "residual_base"]
+__all__ = ["ALGOS", "SEARCH_ALGOS", "LearnedPolicy", "algo_class", "mlp_policy_name", "ModelFileError", "load_model", "read_meta", "residual_base", "residual_spec_of"]

@@ -251,7 +251,8 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     from .env import SlidingBridgeEnv
     from .registry import LOW_FRICTION
     from .suites import suite as load_suite
-    from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve, residual_spec_of
+    from .policies import residual_spec_of
+    from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve
 
     family = _check(hp, source)
     env_kwargs = {k: v for k, v in hp["env_kwargs"].items() if k not in ("suite", "reward_weights")}

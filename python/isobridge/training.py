@@ -46,6 +46,7 @@ from __future__ import annotations
 import copy
 import csv
 import json
+import math
 import os
 import platform
 import shlex
@@ -62,9 +63,15 @@ from . import ENV_ID, __version__, _core
 from .registry import LOW_FRICTION
 from .benchmark import disp_limit, objective, score
 from .draws import DEFAULT_RANGES
-from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name
+from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name, residual_spec_of
 
-ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads", "noise", "residual", "residual_scale", "zero_init_action", "init_log_std")
+#: Keys of the hyperparameter files that ``isobridge train`` reads itself; the rest go to the algorithm.
+ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads",
+                  "noise_type", "noise_std", "residual", "residual_scale", "zero_init_action", "init_log_std")
+#: The keys rl-baselines3-zoo does not know: the shipped files keep them in the ``isobridge`` section,
+#: which the zoo never reads (it reads the section named after the env id).
+OWN_SECTION = "isobridge"
+OWN_KEYS = ("eval_freq", "eval_seeds", "torch_threads", "residual", "residual_scale", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
 #: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
 ENV_SEED_STRIDE = 10_000
@@ -97,6 +104,25 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
     if not isinstance(hp, dict):
         raise ValueError(f"{path}: section {env_id!r} must be a mapping")
     hp = copy.deepcopy(hp)
+    own = doc.get(OWN_SECTION, {})
+    if not isinstance(own, dict):
+        raise ValueError(f"{path}: section {OWN_SECTION!r} must be a mapping")
+    for k, v in own.items():
+        if k not in OWN_KEYS:
+            raise ValueError(f"{path}: section {OWN_SECTION!r}: unknown key `{k}` (it holds {', '.join(OWN_KEYS)}; "
+                             f"algorithm arguments belong in the {env_id!r} section)")
+        if k in hp:
+            raise ValueError(f"{path}: `{k}` is given in both the {env_id!r} and the {OWN_SECTION!r} sections")
+        hp[k] = copy.deepcopy(v)
+    if "env_wrapper" in hp:  # the zoo's spelling of the residual base: isobridge.wrappers.ResidualAction
+        from .wrappers import residual_of_wrapper
+
+        if "residual" in hp or "residual_scale" in hp:
+            raise ValueError(f"{path}: give the residual base either as `env_wrapper` or as `residual`, not both")
+        hp["residual"], hp["residual_scale"] = residual_of_wrapper(hp.pop("env_wrapper"), path)
+    for key in ("vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs"):
+        if key in hp:
+            raise ValueError(f"{path}: `{key}` is a zoo key isobridge train does not build (run the zoo itself for it)")
     for key in ("n_timesteps", "n_envs"):
         v = hp.get(key)
         if isinstance(v, float) and v.is_integer():
@@ -104,8 +130,8 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
         if not isinstance(hp.get(key), int) or hp[key] < 1:
             raise ValueError(f"{path}: `{key}` must be a whole number >= 1, got {v!r}")
     pk = hp.get("policy_kwargs", {})
-    if isinstance(pk, str):
-        raise ValueError(f"{path}: `policy_kwargs` must be a YAML mapping (strings are not evaluated), got {pk!r}")
+    if isinstance(pk, str):  # the zoo's form, "dict(net_arch=[64, 64], activation_fn=nn.Tanh)": read, never evaluated
+        pk = hp["policy_kwargs"] = _zoo_policy_kwargs(pk, path)
     if not isinstance(pk, dict):
         raise ValueError(f"{path}: `policy_kwargs` must be a mapping, got {pk!r}")
     act = pk.get("activation_fn")
@@ -121,6 +147,37 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
         raise ValueError(f"{path}: `eval_seeds` must be a non-empty list of whole numbers, got {seeds!r}")
     hp["_source"] = path
     return hp
+
+
+def _zoo_policy_kwargs(text: str, path: str) -> dict[str, Any]:
+    """``policy_kwargs`` written as the zoo writes it, ``dict(key=value, ...)`` with literal values and
+    ``nn.<Activation>`` names, read without evaluating it (a file must not run code)."""
+    import ast
+
+    names = {"nn.Tanh": "tanh", "nn.ReLU": "relu", "nn.ELU": "elu", "nn.LeakyReLU": "leaky_relu"}
+    bad = ValueError(f"{path}: `policy_kwargs` {text!r}: a string must be dict(key=value, ...) with literal values "
+                     f"and activation_fn one of {', '.join(names)} (it is read, not evaluated)")
+    try:
+        node = ast.parse(text.strip(), mode="eval").body
+    except SyntaxError:
+        raise bad from None
+    if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args):
+        raise bad
+    out: dict[str, Any] = {}
+    for kw in node.keywords:
+        if kw.arg is None:
+            raise bad
+        if kw.arg == "activation_fn":
+            name = ast.unparse(kw.value)
+            if name not in names:
+                raise bad
+            out[kw.arg] = names[name]
+            continue
+        try:
+            out[kw.arg] = ast.literal_eval(kw.value)
+        except ValueError:
+            raise bad from None
+    return out
 
 
 def _git_revision() -> str:
@@ -199,21 +256,6 @@ def _write_curve(rows: Sequence[Mapping[str, Any]], out_dir: str) -> None:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()
         w.writerows(rows)
-
-
-def residual_spec_of(residual: Any, source: str, scale: Any = 1.0) -> dict[str, Any] | None:
-    """The classical base a residual policy is trained on, by its registered name (None: none),
-    with the law's constants frozen and the correction's ``scale``: what ``meta.json`` stores."""
-    if residual is None:
-        return None
-    from .registry import REGISTRY, baseline
-
-    bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
-    if residual not in bases:
-        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
-        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
-    return {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
 
 
 def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
@@ -433,11 +475,14 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         except TypeError as e:
             raise ValueError(f"{source}: normalize: {e}") from None
     cls = algo_class(algo)
-    noise = resolved.get("noise")
-    if noise is not None and issubclass(cls, OffPolicyAlgorithm):
-        if not isinstance(noise, dict) or noise.get("type") != "normal" or not isinstance(noise.get("sigma"), (int, float)):
-            raise ValueError(f"{source}: `noise` must be {{type: normal, sigma: <number>}}, got {noise!r}")
-        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(1), np.full(1, float(noise["sigma"])))
+    noise = resolved.get("noise_type")  # the zoo's names: noise_type (normal) and noise_std
+    if noise is not None or "noise_std" in resolved:
+        std = resolved.get("noise_std")
+        if not issubclass(cls, OffPolicyAlgorithm):
+            raise ValueError(f"{source}: `noise_type` / `noise_std` are for the off-policy learners (SAC, TD3, TQC), not {algo}")
+        if noise != "normal" or isinstance(std, bool) or not isinstance(std, (int, float)) or not (std >= 0 and math.isfinite(std)):
+            raise ValueError(f"{source}: action noise is `noise_type: normal` with `noise_std: <number >= 0>`, got {noise!r} / {std!r}")
+        algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(1), np.full(1, float(std)))
     if policy is None:
         policy = mlp_policy_name(cls)
     try:

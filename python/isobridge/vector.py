@@ -38,18 +38,24 @@ class SlidingBridgeVectorEnv(VectorEnv):
     Rendering is per environment: use ``gymnasium.make`` with ``render_mode="rgb_array"``.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": SlidingBridgeEnv.metadata["render_fps"]}
 
     def __init__(self, num_envs: int = 1, autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
-                 render_mode: str | None = None, **env_kwargs: Any):
+                 render_mode: str | None = None, max_episode_steps: int | None = None, **env_kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
-        if render_mode is not None:
-            raise ValueError("the vector env does not render: use gymnasium.make(..., render_mode='rgb_array') for one env")
-        self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer))
+                                              or max_episode_steps < 1):
+            raise ValueError(f"max_episode_steps must be a whole number >= 1 or None, got {max_episode_steps!r}")
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        try:
+            self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}") from None
         self.metadata = dict(self.metadata, autoreset_mode=self.autoreset_mode)
-        self.render_mode = None
-        template = SlidingBridgeEnv(**env_kwargs)
+        # Rendering draws the first row, as gymnasium's vector envs do.
+        template = SlidingBridgeEnv(render_mode=render_mode, **env_kwargs)
+        self.render_mode = render_mode
         # Rows share the (read-only) motions and configuration; each gets its own generator at reset.
         self.envs = [template] + [copy.copy(template) for _ in range(num_envs - 1)]
         self.num_envs = int(num_envs)
@@ -67,6 +73,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._skip = np.zeros(n, dtype=bool)
         self._signals = np.zeros((n, _core.N_SIGNALS))
         self._autoreset = np.zeros(n, dtype=bool)
+        self._steps = np.zeros(n, dtype=np.int64)  # env steps of each row's episode (for max_episode_steps)
         self._any_autoreset = False  # self._autoreset.any(), kept alongside it
         self._skip_dirty = False  # self._skip may hold True entries from the last step
         self._draw = {k: np.empty(n, dtype=object) if k == "record" else np.zeros(n) for k in DRAW_KEYS}
@@ -78,6 +85,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         env = self.envs[i]
         spec = env.draw_episode(options)
         self._batch.set(i, *env.episode_args(spec))
+        self._steps[i] = 0
         for k, v in env.episode_info(spec).items():
             self._draw[k][i] = v
         self._draw_copy = None
@@ -137,6 +145,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
             i = int(np.flatnonzero(self._autoreset)[0])
             raise RuntimeError(f"environment {i} ended and autoreset is DISABLED: reset it (options={{'reset_mask': ...}})")
         self._batch.step(a, self._skip, self._obs, self._rewards, self._flags, self._signals)
+        if self.max_episode_steps is not None:  # as gymnasium's TimeLimit on the single env
+            self._steps += ~self._skip
+            np.logical_or(self._truncated, self._steps >= self.max_episode_steps, out=self._truncated)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._step_core(actions)

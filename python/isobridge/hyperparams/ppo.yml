@@ -1,6 +1,8 @@
-# PPO on the sliding bridge (rl-baselines3-zoo layout: one section per env id).
-# isobridge keys (n_timesteps, n_envs, normalize, env_kwargs, eval_*, torch_threads, residual,
-# zero_init_action) are documented in isobridge/training.py; every other key is a PPO argument.
+# PPO on the sliding bridge, in rl-baselines3-zoo's layout: the zoo reads the section named after the
+# env id (every key there is one the zoo knows: its own, or an argument of PPO), and
+#   python -m rl_zoo3.train --algo ppo --env isobridge/SlidingBridge-v0 --gym-packages isobridge --conf-file <this file>
+# trains it. `isobridge train --algo ppo` reads the same section plus the `isobridge` section below,
+# which the zoo ignores (its keys are documented in isobridge/training.py).
 # These are design ZA of the design study (experiments/results/designs/DESIGNS.md), whose rows say
 # why each choice was made.
 isobridge/SlidingBridge-v0:
@@ -18,11 +20,8 @@ isobridge/SlidingBridge-v0:
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
   # Learn a correction to the tuned delay-compensated classical law, starting exactly at it.
-  residual: predictor
-  zero_init_action: true
-  eval_freq: 50000
-  eval_seeds: [0, 1]
-  torch_threads: 1
+  env_wrapper:
+    - isobridge.wrappers.ResidualAction: {base: predictor}
   n_steps: 512
   batch_size: 512
   n_epochs: 10
@@ -34,6 +33,14 @@ isobridge/SlidingBridge-v0:
   max_grad_norm: 0.5
   policy_kwargs:
     net_arch: [64, 64]
-    activation_fn: tanh
+    # activation_fn: SB3's default for this policy, tanh
     # Exploration at 0.1 % of the force limit: noise of 1 % alone raises the peaks by ~10 %.
     log_std_init: -7.0
+
+# isobridge train's own keys (the zoo has no equivalent; a zoo run starts at SB3's initialization and
+# validates with its own EvalCallback):
+isobridge:
+  zero_init_action: true
+  eval_freq: 50000
+  eval_seeds: [0, 1]
+  torch_threads: 1

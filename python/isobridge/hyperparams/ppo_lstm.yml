@@ -1,5 +1,8 @@
-# RecurrentPPO (sb3-contrib; rl-baselines3-zoo's ppo_lstm) on the sliding bridge, one section per env id.
-# isobridge keys are documented in isobridge/training.py; every other key is a RecurrentPPO argument.
+# RecurrentPPO (sb3-contrib) on the sliding bridge, in rl-baselines3-zoo's layout: the zoo reads the section named after the
+# env id (every key there is one the zoo knows: its own, or an argument of RecurrentPPO), and
+#   python -m rl_zoo3.train --algo ppo_lstm --env isobridge/SlidingBridge-v0 --gym-packages isobridge --conf-file <this file>
+# trains it. `isobridge train --algo ppo_lstm` reads the same section plus the `isobridge` section below,
+# which the zoo ignores (its keys are documented in isobridge/training.py).
 # PPO's design (ppo.yml, design ZA) with an LSTM in front of the policy and the value function: the
 # actuator's servo state (the force's rate) and its drawn loop frequency and damping are not observed,
 # and a memory can estimate them from the commands and the measured force.
@@ -13,11 +16,8 @@ isobridge/SlidingBridge-v0:
     suite: train
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
-  residual: predictor
-  zero_init_action: true
-  eval_freq: 50000
-  eval_seeds: [0, 1]
-  torch_threads: 1
+  env_wrapper:
+    - isobridge.wrappers.ResidualAction: {base: predictor}
   n_steps: 512
   batch_size: 512
   n_epochs: 10
@@ -29,7 +29,15 @@ isobridge/SlidingBridge-v0:
   max_grad_norm: 0.5
   policy_kwargs:
     net_arch: [64, 64]
-    activation_fn: tanh
+    # activation_fn: SB3's default for this policy, tanh
     lstm_hidden_size: 64
     n_lstm_layers: 1
     log_std_init: -7.0
+
+# isobridge train's own keys (the zoo has no equivalent; a zoo run starts at SB3's initialization and
+# validates with its own EvalCallback):
+isobridge:
+  zero_init_action: true
+  eval_freq: 50000
+  eval_seeds: [0, 1]
+  torch_threads: 1

@@ -1,5 +1,8 @@
-# TQC (sb3-contrib) on the sliding bridge (rl-baselines3-zoo layout: one section per env id).
-# isobridge keys are documented in isobridge/training.py; every other key is a TQC argument.
+# TQC (sb3-contrib) on the sliding bridge, in rl-baselines3-zoo's layout: the zoo reads the section named after the
+# env id (every key there is one the zoo knows: its own, or an argument of TQC), and
+#   python -m rl_zoo3.train --algo tqc --env isobridge/SlidingBridge-v0 --gym-packages isobridge --conf-file <this file>
+# trains it. `isobridge train --algo tqc` reads the same section plus the `isobridge` section below,
+# which the zoo ignores (its keys are documented in isobridge/training.py).
 # SAC's design (sac.yml, design ZC of experiments/results/designs/DESIGNS.md) with TQC's critics:
 # truncated mixtures of quantiles, which damp the overestimation that SAC's twin critics only bound.
 isobridge/SlidingBridge-v0:
@@ -12,13 +15,8 @@ isobridge/SlidingBridge-v0:
     suite: train
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
-  residual: predictor
-  residual_scale: 0.1
-  zero_init_action: true
-  init_log_std: -4.7
-  eval_freq: 25000
-  eval_seeds: [0, 1]
-  torch_threads: 1
+  env_wrapper:
+    - isobridge.wrappers.ResidualAction: {base: predictor, scale: 0.1}
   buffer_size: 200000
   learning_starts: 1000
   batch_size: 256
@@ -34,3 +32,12 @@ isobridge/SlidingBridge-v0:
     net_arch: [64, 64]
     n_quantiles: 25
     n_critics: 2
+
+# isobridge train's own keys (the zoo has no equivalent; a zoo run starts at SB3's initialization and
+# validates with its own EvalCallback):
+isobridge:
+  zero_init_action: true
+  init_log_std: -4.7
+  eval_freq: 25000
+  eval_seeds: [0, 1]
+  torch_threads: 1

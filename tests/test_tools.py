@@ -1,0 +1,143 @@
+"""The RL tools next to SB3, unchanged: rl-baselines3-zoo trains the shipped files, gymnasium's
+``make_vec`` takes its keyword arguments, long records train in windows."""
+
+from __future__ import annotations
+
+import inspect
+import subprocess
+import sys
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import yaml
+
+import isobridge
+from isobridge import ENV_ID
+from isobridge.policies import ALGOS, algo_class
+from isobridge.registry import baseline
+from isobridge.wrappers import ResidualAction
+
+from conftest import ROOT
+
+HYPERPARAMS = ROOT / "python" / "isobridge" / "hyperparams"
+#: What rl-baselines3-zoo's ExperimentManager reads itself; every other key goes to the algorithm.
+ZOO_KEYS = {"n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "env_wrapper", "vec_env_wrapper", "callback",
+            "frame_stack", "monitor_kwargs", "noise_type", "noise_std"}
+
+
+@pytest.mark.parametrize("algo", ALGOS)
+def test_the_zoo_reads_only_keys_it_knows(algo):
+    doc = yaml.safe_load((HYPERPARAMS / f"{algo}.yml").read_text())
+    section = doc[ENV_ID]
+    takes = set(inspect.signature(algo_class(algo).__init__).parameters)
+    assert set(section) <= ZOO_KEYS | takes, set(section) - ZOO_KEYS - takes
+    pk = section.get("policy_kwargs", {})
+    assert isinstance(pk, dict) and "activation_fn" not in pk  # a name the zoo would pass on as a string
+
+
+def test_rl_zoo3_trains_the_shipped_ppo_file(tmp_path):
+    """The issue's command, as a user types it, with a one-update budget."""
+    cmd = [sys.executable, "-m", "rl_zoo3.train", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "isobridge",
+           "--conf-file", str(HYPERPARAMS / "ppo.yml"), "-n", "8192", "--eval-freq", "-1", "--num-threads", "1", "--seed", "0",
+           "-f", str(tmp_path / "logs")]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    run = tmp_path / "logs" / "ppo" / "isobridge-SlidingBridge-v0_1"
+    assert (run / "isobridge-SlidingBridge-v0.zip").is_file() and (run / "isobridge-SlidingBridge-v0" / "vecnormalize.pkl").is_file()
+    assert "total_timesteps | 8192" in " ".join(r.stdout.split())
+    cfg = yaml.load((run / "isobridge-SlidingBridge-v0" / "config.yml").read_text(), Loader=yaml.UnsafeLoader)
+    assert dict(cfg)["env_wrapper"] == [{"isobridge.wrappers.ResidualAction": {"base": "predictor"}}]
+
+
+def test_residual_wrapper_on_the_single_env_is_the_base_law_at_zero_action():
+    motions = [isobridge.synthetic(3, duration_s=2.0, rise_s=0.3, strong_end_s=1.2)]
+    kw = dict(suite=motions, params={"tail_s": 0.5})
+    wrapped = ResidualAction(gym.make(ENV_ID, **kw), base="predictor")
+    plain = gym.make(ENV_ID, **kw)
+    law = baseline("predictor").controller
+    ow, _ = wrapped.reset(seed=4)
+    op, _ = plain.reset(seed=4)
+    done = False
+    while not done:
+        ow, rw, tw, uw, _ = wrapped.step(np.zeros(1, np.float32))
+        op, rp, tp, up, _ = plain.step(np.asarray(law(op[None, :]), np.float32).reshape(1))
+        np.testing.assert_array_equal(ow, op)
+        assert rw == rp
+        done = tw or uw
+    with pytest.raises(ValueError, match="residual"):
+        ResidualAction(gym.make(ENV_ID, **kw), base="no-such-law")
+
+
+def test_make_vec_takes_max_episode_steps_like_the_single_env():
+    n, k = 3, 37
+    v = gym.make_vec(ENV_ID, num_envs=n, max_episode_steps=k)
+    singles = [gym.make(ENV_ID, max_episode_steps=k) for _ in range(n)]
+    obs, _ = v.reset(seed=11)
+    for i, e in enumerate(singles):
+        o, _ = e.reset(seed=11 + i)
+        np.testing.assert_array_equal(obs[i], o)
+    rng = np.random.default_rng(0)
+    ended = 0
+    for t in range(2 * k + 2):  # two episodes and the NEXT_STEP resets between them
+        a = rng.uniform(-0.2, 0.2, (n, 1)).astype(np.float32)
+        obs, rew, term, trunc, info = v.step(a)
+        assert np.all(trunc == ((t + 1) % (k + 1) == k)), t
+        for i, e in enumerate(singles):
+            if t % (k + 1) == k:  # the vector env's autoreset step: the single env resets itself
+                o, _ = e.reset()
+                np.testing.assert_array_equal(obs[i], o)
+                continue
+            o, r, te, tr, _ = e.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert rew[i] == r and trunc[i] == tr and term[i] == te
+        if trunc.any():
+            assert info["_episode_metrics"].sum() == n and info["episode_metrics"]["duration_s"][0] == pytest.approx(k * 0.01)
+        ended += int(trunc.sum())
+    assert ended == 2 * n
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        gym.make_vec(ENV_ID, num_envs=2, max_episode_steps=0)
+
+
+def test_windows_of_long_records_are_drawn_after_everything_else():
+    whole = gym.make(ENV_ID, suite="nearfield")
+    win = gym.make(ENV_ID, suite="nearfield", window_s=4.0, params={"tail_s": 1.0})
+    _, a = whole.reset(seed=5)
+    _, b = win.reset(seed=5)
+    rec = b["record"]
+    assert rec.startswith(a["record"] + " [") and rec.endswith(" s]")
+    start, end = (float(x) for x in rec.rsplit("[", 1)[1].rstrip(" s]").split("-"))
+    assert end - start == pytest.approx(4.0, abs=0.011)
+    for k in ("pga_g", "fmax", "df", "delay_s"):  # the PGA is the whole record's: scaled before the cut
+        assert a[k] == b[k]
+    steps = 0
+    while True:
+        *_, term, trunc, _ = win.step(np.zeros(1, np.float32))
+        steps += 1
+        if term or trunc:
+            break
+    assert steps == 500  # 4 s of record + 1 s of tail at 10 ms
+    _, c = win.reset(seed=5, options={"window_start_s": 0.0})
+    assert c["record"].endswith("[0.00-4.00 s]")
+    v = gym.make_vec(ENV_ID, num_envs=2, suite="nearfield", window_s=4.0, params={"tail_s": 1.0})
+    _, info = v.reset(seed=5)
+    assert info["record"][0] == rec
+    with pytest.raises(ValueError, match="window_s"):
+        gym.make(ENV_ID, window_s=-1.0)
+    with pytest.raises(ValueError, match="window_start_s.*needs"):
+        whole.reset(options={"window_start_s": 1.0})
+
+
+def test_the_delay_channel_is_bounded_by_what_the_env_can_draw():
+    env = gym.make(ENV_ID)
+    hi = env.observation_space.high[5]
+    assert 0.56 <= hi <= 0.562  # 56 ms (the draws' upper end) plus one physics step, in units of 0.1 s
+    seen = max(env.reset(seed=s)[0][5] for s in range(40))
+    assert seen <= hi and seen > 0.5
+    with pytest.raises(ValueError, match="max_delay_s"):
+        env.reset(options={"delay_s": 0.2})
+    wide = gym.make(ENV_ID, max_delay_s=0.3)
+    o, _ = wide.reset(options={"delay_s": 0.2})
+    assert wide.observation_space.contains(o)
+    ideal = gym.make(ENV_ID, params=dict(delay_s=0.0, servo_freq_hz=0.0, spring_through_actuator=0.0), **isobridge.env.NO_RANDOMIZATION)
+    assert ideal.observation_space.high[5] == pytest.approx(0.051, abs=1e-6)  # the hold of the 10 ms period: 5 ms

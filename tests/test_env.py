@@ -243,14 +243,58 @@ def test_paper_law_policy_uses_the_paper_gain():
     np.testing.assert_allclose(a[:, 0], -1360.7 * 9.80665 * obs[:, 0] / lim, rtol=1e-3)
 
 
-def test_render_draws_time_histories():
+def _deck_centre_px(img):
+    from isobridge.render import DECK, Y_DECK
+
+    row = img[Y_DECK + 5, :, :]
+    cols = np.flatnonzero((row == DECK).all(axis=1))
+    return (cols.min() + cols.max() + 1) / 2 - 0.5
+
+
+def test_render_draws_the_bridge_to_scale_beside_its_histories():
+    from isobridge.render import HEIGHT, RED, WIDTH, Y_DECK
+
     env = make(render_mode="rgb_array")
-    env.reset(seed=0)
-    for _ in range(50):
-        env.step(np.zeros(1, np.float32))
+    before = env.unwrapped.render()  # before any reset: the empty schematic
+    assert before.shape == (HEIGHT, WIDTH, 3)
+    env.reset(seed=0, options={"record": 1})
+    stroke = env.unwrapped.base_params["stroke_limit_m"]
+    at_rest = env.render()
+    assert abs(_deck_centre_px(at_rest) - WIDTH / 2) <= 0.5
+    info = {}
+    for _ in range(30):  # push the deck with the actuator
+        *_, term, trunc, info = env.step(np.full(1, 0.4, np.float32))
+        assert not (term or trunc)
     img = env.render()
-    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
-    assert img.std() > 0
+    assert img.dtype == np.uint8 and img.shape == (HEIGHT, WIDTH, 3)
+    x = info["rel_disp_m"]
+    assert abs(x) > 0.005
+    assert _deck_centre_px(img) == pytest.approx(WIDTH / 2 + x * 200 / stroke, abs=1.0)  # to scale: the stroke is 200 px
+    for sx in (WIDTH // 2 - 200, WIDTH // 2 + 200):  # the stroke limit's marks
+        assert (img[Y_DECK - 30:Y_DECK + 40, sx] == RED).all(axis=1).any()
+    assert (img[200:460] != at_rest[200:460]).any()  # the histories grew
+    other = make(render_mode="rgb_array")
+    other.reset(seed=0, options={"record": 2})
+    assert (other.render()[:24] != at_rest[:24]).any()  # the title names the record
+
+
+def test_vector_env_renders_its_first_row_like_the_single_env():
+    v = gym.make_vec(isobridge.ENV_ID, num_envs=3, render_mode="rgb_array", suite="artificial")
+    e = make(render_mode="rgb_array")
+    v.reset(seed=4)
+    e.reset(seed=4)
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a = rng.uniform(-0.3, 0.3, (3, 1)).astype(np.float32)
+        v.step(a)
+        e.step(a[0])
+    np.testing.assert_array_equal(v.render(), e.render())
+    assert v.unwrapped._batch.history(1) is None  # only the rendered row keeps its histories
+    frames = gym.wrappers.RenderCollection(make(render_mode="rgb_array"))
+    frames.reset(seed=0)
+    for _ in range(5):
+        frames.step(np.zeros(1, np.float32))
+    assert len(frames.render()) == 6 and frames.metadata["render_fps"] == 100
 
 
 def test_inloop_paper_law_in_env_matches_simulate():

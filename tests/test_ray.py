@@ -71,3 +71,90 @@ def test_the_id_is_in_rays_registry_whichever_is_imported_first(order):
     assert out.returncode == 0 and out.stdout.strip() == "True", out.stderr[-2000:]
     light = subprocess.run([sys.executable, "-c", "import sys, isobridge; print('ray' in sys.modules)"], capture_output=True, text=True)
     assert light.stdout.strip() == "False"  # importing isobridge never imports Ray
+
+
+@pytest.mark.parametrize("controller", ["predictor", "baselines/models/ppo/seed0", "baselines/models/ppo_lstm/seed0"])
+def test_sharded_evaluation_equals_the_local_run_number_for_number(local_ray, controller):
+    from conftest import ROOT
+
+    c = controller if "/" not in controller else str(ROOT / controller)
+    kw = dict(suite="validation", seeds=[0, 1], progress=False, n_envs=16)  # two waves: 28 episodes
+    local = isobridge.evaluate(c, **kw)
+    sharded = isobridge.evaluate(c, executor="ray", **kw)
+    pd.testing.assert_frame_equal(local, sharded, check_exact=True)
+    with pytest.raises(ValueError, match="executor must be one of"):
+        isobridge.evaluate(c, executor="dask", **kw)
+
+
+def test_bench_on_ray_prints_the_local_numbers(local_ray):
+    from isobridge.benchmark import bench
+    from isobridge.cluster import shards
+
+    local = bench("paper-retuned", split="validation", seeds=[0], progress=False)
+    remote = bench("paper-retuned", split="validation", seeds=[0], progress=False, executor="ray")
+    assert dict(local) == dict(remote)
+    parts = shards(28, 16, 4)  # every episode once, each shard inside one wave
+    assert sorted(i for p in parts for i in p) == list(range(28)) and all(len({i // 16 for i in p}) == 1 for p in parts)
+
+
+def test_a_two_trial_tune_writes_the_tuning_tables(local_ray, tmp_path):
+    import json
+
+    from isobridge import tuning
+    from isobridge.benchmark import score
+    from isobridge.controllers import StiffnessPredictor
+    from isobridge.registry import LOW_FRICTION
+
+    t = tuning.tune_classical(seeds=[0], q22_grid=[100.62], beta_grid=[0.8])
+    paths = tuning.write_classical(t, str(tmp_path))
+    assert sorted(p.rsplit("/", 1)[1] for p in paths) == ["tuning.json", "tuning.md"]
+    assert json.loads((tmp_path / "tuning.json").read_text())["predictor_beta"] == 0.8
+    md = (tmp_path / "tuning.md").read_text()
+    assert "| predictor, beta | 0.8 |" in md and "| paper, Q22 | 100.62 |" in md
+    # a trial's numbers are the local evaluation's
+    kw = dict(suite="validation", seeds=[0], progress=False)
+    passive, low = isobridge.evaluate("passive", **kw), isobridge.evaluate("passive", options=LOW_FRICTION, **kw)
+    s = score(isobridge.evaluate(StiffnessPredictor(0.8), **kw), passive, low)
+    assert t["predictor_grid"][0]["j1"] == s["j1"] and t["predictor_grid"][0]["mean_peak_disp_m"] == s["mean_peak_disp_m"]
+
+
+def _cli(*args, cwd=None):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "isobridge.cli", *args], capture_output=True, text=True, timeout=900, cwd=cwd)
+
+
+def test_cli_bench_ray_and_tune_designs(tmp_path):
+    import json
+
+    import yaml
+
+    from conftest import ROOT
+
+    base = ["bench", "--controller", "predictor", "--split", "validation", "--seeds", "0", "--json", "--no-progress"]
+    a, b = _cli(*base), _cli(*base, "--ray")
+    assert a.returncode == 0 and b.returncode == 0, b.stderr[-2000:]
+    assert json.loads(a.stdout) == json.loads(b.stdout)
+    # two designs, one trial each, tiny budgets; the runs and DESIGNS.md come back to --runs
+    designs = []
+    for name in ("ZE_ppo", "CA_cma"):
+        doc = yaml.safe_load((ROOT / "baselines" / "designs" / f"{name}.yml").read_text())
+        hp = doc[ENV_ID]
+        hp.update(n_envs=2, eval_seeds=[0]) if name.endswith("ppo") else hp.update(eval_seeds=[0])
+        if name.endswith("ppo"):
+            hp.update(n_steps=64, batch_size=64, n_epochs=1)
+        hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 1.0})
+        f = tmp_path / f"T{name}.yml"
+        f.write_text(f"# Design T{name}: {name} shrunk for a test.\n" + yaml.safe_dump(doc))
+        designs.append(str(f))
+    r = _cli("tune", "designs", *designs, "--timesteps", "128", "--runs", str(tmp_path / "runs"))
+    assert r.returncode == 0, r.stderr[-3000:]
+    for name in ("TZE_ppo", "TCA_cma"):
+        run = tmp_path / "runs" / name
+        assert (run / "meta.json").is_file() and (run / "curve.csv").is_file()
+        assert json.loads((run / "meta.json").read_text())["algo"] == name.rsplit("_", 1)[1]
+    table = (tmp_path / "runs" / "DESIGNS.md").read_text()
+    assert "| TZE_ppo | ZE_ppo shrunk for a test. |" in table and "| TCA_cma |" in table and "not run" not in table
+    bad = _cli("tune", "designs", str(ROOT / "baselines" / "designs" / "ZA_ppo.yml"), "--runs", str(tmp_path / "runs"))
+    assert bad.returncode == 2 and "ZA_ppo.yml: env_kwargs" in bad.stderr and "Traceback" not in bad.stderr

@@ -160,7 +160,8 @@ def parse_seeds(text: str) -> list[int]:
 _BASELINES: dict[str, tuple[pd.DataFrame, pd.DataFrame]] = {}  # (split, seeds, params) -> (passive, low friction), this process
 
 
-def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: bool, n_envs: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: bool, n_envs: int,
+               executor: str = "local", address: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The passive and low-friction passive systems on the episodes of (split, seeds, params), computed
     once per process (every controller of a comparison meets the same ones)."""
     import json
@@ -174,13 +175,13 @@ def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: b
         for name in ("passive", "passive-lowfriction"):
             c = baseline(name)
             runs.append(evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": dict(p), **c.env_kwargs}, options=c.options,
-                                 progress=progress, n_envs=n_envs, name=name))
+                                 progress=progress, n_envs=n_envs, name=name, executor=executor, address=address))
         _BASELINES[key] = (runs[0], runs[1])
     return _BASELINES[key]
 
 
 def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
-          progress: bool = True, n_envs: int = 256) -> BenchResult:
+          progress: bool = True, n_envs: int = 256, executor: str = "local", address: str | None = None) -> BenchResult:
     """The official score of ``controller`` on ``split`` (``test``, ``validation`` or ``train``) over
     ``seeds``, with the default randomization and ``params`` overriding the defaults. ``controller``:
     a registered name (``isobridge.registry.REGISTRY``), a trained-model folder, ``module:attr``, or
@@ -197,12 +198,12 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
 
     p = make_params(params)
     c = resolve_controller(controller, params=p)
-    ref, low = _baselines(split, seeds, p, progress, n_envs)
+    ref, low = _baselines(split, seeds, p, progress, n_envs, executor, address)
     if c.name == "passive" and c.controller == "passive" and not c.options:
         df = ref
     else:
         df = evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": p, **c.env_kwargs}, options=c.options, progress=progress,
-                      n_envs=n_envs, name=c.name)
+                      n_envs=n_envs, name=c.name, executor=executor, address=address)
     s = score(df, ref, low)
     out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, in_loop=c.in_loop, ranked=c.ranked, **s,
                       params={k: float(v) for k, v in p.items()}, options=dict(c.options))
@@ -220,14 +221,14 @@ def model_dirs(root: str) -> list[str]:
 
 
 def bench_all(split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
-              models_root: str | None = None, progress: bool = True) -> list[BenchResult]:
+              models_root: str | None = None, progress: bool = True, executor: str = "local", address: str | None = None) -> list[BenchResult]:
     """:func:`bench` of every registered controller and every trained model under ``models_root``,
     on the same episodes (the passive baselines run once)."""
     from .registry import REGISTRY
 
     specs: list[str] = list(REGISTRY) + (model_dirs(models_root) if models_root else [])
     seeds = [int(s) for s in seeds]
-    return [bench(s, split=split, seeds=seeds, params=params, progress=progress) for s in specs]
+    return [bench(s, split=split, seeds=seeds, params=params, progress=progress, executor=executor, address=address) for s in specs]
 
 
 def table(results: Sequence[Mapping[str, Any]]) -> str:

@@ -14,6 +14,10 @@
 - ``isobridge bench --controller SPEC [--split test|validation|train] [--seeds 0-4] [--set NAME=VALUE ...]
   [--json]``: the official score of one controller (a registered name, a trained-model folder or
   ``module:attr``) on a split: J1-J3, the displacement limit, admissibility (``isobridge.benchmark``);
+  ``--ray [ADDRESS]`` shards the episodes over a Ray cluster (or a local Ray), with the same numbers;
+- ``isobridge tune classical [--seeds 0-2] [--q22 LIST] [--beta LIST] [--out DIR] [--install] [--ray ADDRESS]`` and
+  ``isobridge tune designs CONFIG... [--timesteps N] [--runs DIR] [--ray ADDRESS]``: Ray Tune trials of the
+  classical gains and of training designs, written as the tables ``make tune`` and the design study write;
 - ``isobridge train --algo {ppo,sac,td3,tqc,ppo_lstm,cma} [--seed S] [--timesteps N] [--config FILE] [--out DIR]
   [--overwrite]``: stable-baselines3 / sb3-contrib training (``isobridge.training``), or CMA-ES direct policy
   search (``isobridge.search``);
@@ -89,6 +93,18 @@ def _positive(name: str):
             raise argparse.ArgumentTypeError(f"{name} must be > 0, got {s!r}")
         return v
 
+    return parse
+
+
+def _numbers(name: str):
+    def parse(text: str) -> list[float]:
+        try:
+            out = [float(x) for x in text.split(",") if x.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name}: expected comma-separated numbers, got {text!r}") from None
+        if not out or not all(math.isfinite(v) for v in out):
+            raise argparse.ArgumentTypeError(f"{name}: expected comma-separated finite numbers, got {text!r}")
+        return out
     return parse
 
 
@@ -170,6 +186,28 @@ def build_parser() -> argparse.ArgumentParser:
     pb.add_argument("--json", action="store_true", help="print JSON (default: a table)")
     pb.add_argument("--no-progress", action="store_true", help="no progress bar")
     pb.add_argument("--models", default="baselines/models", help="with --all: the folder of <algo>/seed<S>/ trained models (default baselines/models)")
+    pb.add_argument("--ray", nargs="?", const=True, default=False, metavar="ADDRESS",
+                    help="shard the episodes over Ray: the cluster at ADDRESS (ray start --head prints it), or without one a local Ray "
+                         "started here; the numbers are the local run's")
+
+    pu = sub.add_parser("tune", help="Ray Tune: the classical gains, or a sweep of training designs (isobridge.tuning)")
+    tsub = pu.add_subparsers(dest="what", required=True, parser_class=_Parser)
+    tc = tsub.add_parser("classical", help="paper-retuned's Q22 and predictor's beta on the validation split, one trial per setting")
+    tc.add_argument("--seeds", default="0-2", type=_seeds, help="randomization seeds (default 0-2)")
+    tc.add_argument("--q22", type=_numbers("--q22"), default=None, help="comma-separated Q22 grid (default: isobridge.tuning.Q22_GRID)")
+    tc.add_argument("--beta", type=_numbers("--beta"), default=None, help="comma-separated beta grid (default: isobridge.tuning.BETA_GRID)")
+    tc.add_argument("--out", default=".", help="folder for tuning.json and tuning.md (default: here)")
+    tc.add_argument("--install", action="store_true", help="also ship the choice as the package's tuned_baselines.json")
+    td = tsub.add_parser("designs", help="train each design file as one trial; rewrite DESIGNS.md from the runs")
+    td.add_argument("configs", nargs="+", metavar="CONFIG", help="design files, <name>_<algo>.yml (e.g. baselines/designs/ZA_ppo.yml)")
+    td.add_argument("--timesteps", type=int, default=None, help="budget per design (default: each file's n_timesteps)")
+    td.add_argument("--seed", type=_seed, default=0)
+    td.add_argument("--runs", default="designs", help="folder of the runs and DESIGNS.md (default ./designs)")
+    td.add_argument("--overwrite", action="store_true", help="replace existing runs of the same names")
+    for q in (tc, td):
+        q.add_argument("--ray", default=None, metavar="ADDRESS", help="the Ray cluster (default: a local Ray started here)")
+        q.add_argument("--storage", default=None, help="where Tune keeps the trials (on a multi-node cluster: a path every node shares, "
+                                                       "or s3://...; default: a temporary folder)")
 
     pt = sub.add_parser("train", help="train a policy with stable-baselines3")
     pt.add_argument("--algo", required=True, choices=ALGOS + SEARCH_ALGOS,
@@ -266,7 +304,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     print(f"# fmax {params['fmax']}, df {params['df']}, a {params['friction_rate_s_per_m']:.1f} s/m; actuator: {params['delay_s'] * 1000:.1f} ms "
           f"+ servo {params['servo_freq_hz']:g} Hz / {params['servo_damping_ratio']:g}, spring through actuator {int(params['spring_through_actuator'])}; "
           "mean ± std over records\n")
-    cols = ["system", "peak accel (g)", "RMS accel (g)", "peak disp (mm)", "|residual| (mm)", "peak force / W",
+    cols = ["system", "peak accel (g)", "RMS accel (g)", "peak disp (mm)", "abs residual (mm)", "peak force / W",
             "peak accel / passive", "tail RMS accel (g)", "saturated", "stroke exceeded"]
     print("| " + " | ".join(cols) + " |")
     print("|" + "---|" * len(cols))
@@ -324,20 +362,44 @@ def _plain(v: Any) -> Any:
 def cmd_bench(args: argparse.Namespace) -> None:
     from .benchmark import bench, bench_all, table
 
+    where: dict[str, Any] = {}
+    if args.ray is not False:
+        where = dict(executor="ray", address=None if args.ray is True else args.ray)
     if args.all:
         import os
 
         results = bench_all(split=args.split, seeds=args.seeds, params=_set_pairs(args.set),
-                            models_root=args.models if os.path.isdir(args.models) else None, progress=not args.no_progress)
+                            models_root=args.models if os.path.isdir(args.models) else None, progress=not args.no_progress, **where)
         print(json.dumps([dict(r) for r in results], indent=2) if args.json else table(results))
         return
-    r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress)
+    r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress, **where)
     if args.json:
         print(json.dumps(dict(r), indent=2))
         return
     for k, v in r.items():
         if k not in ("params", "options"):
             print(f"{k:<20} {v:.6g}" if isinstance(v, float) else f"{k:<20} {v}")
+
+
+def cmd_tune(args: argparse.Namespace) -> None:
+    from . import tuning
+
+    if args.what == "classical":
+        t = tuning.tune_classical(args.seeds, args.q22 or tuning.Q22_GRID, args.beta or tuning.BETA_GRID, address=args.ray,
+                                  storage=args.storage)
+        paths = tuning.write_classical(t, args.out, install=args.install)
+        print(tuning.classical_markdown(t))
+        print("wrote " + ", ".join(paths))
+        return
+    runs = tuning.tune_designs(args.configs, args.runs, timesteps=args.timesteps, seed=args.seed, address=args.ray,
+                               storage=args.storage, overwrite=args.overwrite)
+    import os
+
+    text = tuning.designs_table(args.configs, args.runs)
+    with open(os.path.join(args.runs, "DESIGNS.md"), "w") as f:
+        f.write(text)
+    print(text)
+    print(f"wrote {len(runs)} runs and {os.path.join(args.runs, 'DESIGNS.md')}")
 
 
 def cmd_train(args: argparse.Namespace) -> None:
@@ -382,7 +444,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = build_parser().parse_args(argv)
         args.argv = argv
         {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare, "evaluate": cmd_evaluate,
-         "bench": cmd_bench, "train": cmd_train, "convert-model": cmd_convert_model}[args.command](args)
+         "bench": cmd_bench, "tune": cmd_tune, "train": cmd_train, "convert-model": cmd_convert_model}[args.command](args)
     except (CliError, ValueError, OSError, RuntimeError) as e:
         msg = " ".join(str(e).split())
         print(f"isobridge: error: {msg}", file=sys.stderr)

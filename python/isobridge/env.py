@@ -74,6 +74,15 @@ def _option_number(name: str, v: Any) -> float:
     return float(v)
 
 
+def render_frame(spec: EpisodeSpec | None, history: Mapping[str, np.ndarray] | None, base_params: Mapping[str, float]) -> np.ndarray:
+    """The frame of an episode (``spec``; before any reset, the env's parameters and no history)."""
+    from .render import frame
+
+    if spec is None:
+        return frame(None, base_params, "(not reset)", 0.0, 1.0)
+    return frame(history, spec.params, spec.motion.name, spec.motion.pga_g, spec.motion.duration + spec.params["tail_s"])
+
+
 class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     """
     ## Description
@@ -185,7 +194,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
       then the tail (``params``' ``tail_s``). The start is drawn after everything else, so the other
       draws of a seed are those of the whole-record episode. Default ``None``: the whole record.
     - ``max_delay_s``: raise the delay channel's observation bound (for resets that fix a longer delay).
-    - ``render_mode``: ``"rgb_array"`` draws the time histories so far.
+    - ``render_mode``: ``"rgb_array"``: ``render()`` draws the bridge (deck on its bearings, spring,
+      actuator, the displacement to scale against the stroke limit) beside the time histories so far,
+      with the record's name (:mod:`isobridge.render`; about a millisecond per frame).
 
     ## Version History
 
@@ -193,7 +204,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
       friction band replaced the pure 48 ms delay and the capped df draw as defaults (issue 9).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    # One frame per env step, played at the control rate: a recorded video runs in real time.
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(
         self,
@@ -302,6 +314,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         self._obs = np.zeros(n_obs, dtype=np.float32)
         self._episode: Any = None
         self._episode_info: dict[str, Any] = {}
+        self._spec: EpisodeSpec | None = None
 
     # -- episode set-up -------------------------------------------------------------------------
     def _pick_motion(self, choice: Any) -> Motion:
@@ -450,6 +463,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         spec = self.draw_episode(options)
         self._episode = _core.Episode(*self.episode_args(spec))
         self._episode_info = self.episode_info(spec)
+        self._spec = spec
         return self._observe(), self._info()
 
     def _observe(self) -> np.ndarray:
@@ -486,30 +500,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         return self._episode.history()
 
     def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: the bridge's schematic and the episode so far
+        (:mod:`isobridge.render`), a ``(480, 640, 3)`` uint8 array."""
         if self.render_mode != "rgb_array":
             return None
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from matplotlib.figure import Figure
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-
-        h = self._episode.history() if self._episode is not None else None
-        fig = Figure(figsize=(6.4, 4.8), dpi=100)
-        canvas = FigureCanvasAgg(fig)
-        axes = fig.subplots(3, 1, sharex=True)
-        if h is not None and len(h["time"]):
-            t = h["time"]
-            axes[0].plot(t, h["ground_accel"] / G, lw=0.6, label="table")
-            axes[0].plot(t, h["abs_accel"] / G, lw=0.8, label="deck")
-            axes[0].legend(loc="upper right", fontsize=7)
-            axes[1].plot(t, h["rel_disp"] * 1000.0, lw=0.8)
-            axes[2].plot(t, h["control_force"] / 1000.0, lw=0.8)
-        axes[0].set_ylabel("accel. (g)")
-        axes[1].set_ylabel("rel. disp. (mm)")
-        axes[2].set_ylabel("force (kN)")
-        axes[2].set_xlabel("time (s)")
-        fig.tight_layout()
-        canvas.draw()
-        img = np.asarray(canvas.buffer_rgba())[..., :3].copy()
-        return img
+        return render_frame(self._spec, self._episode.history() if self._episode is not None else None, self.base_params)

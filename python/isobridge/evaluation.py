@@ -96,6 +96,8 @@ def evaluate(
     progress: bool = True,
     name: str | None = None,
     history: bool = False,
+    executor: str = "local",
+    address: str | None = None,
 ) -> pd.DataFrame:
     """Run ``controller`` on every record of ``suite`` under every seed; one row per episode.
 
@@ -108,7 +110,15 @@ def evaluate(
     every episode as in ``reset(options=...)``. Columns: ``controller, record_index, seed`` and the
     draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``;
     with ``history=True`` also ``history``: each episode's time histories (control rate, SI).
+
+    ``executor="ray"`` shards the episodes over a Ray cluster (``address``; ``None``: a local Ray
+    started in-process, or the one this process is already connected to), one CPU per task: see
+    :mod:`isobridge.cluster`. The result equals the local run's number for number.
     """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor must be one of {EXECUTORS}, got {executor!r}")
+    if address is not None and executor != "ray":
+        raise ValueError("`address` is the Ray cluster's: give it with executor='ray'")
     if isinstance(controller, str) and controller != "passive" and not controller.startswith("paper:"):
         from .registry import resolve_controller
 
@@ -116,6 +126,31 @@ def evaluate(
         controller, name = c.controller, name or c.name
         options = {**c.options, **(options or {})}
         env_kwargs = {**c.env_kwargs, **(env_kwargs or {})}
+    if executor == "ray":
+        from .cluster import evaluate_sharded
+
+        _evaluate_jobs(controller, suite, seeds, env_kwargs, options, n_envs, False, name, history, active=[])  # checks, here
+        return evaluate_sharded(controller, suite, seeds, env_kwargs, options, n_envs, progress, name, history, address)
+    return _evaluate_jobs(controller, suite, seeds, env_kwargs, options, n_envs, progress, name, history)
+
+
+#: Where :func:`evaluate` runs its episodes.
+EXECUTORS = ("local", "ray")
+
+
+def all_jobs(n_records: int, seeds: Sequence[int]) -> list[tuple[int, int]]:
+    """The episodes of :func:`evaluate`, in its order: every record under every seed."""
+    return [(r, int(s)) for r in range(n_records) for s in seeds]
+
+
+def _evaluate_jobs(controller: Any, suite: str | Sequence[Any], seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None,
+                   options: Mapping[str, Any] | None, n_envs: int, progress: bool, name: str | None, history: bool,
+                   active: Sequence[int] | None = None) -> pd.DataFrame:
+    """:func:`evaluate` of a resolved controller, or of the episodes ``active`` (indices into
+    :func:`all_jobs`; empty: only check the arguments) in the waves the whole run would step: an
+    active row meets the same batch, at the same place, as in the whole run (the other rows of its
+    wave are parked), so a policy whose numbers depend on the batch's shape (PyTorch's do, in the
+    last bits) gives the same actions."""
     ctrl_name, policy, q22 = _policy(controller)
     kwargs = dict(env_kwargs or {})
     if "suite" in kwargs:
@@ -130,9 +165,15 @@ def evaluate(
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds is empty")
-    jobs = [(r, s) for r in range(len(template.motions)) for s in seeds]
     if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
         raise ValueError(f"n_envs must be a whole number >= 1, got {n_envs!r}")
+    jobs = all_jobs(len(template.motions), seeds)
+    run = np.ones(len(jobs), dtype=bool)
+    if active is not None:
+        run[:] = False
+        run[list(active)] = True
+        if not run.any():
+            return pd.DataFrame()
     width = min(n_envs, len(jobs))
     d = template.observation_space.shape[0]
     batch = _core.Batch(width, d)
@@ -142,11 +183,13 @@ def evaluate(
     term, trunc = flags[0], flags[1]
     signals = np.zeros((width, _core.N_SIGNALS))
     rows: list[dict[str, Any]] = []
-    bar = _progress(len(jobs), progress, ctrl_name)
+    bar = _progress(int(run.sum()), progress, ctrl_name)
     try:
         for start in range(0, len(jobs), width):
             wave = jobs[start:start + width]
             n = len(wave)
+            if not run[start:start + n].any():
+                continue
             draws = []
             for i, (r, s) in enumerate(wave):
                 template.reset_rng(s)
@@ -157,6 +200,7 @@ def evaluate(
                 batch.set(i, *template.episode_args(spec))
             done = np.zeros(width, dtype=bool)
             done[n:] = True
+            done[:n] = ~run[start:start + n]  # parked: another shard's episodes
             batch.observe(obs)
             if isinstance(policy, _Predict):
                 policy.start(width)

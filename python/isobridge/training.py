@@ -1,20 +1,26 @@
 """Training learned controllers with stable-baselines3 (``isobridge train``).
 
-Hyperparameters come from one YAML file per algorithm, keyed by env id as in rl-baselines3-zoo
-(the defaults ship in ``isobridge/hyperparams/{ppo,sac,td3,tqc,ppo_lstm}.yml``; ``tqc`` and ``ppo_lstm``,
-RecurrentPPO, are sb3-contrib's). Under the env id, these keys are
-isobridge's; every other key goes to the SB3 algorithm's constructor:
+Hyperparameters come from one YAML file per algorithm in rl-baselines3-zoo's layout (the defaults
+ship in ``isobridge/hyperparams/{ppo,sac,td3,tqc,ppo_lstm}.yml``; ``tqc`` and ``ppo_lstm``, RecurrentPPO,
+are sb3-contrib's). The section named after the env id holds only keys the zoo knows, so
+``python -m rl_zoo3.train --conf-file <file>`` trains the same file; the keys the zoo has no equivalent
+for (``eval_freq``, ``eval_seeds``, ``torch_threads``, ``zero_init_action``, ``init_log_std``) sit in a
+second section, ``isobridge``, that the zoo never reads (older files with them under the env id load
+too). These keys are isobridge's; every other key goes to the SB3 algorithm's constructor:
 
 - ``n_timesteps``: training budget in env steps (``--timesteps`` overrides);
 - ``n_envs``: rows of the Rust batch env;
 - ``policy``: the SB3 policy (``MlpPolicy``; ``MlpLstmPolicy`` for ``ppo_lstm``); ``policy_kwargs`` is a mapping (``activation_fn`` by name:
-  ``tanh``, ``relu``, ``elu``);
+  ``tanh``, ``relu``, ``elu``, ``leaky_relu``) or the zoo's string ``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``, which is
+  read, never evaluated;
 - ``normalize``: ``false``, ``true`` or the keyword arguments of ``VecNormalize``;
 - ``env_kwargs``: arguments of ``SlidingBridge-v0`` for training (the validation env copies them,
   with ``suite: validation``);
 - ``eval_freq`` (env steps) and ``eval_seeds``: the periodic validation evaluation;
 - ``torch_threads``: PyTorch CPU threads (default 1: the batch env uses the other core);
-- ``noise``: for SAC/TD3/TQC, ``{type: normal, sigma: 0.1}`` action noise;
+- ``noise_type`` (``normal``) and ``noise_std``: for SAC/TD3/TQC, Gaussian action noise (the zoo's names);
+- ``env_wrapper: [{isobridge.wrappers.ResidualAction: {base: <law>, scale: <s>}}]`` (the zoo's form, the
+  only wrapper isobridge train builds) or ``residual: <law>`` with ``residual_scale: <s>``:
 - ``residual``: a registered sampled classical law (``predictor``, ``paper``, ``paper-retuned``: the
   registry of :mod:`isobridge.registry`) to learn a correction on top of (residual policy learning;
   the command is ``clip(base + residual_scale * action)``; the law's constants are frozen with the

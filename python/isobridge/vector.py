@@ -35,7 +35,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
     objects from one reset to the next, so treat them as read-only), ``diverged`` and ``stroke_exceeded``, and
     for rows whose episode just ended ``episode_metrics`` with its mask ``_episode_metrics``. With
     ``SAME_STEP`` also ``final_obs`` and ``final_info`` with their masks, as gymnasium's vector envs do.
-    Rendering is per environment: use ``gymnasium.make`` with ``render_mode="rgb_array"``.
+    ``render_mode="rgb_array"`` renders row 0 (the frame the single env draws; only that row keeps
+    its time histories). ``max_episode_steps`` truncates every row's episode at that many steps, as
+    ``gymnasium.make``'s time limit does (``gymnasium.make_vec`` passes it here).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"], "render_fps": SlidingBridgeEnv.metadata["render_fps"]}
@@ -56,8 +58,14 @@ class SlidingBridgeVectorEnv(VectorEnv):
         # Rendering draws the first row, as gymnasium's vector envs do.
         template = SlidingBridgeEnv(render_mode=render_mode, **env_kwargs)
         self.render_mode = render_mode
+        self._spec0: Any = None  # row 0's episode, for render()
         # Rows share the (read-only) motions and configuration; each gets its own generator at reset.
         self.envs = [template] + [copy.copy(template) for _ in range(num_envs - 1)]
+        if render_mode is not None:  # only the rendered row keeps its time histories
+            quiet = json.loads(template._config_json)
+            quiet["record_history"] = False
+            for e in self.envs[1:]:
+                e._config_json = json.dumps(quiet)
         self.num_envs = int(num_envs)
         self.single_observation_space = template.observation_space
         self.single_action_space = template.action_space
@@ -86,6 +94,8 @@ class SlidingBridgeVectorEnv(VectorEnv):
         spec = env.draw_episode(options)
         self._batch.set(i, *env.episode_args(spec))
         self._steps[i] = 0
+        if i == 0:
+            self._spec0 = spec
         for k, v in env.episode_info(spec).items():
             self._draw[k][i] = v
         self._draw_copy = None
@@ -187,6 +197,14 @@ class SlidingBridgeVectorEnv(VectorEnv):
             self._reset_row(int(i))
         self._batch.observe(self._obs)
         self._batch.signals(self._signals)
+
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``: row 0's frame, as :meth:`SlidingBridgeEnv.render` draws it."""
+        if self.render_mode != "rgb_array":
+            return None
+        from .env import render_frame
+
+        return render_frame(self._spec0, self._batch.history(0) if self._ready else None, self.envs[0].base_params)
 
     def episode_metrics(self, i: int) -> dict[str, Any]:
         """The metrics of row ``i``'s episode so far (as ``isobridge.simulate`` reports them)."""

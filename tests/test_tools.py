@@ -141,3 +141,56 @@ def test_the_delay_channel_is_bounded_by_what_the_env_can_draw():
     assert wide.observation_space.contains(o)
     ideal = gym.make(ENV_ID, params=dict(delay_s=0.0, servo_freq_hz=0.0, spring_through_actuator=0.0), **isobridge.env.NO_RANDOMIZATION)
     assert ideal.observation_space.high[5] == pytest.approx(0.051, abs=1e-6)  # the hold of the 10 ms period: 5 ms
+
+
+def test_the_zoo_on_the_batch_engine_logs_rollout_curves_on_windows(tmp_path):
+    """python -m isobridge.zoo: the zoo's own train, its DummyVecEnv replaced by the batch engine."""
+    cmd = [sys.executable, "-m", "isobridge.zoo", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "isobridge",
+           "--conf-file", str(HYPERPARAMS / "ppo.yml"), "-n", "16384", "--eval-freq", "-1", "--num-threads", "1", "--seed", "0",
+           "-f", str(tmp_path / "logs"), "--env-kwargs", "window_s:2.0", "params:{'tail_s':1.0}"]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
+    out = " ".join(r.stdout.split())
+    assert "ep_len_mean | 300" in out and "ep_rew_mean" in out  # 2 s windows + 1 s tail: episodes end, curves are logged
+    run = tmp_path / "logs" / "ppo" / "isobridge-SlidingBridge-v0_1"
+    rows = (run / "0.monitor.csv").read_text().splitlines()
+    assert len(rows) > 2 + 16 and rows[1] == "r,l,t"
+
+
+def test_the_batch_stands_in_for_the_zoo_vecenv_only_for_what_it_has():
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+    from isobridge.sb3 import ResidualActionVecEnv
+    from isobridge.zoo import batch_vec_env
+
+    kw = dict(suite="artificial", params={"tail_s": 0.5})
+    venv = sb3_make_vec_env(ENV_ID, n_envs=3, seed=7, env_kwargs=kw, wrapper_class=ResidualAction, vec_env_cls=batch_vec_env)
+    assert isinstance(venv.venv, ResidualActionVecEnv) and venv.num_envs == 3
+    obs = venv.reset()
+    single = gym.make(ENV_ID, **kw)
+    for i in range(3):  # row i seeded seed + i, as the zoo seeds its envs
+        np.testing.assert_array_equal(obs[i], single.reset(seed=7 + i)[0])
+    with pytest.raises(ValueError, match="ClipAction has no batch equivalent"):
+        sb3_make_vec_env(ENV_ID, n_envs=2, env_kwargs=kw, wrapper_class=gym.wrappers.ClipAction, vec_env_cls=batch_vec_env)
+
+
+def test_training_on_windows_selects_on_whole_validation_episodes(tmp_path):
+    from isobridge.controllers import StiffnessPredictor
+    from isobridge.registry import tuned
+    from isobridge.training import load_hyperparams, train
+
+    hp = load_hyperparams("ppo")
+    hp.pop("_source")
+    hp.update(n_envs=4, n_steps=128, batch_size=128, n_epochs=1, eval_freq=512, eval_seeds=[0])
+    hp["env_kwargs"] = dict(hp["env_kwargs"], window_s=1.0, max_episode_steps=150, params={"tail_s": 0.5})
+    cfg = tmp_path / "w.yml"
+    cfg.write_text(yaml.safe_dump({ENV_ID: hp}))
+    train("ppo", seed=0, timesteps=1024, config=cfg, out_dir=tmp_path / "m", progress_bar=False, tensorboard=False)
+    curve = (tmp_path / "m" / "curve.csv").read_text().splitlines()
+    rows = [dict(zip(curve[0].split(","), line.split(","))) for line in curve[1:]]
+    assert int(float(rows[-1]["train_episodes"])) >= 4  # 1 s windows + 0.5 s tail: training episodes end
+    kw = {"params": {"tail_s": 0.5}}
+    base = isobridge.evaluate(StiffnessPredictor(tuned()["predictor_beta"]), suite="validation", seeds=[0], env_kwargs=kw, progress=False)
+    passive = isobridge.evaluate("passive", suite="validation", seeds=[0], env_kwargs=kw, progress=False)
+    whole = (base.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()).mean()
+    assert float(rows[0]["val_peak_accel_ratio"]) == pytest.approx(whole, rel=1e-9)

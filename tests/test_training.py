@@ -174,8 +174,14 @@ def test_short_training_writes_everything(short_run):
     assert meta["timesteps_done"] >= 2048 and meta["residual"]["controller"] == "predictor"
     assert meta["git_revision"] and meta["kept_checkpoint"]["timesteps"] > 0
     assert "train --algo ppo" in (short_run / "cmdline.txt").read_text()
-    cfg = yaml.safe_load((short_run / "config.yml").read_text())[ENV_ID]
+    doc = yaml.safe_load((short_run / "config.yml").read_text())
+    cfg = doc[ENV_ID]
     assert cfg["n_timesteps"] == 2048 and cfg["n_envs"] == 4
+    # the shipped files' layout: the zoo's keys under the env id, isobridge's own beside them
+    assert cfg["env_wrapper"] == [{"isobridge.wrappers.ResidualAction": {"base": "predictor", "scale": 1.0}}]
+    assert "eval_freq" in doc["isobridge"] and "eval_freq" not in cfg and "residual" not in cfg
+    again = load_hyperparams("ppo", short_run / "config.yml")
+    assert again["residual"] == "predictor" and again["n_envs"] == 4
     curve = (short_run / "curve.csv").read_text().splitlines()
     assert curve[0].startswith("timesteps,wall_s,train_ep_return_mean") and len(curve) >= 3
 

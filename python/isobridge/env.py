@@ -196,7 +196,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     - ``max_delay_s``: raise the delay channel's observation bound (for resets that fix a longer delay).
     - ``render_mode``: ``"rgb_array"``: ``render()`` draws the bridge (deck on its bearings, spring,
       actuator, the displacement to scale against the stroke limit) beside the time histories so far,
-      with the record's name (:mod:`isobridge.render`; about a millisecond per frame).
+      with the record's name (:mod:`isobridge.render`; 3.7-4.2 ms per frame measured, 30 s into a record).
 
     ## Version History
 

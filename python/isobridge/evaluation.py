@@ -9,6 +9,7 @@ comparisons are paired. Episodes run on the Rust batch engine, in parallel, in w
 from __future__ import annotations
 
 import json
+import sys
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -184,6 +185,7 @@ def _evaluate_jobs(controller: Any, suite: str | Sequence[Any], seeds: Sequence[
     signals = np.zeros((width, _core.N_SIGNALS))
     rows: list[dict[str, Any]] = []
     bar = _progress(int(run.sum()), progress, ctrl_name)
+    threads = _one_torch_thread()
     try:
         for start in range(0, len(jobs), width):
             wave = jobs[start:start + width]
@@ -226,7 +228,24 @@ def _evaluate_jobs(controller: Any, suite: str | Sequence[Any], seeds: Sequence[
                 done |= ended
     finally:
         bar.close()
+        if threads is not None:
+            sys.modules["torch"].set_num_threads(threads)
     return pd.DataFrame(rows).sort_values(["record_index", "seed"], kind="stable").reset_index(drop=True)
+
+
+def _one_torch_thread() -> int | None:
+    """Put PyTorch (if a policy brought it in) on one thread for an evaluation; returns the count to
+    restore. One thread is faster here (6.0-6.2 s against 7.8-9.6 s for a PPO model on the test
+    split, 2 cores), leaves the cores to the batch engine, and makes a policy's numbers independent
+    of the machine's core count (PyTorch's last bits depend on how its threads split a batch), so a
+    sharded evaluation (isobridge.cluster) reproduces the local one exactly."""
+    torch = sys.modules.get("torch")
+    if torch is None:
+        return None
+    n = torch.get_num_threads()
+    if n != 1:
+        torch.set_num_threads(1)
+    return n
 
 
 class _NoBar:

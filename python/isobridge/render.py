@@ -7,9 +7,10 @@ arrow for its force (the full force limit is the arrow's longest), and the recor
 the time. Below it, the episode so far: table and deck absolute acceleration (g), the relative
 displacement (mm) and the actuator force (kN, its limit dashed), on the episode's whole duration.
 
-Drawn with Pillow (a matplotlib dependency), about a millisecond per frame: fast enough to record
-every step with gymnasium's ``RecordVideo`` (``render_fps`` is the control rate, so a video plays in
-real time).
+Drawn with Pillow (a matplotlib dependency): 3.7-4.2 ms per frame 30 s into a record, 0.5 s for a
+200-step rollout that renders every step against 20 s with the former matplotlib figure
+(``experiments/benchmarks/bench_tools.py``): fast enough for gymnasium's ``RecordVideo``
+(``render_fps`` is the control rate, so a video plays in real time).
 """
 
 from __future__ import annotations

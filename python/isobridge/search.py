@@ -255,6 +255,8 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     from .training import ENV_SEED_STRIDE, ValidationTracker, _git_revision, _plain_json, _write_curve, plot_curve
 
     family = _check(hp, source)
+    if "max_episode_steps" in hp["env_kwargs"]:
+        raise ValueError(f"{source}: env_kwargs: the search scores whole episodes (or windows: `window_s`), not `max_episode_steps`")
     env_kwargs = {k: v for k, v in hp["env_kwargs"].items() if k not in ("suite", "reward_weights")}
     motions = load_suite(hp["env_kwargs"].get("suite", "train"))
     spec = residual_spec_of(hp.get("residual"), source)

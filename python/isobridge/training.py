@@ -14,8 +14,9 @@ too). These keys are isobridge's; every other key goes to the SB3 algorithm's co
   ``tanh``, ``relu``, ``elu``, ``leaky_relu``) or the zoo's string ``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``, which is
   read, never evaluated;
 - ``normalize``: ``false``, ``true`` or the keyword arguments of ``VecNormalize``;
-- ``env_kwargs``: arguments of ``SlidingBridge-v0`` for training (the validation env copies them,
-  with ``suite: validation``);
+- ``env_kwargs``: arguments of ``SlidingBridge-v0`` for training, plus the vector env's
+  ``max_episode_steps``; the validation env copies them with ``suite: validation``, without
+  ``window_s`` and ``max_episode_steps`` (model selection is on whole episodes);
 - ``eval_freq`` (env steps) and ``eval_seeds``: the periodic validation evaluation;
 - ``torch_threads``: PyTorch CPU threads (default 1: the batch env uses the other core);
 - ``noise_type`` (``normal``) and ``noise_std``: for SAC/TD3/TQC, Gaussian action noise (the zoo's names);
@@ -71,6 +72,8 @@ from .benchmark import disp_limit, objective, score
 from .draws import DEFAULT_RANGES
 from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name, residual_spec_of
 
+#: Env arguments that shape the training episodes only: validation always runs whole episodes.
+TRAINING_ONLY = ("suite", "window_s", "max_episode_steps")
 #: Keys of the hyperparameter files that ``isobridge train`` reads itself; the rest go to the algorithm.
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads",
                   "noise_type", "noise_std", "residual", "residual_scale", "zero_init_action", "init_log_std")
@@ -155,6 +158,19 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
     return hp
 
 
+def zoo_layout(hp: Mapping[str, Any]) -> dict[str, Any]:
+    """Resolved hyperparameters as the shipped files lay them out: the zoo's keys (the residual base as
+    its ``env_wrapper``) under the env id, isobridge's own in the ``isobridge`` section; so a run's
+    ``config.yml`` trains again with ``isobridge train --config`` or ``rl_zoo3.train --conf-file``."""
+    from .wrappers import RESIDUAL_WRAPPER
+
+    zoo = {k: copy.deepcopy(v) for k, v in hp.items() if k not in OWN_KEYS}
+    own = {k: copy.deepcopy(v) for k, v in hp.items() if k in OWN_KEYS and k not in ("residual", "residual_scale")}
+    if hp.get("residual") is not None:
+        zoo["env_wrapper"] = [{RESIDUAL_WRAPPER: {"base": hp["residual"], "scale": float(hp.get("residual_scale", 1.0))}}]
+    return {ENV_ID: zoo, OWN_SECTION: own} if own else {ENV_ID: zoo}
+
+
 def _zoo_policy_kwargs(text: str, path: str) -> dict[str, Any]:
     """``policy_kwargs`` written as the zoo writes it, ``dict(key=value, ...)`` with literal values and
     ``nn.<Activation>`` names, read without evaluating it (a file must not run code)."""
@@ -217,7 +233,8 @@ class ValidationTracker:
     def __init__(self, env_kwargs: Mapping[str, Any], seeds: Sequence[int], n_pending: int):
         from .evaluation import evaluate
 
-        self.kwargs = {k: v for k, v in env_kwargs.items() if k != "suite"}
+        # Whole validation episodes, whatever windows or time limit the training episodes had.
+        self.kwargs = {k: v for k, v in env_kwargs.items() if k not in TRAINING_ONLY}
         self.kwargs["n_pending"] = n_pending
         self.seeds = list(seeds)
         self.passive = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
@@ -517,7 +534,7 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     _save_pair(model, venv, out, "final_")
 
     with open(os.path.join(out, "config.yml"), "w") as f:
-        yaml.safe_dump({ENV_ID: resolved}, f, sort_keys=False)
+        yaml.safe_dump(zoo_layout(resolved), f, sort_keys=False)
     with open(os.path.join(out, "cmdline.txt"), "w") as f:
         f.write(shlex.join(cmdline if cmdline is not None else sys.argv) + "\n")
     rows = callback.rows
@@ -581,4 +598,4 @@ def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str, left_ke
     fig.savefig(path)
 
 
-__all__ = ["ENV_SEED_STRIDE", "load_hyperparams", "plot_curve", "train"]
+__all__ = ["ENV_SEED_STRIDE", "load_hyperparams", "plot_curve", "train", "zoo_layout"]

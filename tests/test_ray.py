@@ -19,7 +19,7 @@ pytestmark = pytest.mark.filterwarnings("ignore")
 
 @pytest.fixture(scope="module")
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
     yield
     ray.shutdown()
 
@@ -158,3 +158,47 @@ def test_cli_bench_ray_and_tune_designs(tmp_path):
     assert "| TZE_ppo | ZE_ppo shrunk for a test. |" in table and "| TCA_cma |" in table and "not run" not in table
     bad = _cli("tune", "designs", str(ROOT / "baselines" / "designs" / "ZA_ppo.yml"), "--runs", str(tmp_path / "runs"))
     assert bad.returncode == 2 and "ZA_ppo.yml: env_kwargs" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_bench_against_a_head_node_at_its_address(tmp_path):
+    """`ray start --head` as a user starts it, `bench --ray HOST:PORT` against it: the local numbers.
+    A HOST:PORT where no head answers is refused at once (Ray itself retries for minutes)."""
+    import json
+    import os
+    import shutil
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import time
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    ray_cli = shutil.which("ray", path=os.path.dirname(sys.executable))
+    head = subprocess.Popen([ray_cli, "start", "--head", "--block", "--port", str(port), "--num-cpus", "2", "--include-dashboard", "false",
+                             "--disable-usage-stats", "--node-ip-address", "127.0.0.1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        address = f"127.0.0.1:{port}"
+        deadline = time.time() + 60
+        while time.time() < deadline:
+            try:
+                socket.create_connection(address.rsplit(":", 1), timeout=1).close()  # type: ignore[arg-type]
+                break
+            except OSError:
+                time.sleep(0.5)
+        time.sleep(2)
+        base = ["bench", "--controller", "paper", "--split", "validation", "--seeds", "0", "--json", "--no-progress"]
+        there = _cli(*base, "--ray", address)
+        assert there.returncode == 0, there.stderr[-2000:]
+        assert json.loads(there.stdout) == json.loads(_cli(*base).stdout)
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        head.wait(timeout=60)
+        current = "/tmp/ray/ray_current_cluster"  # so that a later plain ray.init() does not look for this head
+        if os.path.isfile(current) and open(current).read().strip().endswith(f":{port}"):
+            os.remove(current)
+    t = time.time()
+    refused = _cli("bench", "--controller", "paper", "--split", "validation", "--seeds", "0", "--ray", f"127.0.0.1:{port}")
+    assert refused.returncode == 2 and "no Ray head answers there" in refused.stderr and time.time() - t < 60

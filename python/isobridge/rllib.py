@@ -98,7 +98,11 @@ class _Loader:
         return self._inner.create_module(spec)
 
     def exec_module(self, module: Any) -> None:
+        import sys
+
         self._inner.exec_module(module)
+        for f in [f for f in sys.meta_path if isinstance(f, _Finder)]:  # once: the module is loaded now
+            sys.meta_path.remove(f)
         _register_quietly()
 
     def __getattr__(self, name: str) -> Any:  # get_resource_reader, is_package, ...
@@ -106,16 +110,14 @@ class _Loader:
 
 
 class _Finder:
-    """A one-shot meta-path finder: it answers only for ``ray.tune.registry``, and removes itself."""
+    """A one-shot meta-path finder: it answers only for ``ray.tune.registry``, and is removed once
+    that module has been loaded."""
 
     def find_spec(self, fullname: str, path: Any, target: Any = None) -> Any:
         if fullname != _TARGET:
             return None
         import importlib.machinery
-        import sys
 
-        if self in sys.meta_path:
-            sys.meta_path.remove(self)
         spec = importlib.machinery.PathFinder.find_spec(fullname, path)
         if spec is not None and spec.loader is not None:
             spec.loader = _Loader(spec.loader)

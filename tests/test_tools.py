@@ -194,3 +194,21 @@ def test_training_on_windows_selects_on_whole_validation_episodes(tmp_path):
     passive = isobridge.evaluate("passive", suite="validation", seeds=[0], env_kwargs=kw, progress=False)
     whole = (base.peak_abs_accel_g.to_numpy() / passive.peak_abs_accel_g.to_numpy()).mean()
     assert float(rows[0]["val_peak_accel_ratio"]) == pytest.approx(whole, rel=1e-9)
+
+
+def test_sb3s_own_load_with_the_env_accepts_every_shipped_model():
+    """SB3's Model.load(path, env=...) compares the saved observation space with the env's: the
+    shipped zips carry today's bounds (baselines/refresh_observation_spaces.py), so continuing their
+    training with SB3 or the zoo (-i) works. (This unpickles: the shipped files are ours.)"""
+    import json
+
+    from isobridge.sb3 import make_vec_env
+
+    folders = sorted(p.parent for p in (ROOT / "baselines" / "models").glob("*/seed*/model.zip"))
+    assert len(folders) >= 12
+    for folder in folders:
+        meta = json.loads((folder / "meta.json").read_text())
+        env_kwargs = {k: v for k, v in meta["env_kwargs"].items() if k not in ("window_s", "max_episode_steps")}
+        venv = make_vec_env(1, seed=0, torch_threads=None, n_pending=meta["n_pending"], **env_kwargs)
+        model = algo_class(meta["algo"]).load(str(folder / "model.zip"), env=venv, device="cpu")
+        assert model.observation_space == venv.observation_space, folder

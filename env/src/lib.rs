@@ -33,6 +33,7 @@ pub mod physics;
 pub mod reward;
 pub mod synthetic;
 pub mod units;
+pub mod wen;
 
 pub use batch::{Batch, StepBuffers};
 pub use controller::{paper_gain_kg, Controller};

@@ -24,17 +24,13 @@ CONFIGS = os.path.join(ROOT, "baselines", "designs")
 RUNS = os.path.join(ROOT, "experiments", "results", "designs")
 
 
-def table(configs: str, runs: str) -> str:
-    return designs_table(configs, runs)
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--configs", default=CONFIGS)
     ap.add_argument("--runs", default=RUNS)
     ap.add_argument("--out", default=None, help="output directory (default: --runs)")
     args = ap.parse_args(argv)
-    text = table(args.configs, args.runs)
+    text = designs_table(args.configs, args.runs)
     out = args.out or args.runs
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "DESIGNS.md"), "w") as f:

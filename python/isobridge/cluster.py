@@ -118,19 +118,17 @@ def shards(n_jobs: int, width: int, n: int) -> list[list[int]]:
 
 def _shard(controller: Any, suite: Any, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None, options: Mapping[str, Any] | None,
            n_envs: int, name: str | None, history: bool, active: Sequence[int]) -> pd.DataFrame:
-    from .evaluation import _evaluate_jobs
+    from .evaluation import _plan, _run
 
-    return _evaluate_jobs(controller, suite, seeds, env_kwargs, options, n_envs, False, name, history, active=active)
+    return _run(_plan(controller, suite, seeds, env_kwargs, n_envs, history), options, False, name, history, active=active)
 
 
 def evaluate_sharded(controller: Any, suite: Any, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None,
                      options: Mapping[str, Any] | None, n_envs: int, progress: bool, name: str | None, history: bool,
-                     address: str | None) -> pd.DataFrame:
-    """:func:`isobridge.evaluate` with ``executor="ray"`` (its arguments already checked there). Each
-    shard steps the waves of the local run with only its own rows active (see ``_evaluate_jobs``)."""
-    from .env import SlidingBridgeEnv
-
-    n_jobs = len(SlidingBridgeEnv(suite=suite, **{k: v for k, v in (env_kwargs or {}).items()}).motions) * len(seeds)
+                     address: str | None, n_jobs: int) -> pd.DataFrame:
+    """:func:`isobridge.evaluate` with ``executor="ray"`` of its ``n_jobs`` episodes (its arguments
+    already checked there). Each shard steps the waves of the local run with only its own rows
+    active (see ``evaluation._run``)."""
     ray = connect(address)
     parts = shards(n_jobs, min(n_envs, n_jobs), SHARDS_PER_CPU * cluster_cpus(ray))
     calls = [(controller, suite, [int(s) for s in seeds], env_kwargs, options, n_envs, name, history, part) for part in parts]

@@ -49,6 +49,8 @@ class EpisodeSpec(NamedTuple):
     params: dict[str, float]
     motion: Motion
     noise_seed: int
+    #: The actuator chain's equivalent delay for ``params`` (:func:`equivalent_delay_s`), s.
+    equivalent_delay_s: float
 
 
 def _range(name: str, v: float | Sequence[float] | None, lo_ok: float = 0.0) -> Range | None:
@@ -401,12 +403,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             p["delay_s"] = fixed["delay_s"]
         elif delay is None and eq_u is not None:
             p["delay_s"] = self._transport_delay(p, eq_u)
-        spec = EpisodeSpec(make_params(p), motion, noise_seed)
-        eq = equivalent_delay_s(spec.params)
+        params = make_params(p)
+        eq = equivalent_delay_s(params)
         if eq > self.max_equivalent_delay_s + self.base_params["physics_dt_s"]:
             raise ValueError(f"reset options give an equivalent delay of {eq * 1000:.2f} ms, beyond this env's observation bound "
                              f"({self.max_equivalent_delay_s * 1000:.2f} ms, from its draws): build the env with max_delay_s >= {eq:.4g}")
-        return spec
+        return EpisodeSpec(params, motion, noise_seed, eq)
 
     def _transport_delay(self, p: Mapping[str, float], u: float) -> float:
         """The transport delay that gives the actuator chain of ``p`` an equivalent delay at the
@@ -452,7 +454,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     def episode_info(spec: EpisodeSpec) -> dict[str, Any]:
         p = spec.params
         return {"record": spec.motion.name, "pga_g": spec.motion.pga_g, "fmax": p["fmax"], "df": p["df"], "delay_s": p["delay_s"],
-                "equivalent_delay_s": equivalent_delay_s(p), "servo_freq_hz": p["servo_freq_hz"], "servo_damping_ratio": p["servo_damping_ratio"]}
+                "equivalent_delay_s": spec.equivalent_delay_s, "servo_freq_hz": p["servo_freq_hz"], "servo_damping_ratio": p["servo_damping_ratio"]}
 
     def reset_rng(self, seed: int | None) -> None:
         """Seed ``np_random`` exactly as ``reset(seed=seed)`` does (used by the vector env's rows)."""

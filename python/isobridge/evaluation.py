@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, NamedTuple, Sequence
 
 import numpy as np
 import pandas as pd
@@ -127,12 +127,12 @@ def evaluate(
         controller, name = c.controller, name or c.name
         options = {**c.options, **(options or {})}
         env_kwargs = {**c.env_kwargs, **(env_kwargs or {})}
+    plan = _plan(controller, suite, seeds, env_kwargs, n_envs, history)  # every argument checked here, before any shard
     if executor == "ray":
         from .cluster import evaluate_sharded
 
-        _evaluate_jobs(controller, suite, seeds, env_kwargs, options, n_envs, False, name, history, active=[])  # checks, here
-        return evaluate_sharded(controller, suite, seeds, env_kwargs, options, n_envs, progress, name, history, address)
-    return _evaluate_jobs(controller, suite, seeds, env_kwargs, options, n_envs, progress, name, history)
+        return evaluate_sharded(controller, suite, seeds, env_kwargs, options, n_envs, progress, name, history, address, len(plan.jobs))
+    return _run(plan, options, progress, name, history)
 
 
 #: Where :func:`evaluate` runs its episodes.
@@ -144,14 +144,20 @@ def all_jobs(n_records: int, seeds: Sequence[int]) -> list[tuple[int, int]]:
     return [(r, int(s)) for r in range(n_records) for s in seeds]
 
 
-def _evaluate_jobs(controller: Any, suite: str | Sequence[Any], seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None,
-                   options: Mapping[str, Any] | None, n_envs: int, progress: bool, name: str | None, history: bool,
-                   active: Sequence[int] | None = None) -> pd.DataFrame:
-    """:func:`evaluate` of a resolved controller, or of the episodes ``active`` (indices into
-    :func:`all_jobs`; empty: only check the arguments) in the waves the whole run would step: an
-    active row meets the same batch, at the same place, as in the whole run (the other rows of its
-    wave are parked), so a policy whose numbers depend on the batch's shape (PyTorch's do, in the
-    last bits) gives the same actions."""
+class _Plan(NamedTuple):
+    """What :func:`_run` steps: the controller as a policy, the env that draws the episodes, the
+    episodes (:func:`all_jobs`) and the width of the waves they are stepped in."""
+
+    ctrl_name: str
+    policy: Callable[[np.ndarray], np.ndarray] | None
+    template: SlidingBridgeEnv
+    jobs: list[tuple[int, int]]
+    width: int
+
+
+def _plan(controller: Any, suite: str | Sequence[Any], seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None,
+          n_envs: int, history: bool) -> _Plan:
+    """The evaluation of a resolved controller, its arguments checked."""
     ctrl_name, policy, q22 = _policy(controller)
     kwargs = dict(env_kwargs or {})
     if "suite" in kwargs:
@@ -169,13 +175,20 @@ def _evaluate_jobs(controller: Any, suite: str | Sequence[Any], seeds: Sequence[
     if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
         raise ValueError(f"n_envs must be a whole number >= 1, got {n_envs!r}")
     jobs = all_jobs(len(template.motions), seeds)
+    return _Plan(ctrl_name, policy, template, jobs, min(n_envs, len(jobs)))
+
+
+def _run(plan: _Plan, options: Mapping[str, Any] | None, progress: bool, name: str | None, history: bool,
+         active: Sequence[int] | None = None) -> pd.DataFrame:
+    """The episodes of ``plan``, or only those in ``active`` (indices into its jobs) in the waves the
+    whole run would step: an active row meets the same batch, at the same place, as in the whole run
+    (the other rows of its wave are parked), so a policy whose numbers depend on the batch's shape
+    (PyTorch's do, in the last bits) gives the same actions."""
+    ctrl_name, policy, template, jobs, width = plan
     run = np.ones(len(jobs), dtype=bool)
     if active is not None:
         run[:] = False
         run[list(active)] = True
-        if not run.any():
-            return pd.DataFrame()
-    width = min(n_envs, len(jobs))
     d = template.observation_space.shape[0]
     batch = _core.Batch(width, d)
     obs = np.zeros((width, d), dtype=np.float32)

@@ -32,6 +32,7 @@ except ImportError as e:  # pragma: no cover - optional dependency
     raise ImportError("isobridge.sb3 needs stable-baselines3: pip install 'isobridge[sb3]'") from e
 
 from .vector import SlidingBridgeVectorEnv
+from .wrappers import residual_command
 
 
 def set_torch_threads(n: int | None) -> int | None:
@@ -132,8 +133,7 @@ class ResidualActionVecEnv(VecEnvWrapper):
     def step_async(self, actions: np.ndarray) -> None:
         if self._obs is None:
             raise RuntimeError("step_async() before reset()")
-        total = np.asarray(self.base(self._obs), dtype=np.float64).reshape(self.num_envs, -1) + self.scale * np.asarray(actions, dtype=np.float64).reshape(self.num_envs, -1)
-        self.venv.step_async(np.clip(total, -1.0, 1.0))
+        self.venv.step_async(residual_command(self.base, self._obs, actions, self.scale))
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         obs, rewards, dones, infos = self.venv.step_wait()

@@ -250,6 +250,15 @@ def describe(config: str) -> str:
     return first.lstrip("# ").partition(": ")[2] or first
 
 
+def _j1(row: Mapping[str, str]) -> float:
+    return float(row["val_peak_accel_ratio"])
+
+
+def _disp(row: Mapping[str, str]) -> float:
+    """Mean peak displacement over the limit, of a curve row."""
+    return float(row["val_peak_disp_m"]) / float(row["val_disp_limit_m"])
+
+
 def designs_table(configs: str | Sequence[str], runs: str) -> str:
     """``DESIGNS.md``: one row per design file (a folder of them, or a list) from its run's curve."""
     files = sorted(glob.glob(os.path.join(configs, "*.yml"))) if isinstance(configs, str) else list(configs)
@@ -269,18 +278,12 @@ def designs_table(configs: str | Sequence[str], runs: str) -> str:
             continue
         r = _rows(curve)
         later = r[1:] or r
-
-        def j1(x: Mapping[str, str]) -> float:
-            return float(x["val_peak_accel_ratio"])
-
-        def disp(x: Mapping[str, str]) -> float:
-            return float(x["val_peak_disp_m"]) / float(x["val_disp_limit_m"])
-
-        ok = [x for x in later if disp(x) <= 1.0]
-        best = f"{j1(min(ok, key=j1)):.3f} ({int(min(ok, key=j1)['timesteps']):,})" if ok else "none admissible"
-        low = min(later, key=j1)
-        lines.append(f"| {name} | {md_cell(describe(cfg))} | {int(r[-1]['timesteps']):,} | {j1(r[0]):.3f} | {best} | {j1(r[-1]):.3f} | "
-                     f"{j1(low):.3f} ({disp(low):.2f}) |")
+        ok = [x for x in later if _disp(x) <= 1.0]
+        kept = min(ok, key=_j1) if ok else None
+        best = f"{_j1(kept):.3f} ({int(kept['timesteps']):,})" if kept else "none admissible"
+        low = min(later, key=_j1)
+        lines.append(f"| {name} | {md_cell(describe(cfg))} | {int(r[-1]['timesteps']):,} | {_j1(r[0]):.3f} | {best} | {_j1(r[-1]):.3f} | "
+                     f"{_j1(low):.3f} ({_disp(low):.2f}) |")
     return "\n".join(lines) + "\n"
 
 

@@ -48,10 +48,18 @@ class ResidualAction(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.size != 1 or not np.isfinite(a[0]):
             raise ValueError(f"action must hold one finite value, got {action!r}")
-        base = float(np.asarray(self.base(self._obs[None, :]), dtype=np.float64).reshape(-1)[0])
-        obs, reward, terminated, truncated, info = self.env.step(np.array([np.clip(base + self.scale * a[0], -1.0, 1.0)], dtype=np.float32))
+        command = residual_command(self.base, self._obs[None, :], a, self.scale)
+        obs, reward, terminated, truncated, info = self.env.step(command.reshape(1).astype(np.float32))
         self._obs = obs
         return obs, reward, terminated, truncated, info
+
+
+def residual_command(base: Any, obs: np.ndarray, action: Any, scale: float) -> np.ndarray:
+    """The residual command of each row, ``clip(base(obs) + scale * action, -1, 1)``, shape (N, 1),
+    float64: what :class:`ResidualAction` and :class:`isobridge.sb3.ResidualActionVecEnv` send."""
+    n = len(obs)
+    total = np.asarray(base(obs), dtype=np.float64).reshape(n, -1) + scale * np.asarray(action, dtype=np.float64).reshape(n, -1)
+    return np.clip(total, -1.0, 1.0)
 
 
 def residual_of_wrapper(entry: Any, source: str) -> tuple[str, float]:
@@ -59,11 +67,13 @@ def residual_of_wrapper(entry: Any, source: str) -> tuple[str, float]:
     a one-key mapping of name to keyword arguments, or a list of one such entry); anything else is
     refused, naming it: ``isobridge train`` builds no other wrapper."""
     items = entry if isinstance(entry, list) else [entry]
-    if len(items) != 1:
-        raise ValueError(f"{source}: `env_wrapper` may hold only {RESIDUAL_WRAPPER} for isobridge train, got {entry!r}")
-    item = items[0]
-    name, kwargs = (item, {}) if isinstance(item, str) else (next(iter(item)), item[next(iter(item))]) \
-        if isinstance(item, dict) and len(item) == 1 else (None, None)
+    item = items[0] if len(items) == 1 else None
+    if isinstance(item, str):
+        name, kwargs = item, {}
+    elif isinstance(item, dict) and len(item) == 1:
+        name, kwargs = next(iter(item.items()))
+    else:
+        name, kwargs = None, None
     if name != RESIDUAL_WRAPPER:
         raise ValueError(f"{source}: `env_wrapper` may hold only {RESIDUAL_WRAPPER} for isobridge train, got {entry!r}")
     kwargs = {} if kwargs is None else kwargs
@@ -72,4 +82,4 @@ def residual_of_wrapper(entry: Any, source: str) -> tuple[str, float]:
     return kwargs.get("base", "predictor"), kwargs.get("scale", 1.0)
 
 
-__all__ = ["RESIDUAL_WRAPPER", "ResidualAction", "residual_of_wrapper"]
+__all__ = ["RESIDUAL_WRAPPER", "ResidualAction", "residual_command", "residual_of_wrapper"]

@@ -1,8 +1,9 @@
 //! The raw Rust batch loop, no Python: env-steps/s of `Batch::step` over N rows.
 //!
-//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS RECORD.AT2 [RECORD.AT2 ...]
+//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]
 //!
-//! Rows cycle through the records, each scaled to PGA 0.4 g, with default parameters and zero
+//! Rows cycle through the records, each scaled to PGA 0.4 g, with default parameters (updated by
+//! `--params`, e.g. `--params={"wen_map":1,"physics_dt_s":0.002}`) and zero
 //! actions; a finished row is reset to a fresh episode (a clone made before timing), as an autoreset
 //! would. Threads: RAYON_NUM_THREADS. Prints one JSON object.
 
@@ -19,11 +20,21 @@ fn main() {
     }
     let n: usize = args[1].parse().expect("N must be a whole number");
     let seconds: f64 = args[2].parse().expect("SECONDS must be a number");
-    let motions: Vec<GroundMotion> = args[3..]
+    let (params, files) = match args[3].strip_prefix("--params=") {
+        Some(json) => {
+            let mut v = serde_json::to_value(BridgeParams::default()).expect("params");
+            let over: serde_json::Value = serde_json::from_str(json).unwrap_or_else(|e| panic!("--params: {e}"));
+            for (k, x) in over.as_object().expect("--params must be a JSON object") {
+                v[k] = x.clone();
+            }
+            (serde_json::from_value::<BridgeParams>(v).unwrap_or_else(|e| panic!("--params: {e}")), &args[4..])
+        }
+        None => (BridgeParams::default(), &args[3..]),
+    };
+    let motions: Vec<GroundMotion> = files
         .iter()
         .map(|p| ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).and_then(|m| m.scaled_to_pga(0.4)).unwrap_or_else(|e| panic!("{e}")))
         .collect();
-    let params = BridgeParams::default();
     let config = EpisodeConfig { obs: ObsConfig { n_pending: 6, ..ObsConfig::default() }, ..EpisodeConfig::default() };
     let fresh: Vec<Episode> = (0..n)
         .map(|i| Episode::new(params.clone(), motions[i % motions.len()].clone(), Controller::Passive, config, i as u64).expect("episode"))

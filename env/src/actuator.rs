@@ -180,6 +180,20 @@ impl DelayLine {
         self.buf[self.head] = v;
     }
 
+    /// The value `lag` pushes ago, linear between the neighbouring pushes for a fractional `lag`
+    /// (`0 <= lag`, `floor(lag) + 1 <= max_lag`; a whole `lag` returns [`DelayLine::get`] exactly).
+    #[inline]
+    pub fn get_frac(&self, lag: f64) -> f64 {
+        let i = lag.floor();
+        let t = lag - i;
+        let a = self.get(i as usize);
+        if t == 0.0 {
+            a
+        } else {
+            a + t * (self.get(i as usize + 1) - a)
+        }
+    }
+
     /// The value pushed `lag` pushes ago (0 = the newest). `lag` must be <= `max_lag`.
     #[inline]
     pub fn get(&self, lag: usize) -> f64 {
@@ -202,6 +216,8 @@ mod tests {
             assert_eq!(d.get(0), i as f64);
             assert_eq!(d.get(3), if i > 3 { (i - 3) as f64 } else { 0.0 });
         }
+        assert_eq!(d.get_frac(1.0), 9.0);
+        assert_eq!(d.get_frac(1.25), 8.75);
         let mut z = DelayLine::new(0);
         z.push(5.0);
         assert_eq!(z.get(0), 5.0);

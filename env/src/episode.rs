@@ -14,7 +14,7 @@ use crate::controller::{self, Controller};
 use crate::ground::GroundMotion;
 use crate::params::BridgeParams;
 use crate::lanes::Lanes;
-use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes};
+use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes, REVERSAL_SUBSTEPS};
 use crate::metrics::{Accum, Windows};
 use crate::reward;
 use crate::observation;
@@ -47,6 +47,8 @@ pub struct Episode {
     samples_per_step: f64,
     n_sub: usize,
     n_delay: usize,
+    /// The delay's fraction of a step beyond `n_delay` ([`BridgeParams::delay_fraction`]).
+    delay_frac: f64,
     n_steps: usize,
     /// Which physics steps the windowed metrics count.
     windows: Windows,
@@ -130,6 +132,7 @@ impl Episode {
             samples_per_step: dt / motion.dt,
             n_sub,
             n_delay,
+            delay_frac: params.delay_fraction(),
             n_steps,
             windows: Windows { record_steps, residual_from: total_sub.saturating_sub(last_second), tail_from },
             equivalent_delay: equivalent_delay_s(&params),
@@ -137,15 +140,16 @@ impl Episode {
             substep: 0,
             step_index: 0,
             action: 0.0,
-            ext_line: DelayLine::new(n_delay),
-            acc_line: DelayLine::new(n_delay),
-            x_line: DelayLine::new(n_delay),
+            // One push more for a fractional delay, read between two pushes.
+            ext_line: DelayLine::new(n_delay + 1),
+            acc_line: DelayLine::new(n_delay + 1),
+            x_line: DelayLine::new(n_delay + 1),
             actions: DelayLine::new(config.obs.n_pending),
             left_cmd: 0.0,
             rate_cost: 0.0,
             sensors: Sensors::default(),
             true_out: Outputs::default(),
-            acc: Accum::default(),
+            acc: Accum::new(params.wen_map == 1.0),
             rng: ChaCha8Rng::seed_from_u64(seed),
             noise,
             done: false,
@@ -222,15 +226,15 @@ impl Episode {
 
     /// Whether this episode can share a lane group with `other` (same physics and control steps).
     pub fn lanes_compatible(&self, other: &Episode) -> bool {
-        self.dt == other.dt && self.n_sub == other.n_sub
+        self.dt == other.dt && self.n_sub == other.n_sub && self.model.wen_map == other.model.wen_map
     }
 
     /// Samples at the start of physics step `j` (state before it, outputs from it) into the metrics
-    /// and the cost; returns the cost sample.
+    /// and the cost, with `weight` (see [`Accum`]); returns the (unweighted) cost sample.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
-    fn sample(&mut self, j: u64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) -> f64 {
-        self.acc.sample(&self.windows, j, x, v, accel, measured, force, saturated);
+    fn sample(&mut self, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) -> f64 {
+        self.acc.sample(&self.windows, j, weight, x, v, accel, measured, force, saturated);
         // The control effort is the actuator's force beyond the ideal (undelayed) recentering spring.
         let effort = force + self.model.virtual_stiffness * x;
         reward::instant_cost(&self.config.reward, accel, x, effort, self.params.stroke_limit_m, self.params.weight_n)
@@ -351,19 +355,19 @@ impl Episode {
         let e = self.state.energy;
         let stored = self.state.stored_energy(&self.model);
         let imbalance = stored + e.friction + e.damping - e.input - e.control;
-        let residual = if a.n_residual > 0 { a.residual_sum / a.n_residual as f64 } else { self.state.rel_disp };
+        let residual = if a.n_residual > 0.0 { a.residual_sum / a.n_residual } else { self.state.rel_disp };
         let peak_measured = a.peak_accel_measured.max(self.true_out.accel_measured.abs());
         EpisodeMetrics {
             peak_abs_accel: peak_accel,
             peak_abs_accel_measured: peak_measured,
-            tail_rms_abs_accel: if a.n_tail > 0 { (a.tail_sum_sq / a.n_tail as f64).sqrt() } else { 0.0 },
-            rms_abs_accel: if a.n_rms > 0 { (a.sum_sq_accel / a.n_rms as f64).sqrt() } else { 0.0 },
+            tail_rms_abs_accel: if a.n_tail > 0.0 { (a.tail_sum_sq / a.n_tail).sqrt() } else { 0.0 },
+            rms_abs_accel: if a.n_rms > 0.0 { (a.sum_sq_accel / a.n_rms).sqrt() } else { 0.0 },
             peak_rel_disp: peak_disp,
             peak_rel_vel: a.peak_vel.max(self.state.rel_vel.abs()),
             residual_disp: residual,
             peak_force,
             peak_force_over_weight: peak_force / self.params.weight_n,
-            saturated_fraction: if a.n_samples > 0 { a.n_saturated as f64 / a.n_samples as f64 } else { 0.0 },
+            saturated_fraction: if a.n_samples > 0.0 { a.n_saturated / a.n_samples } else { 0.0 },
             pga: self.motion.pga(),
             energy: e,
             energy_stored: stored,
@@ -412,8 +416,9 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
     // The delayed law reads the measured acceleration at step boundaries. Filtered, it is a state,
     // known at the start of a step; unfiltered, it is z'' at the start of the step, which a delay of
     // one step needs before the step is taken (evaluated up front).
-    let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1 && !eps[i].model.filtered());
+    let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1 && !eps[i].model.filtered() && !eps[i].model.wen_map);
     let any_now = needs_now.iter().any(|b| *b);
+    let wen_map = eps[0].model.wen_map;
     let mut cost = [0.0; L];
     let mut d = DriveLanes::default();
     d.set_instant(&model, Lanes(inst), Lanes(inst_spring));
@@ -428,12 +433,45 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
             let e = &mut *eps[i];
             let j = e.substep;
             let n = e.n_delay;
+            let phi = e.delay_frac;
             e.ext_line.push(ext[i]);
-            let ext_d = e.ext_line.get(n);
+            // The command is constant within a physics step; delayed by a fraction of a step more, its
+            // step mean (exact in impulse) mixes two steps.
+            let ext_d = if phi == 0.0 { e.ext_line.get(n) } else { (1.0 - phi) * e.ext_line.get(n) + phi * e.ext_line.get(n + 1) };
             let ga = [ag_start[i], e.ground(j, 0.5), e.ground(j, 1.0)];
             ag_start[i] = ga[2];
             let mut cmd = [ext_d; 3];
-            if n > 0 && e.gain > 0.0 {
+            if e.model.wen_map && n > 0 && (e.gain > 0.0 || e.model.virtual_stiffness > 0.0) {
+                // The delayed signals under the coarse steps of the exact Wen map (the delay may end
+                // between step boundaries, phi > 0).
+                let mut u = [0.0; 3];
+                if e.gain > 0.0 {
+                    if e.model.filtered() {
+                        // The measured acceleration is a state: its boundary samples, linear between.
+                        e.acc_line.push(st.af.0[i]);
+                        for (q, uq) in u.iter_mut().enumerate() {
+                            *uq -= e.gain * e.acc_line.get_frac(n as f64 + phi - 0.5 * q as f64);
+                        }
+                    } else {
+                        // The true z'' has cusps far narrower than a step at velocity reversals; the
+                        // line holds each step's mean (its exact impulse, from the RK4 stages), and the
+                        // delayed command is the mean over the delayed step, so the impulse the law
+                        // gives is the impulse it saw. Newest: the mean over step j - 1.
+                        let a = if phi == 0.0 { e.acc_line.get(n - 1) } else { (1.0 - phi) * e.acc_line.get(n - 1) + phi * e.acc_line.get(n) };
+                        u = [-e.gain * a; 3];
+                    }
+                }
+                let k = e.model.virtual_stiffness;
+                if k > 0.0 {
+                    e.x_line.push(st.x.0[i]);
+                    for (q, uq) in u.iter_mut().enumerate() {
+                        *uq -= k * e.x_line.get_frac(n as f64 + phi - 0.5 * q as f64);
+                    }
+                }
+                for q in 0..3 {
+                    cmd[q] = ext_d + u[q];
+                }
+            } else if n > 0 && e.gain > 0.0 {
                 // u(t) = -gain a_m(t - tau): the measured z'' at boundaries j - n and j - n + 1, lerp'd.
                 let (a0, a1) = if e.model.filtered() {
                     e.acc_line.push(st.af.0[i]);
@@ -447,7 +485,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                     cmd = controller::delayed_law_commands(ext_d, e.gain, a0, a1);
                 }
             }
-            if n > 0 && e.model.virtual_stiffness > 0.0 {
+            if !e.model.wen_map && n > 0 && e.model.virtual_stiffness > 0.0 {
                 // The virtual spring -k x(t - tau), through the same delay.
                 let k = e.model.virtual_stiffness;
                 e.x_line.push(st.x.0[i]);
@@ -482,15 +520,42 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                 }
             }
         }
-        let (x, v) = (st.x, st.v);
-        let out = physics::substep_lanes(&model, &mut st, &d, dt);
+        let start = st;
+        let (out, mut mean_accel, near) = if wen_map {
+            physics::substep_wen_lanes(&model, &mut st, &d, dt)
+        } else {
+            let out = physics::substep_lanes(&model, &mut st, &d, dt);
+            (out, out.abs_accel, [false; L])
+        };
         for i in 0..L {
             let e = &mut *eps[i];
-            if !needs_now[i] && !e.model.filtered() {
-                e.acc_line.push(out.abs_accel.0[i]);
+            if !near[i] {
+                let j = e.substep;
+                cost[i] += e.sample(j, 1.0, start.x.0[i], start.v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i]);
             }
-            let j = e.substep;
-            cost[i] += e.sample(j, x.0[i], v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i]);
+        }
+        let n_near = near.iter().filter(|n| **n).count();
+        if n_near > 1 {
+            let fine = retake(&mut eps, std::array::from_fn(|i| i), near, &model, &start, &d, dt, &mut cost, &mut mean_accel.0);
+            st = StateLanes::select(near, &fine, &st);
+        } else if n_near == 1 {
+            // One lane (the common case: rows reverse independently) retakes its step alone, on one
+            // lane, rather than the whole group; it computes the same bits either way.
+            let i = near.iter().position(|n| *n).unwrap_or(0);
+            let m1 = ModelLanes::gather([&eps[i].model]);
+            let (mut c1, mut a1) = ([cost[i]], [mean_accel.0[i]]);
+            let fine = retake(&mut eps, [i], [true], &m1, &StateLanes::gather([&start.lane(i)]), &d.lane(i), dt, &mut c1, &mut a1);
+            (cost[i], mean_accel.0[i]) = (c1[0], a1[0]);
+            st.set_lane(i, &fine.lane(0));
+        }
+        for i in 0..L {
+            let e = &mut *eps[i];
+            // The delayed law's line: the acceleration at the step's start (RK4 on eq. (3)) or the
+            // step's mean (the exact map's coarse steps; see above); a filtered measurement is pushed
+            // as a state before the step.
+            if !needs_now[i] && !e.model.filtered() {
+                e.acc_line.push(if wen_map { mean_accel.0[i] } else { out.abs_accel.0[i] });
+            }
             e.substep += 1;
         }
     }
@@ -500,6 +565,43 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
         e.left_cmd = d.command[2].0[i];
         e.finish_step(before[i], acc_before[i], cost[i])
     })
+}
+
+/// Retake one physics step of the lanes of `take` as [`REVERSAL_SUBSTEPS`] substeps (the exact Wen
+/// map's steps that reversed or crossed the notch): the drive at their fractions of the step (the
+/// record; the command, linear over the step), each substep sampled with its share of the step
+/// (which also catches the peaks at the cusps). Lane `k` is episode `rows[k]` of `eps`; its cost
+/// and its step's mean acceleration accumulate into `cost[k]` and `mean[k]`. Returns the lanes'
+/// states after the step.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)] // one step's inputs and outputs, lane-wise
+#[allow(clippy::needless_range_loop)] // lane k of every per-lane array
+fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [bool; K], model: &ModelLanes<K>, start: &StateLanes<K>, d: &DriveLanes<K>, dt: f64, cost: &mut [f64], mean: &mut [f64]) -> StateLanes<K> {
+    let w = 1.0 / REVERSAL_SUBSTEPS as f64;
+    let mut fine = *start;
+    let mut di = *d;
+    for q in 0..REVERSAL_SUBSTEPS {
+        let f = [q as f64 * w, (q as f64 + 0.5) * w, (q + 1) as f64 * w];
+        for k in 0..K {
+            let e = &*eps[rows[k]];
+            let (c0, c1) = (d.command[0].0[k], d.command[2].0[k]);
+            for s in 0..3 {
+                di.ground_accel[s].0[k] = e.ground(e.substep, f[s]);
+                di.command[s].0[k] = c0 + f[s] * (c1 - c0);
+            }
+        }
+        let (x, v) = (fine.x, fine.v);
+        let (o, m, _) = physics::substep_wen_lanes(model, &mut fine, &di, dt * w);
+        for k in 0..K {
+            if take[k] {
+                mean[k] = if q == 0 { w * m.0[k] } else { mean[k] + w * m.0[k] };
+                let e = &mut *eps[rows[k]];
+                let j = e.substep;
+                cost[k] += w * e.sample(j, w, x.0[k], v.0[k], o.abs_accel.0[k], o.accel_measured.0[k], o.control_force.0[k], o.saturated[k]);
+            }
+        }
+    }
+    fine
 }
 
 /// Run a whole episode with an in-loop controller and no external command; never stops at the stroke.

@@ -66,21 +66,29 @@ pub struct EpisodeMetrics {
     pub steps: usize,
 }
 
+/// Running sums over the physics steps, each sample weighted by the fraction of a physics step it
+/// stands for (1, or `1 / REVERSAL_SUBSTEPS` inside a step retaken as substeps), so the RMS and the
+/// fractions are time averages whatever the substeps. The counts are those weights' sums.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Accum {
     pub(crate) peak_accel: f64,
     pub(crate) peak_accel_measured: f64,
     pub(crate) tail_sum_sq: f64,
-    pub(crate) n_tail: u64,
+    pub(crate) n_tail: f64,
     pub(crate) sum_sq_accel: f64,
-    pub(crate) n_rms: u64,
+    pub(crate) n_rms: f64,
     pub(crate) peak_disp: f64,
     pub(crate) peak_vel: f64,
     pub(crate) peak_force: f64,
-    pub(crate) n_saturated: u64,
-    pub(crate) n_samples: u64,
+    pub(crate) n_saturated: f64,
+    pub(crate) n_samples: f64,
     pub(crate) residual_sum: f64,
-    pub(crate) n_residual: u64,
+    pub(crate) n_residual: f64,
+    /// The weight of the previous sample (see [`Accum::sample`]; 1 before the first).
+    pub(crate) last_weight: f64,
+    /// Peaks between samples, for steps too coarse to sample them (`wen_map = 1`); None: the
+    /// sampled peaks (steps fine enough that the samples are the curve).
+    pub(crate) between: Option<[Between; 2]>,
     /// The peaks already paid for by the peak terms of the reward.
     pub(crate) paid_peak_accel: f64,
     pub(crate) paid_peak_disp: f64,
@@ -97,29 +105,92 @@ pub(crate) struct Windows {
     pub(crate) tail_from: u64,
 }
 
+/// The peak of |a| between samples of a smooth signal: where the middle of three samples is the
+/// largest in magnitude (all of one sign), the parabola through the three peaks at
+/// `a1 - b^2 / (4 c)`, O(h^3) from the true peak where the sampled one is O(h^2) off (at 2 ms
+/// steps, 0.1-0.2 % on the delayed law's 10-20 Hz content). Uneven spacing is allowed. Where the
+/// force limit was reached at one of the three the signal has a kink there (its top is flat) and
+/// a parabola would overshoot it: the samples stand.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Between {
+    /// The last two samples, oldest first, the intervals after each (in steps), and whether the
+    /// force was at its limit.
+    a: [f64; 2],
+    dt: [f64; 2],
+    kink: [bool; 2],
+    n: u8,
+}
+
+impl Between {
+    /// Take the next sample `a` (whose interval after it is `dt`); returns the interpolated peak
+    /// magnitude at the previous sample, or 0.
+    #[inline(always)]
+    fn push(&mut self, a: f64, dt: f64, kink: bool) -> f64 {
+        let [a0, a1] = self.a;
+        let [h0, h1] = self.dt;
+        let full = self.n >= 2 && !(kink | self.kink[0] | self.kink[1]);
+        self.a = [a1, a];
+        self.dt = [h1, dt];
+        self.kink = [self.kink[1], kink];
+        self.n = self.n.saturating_add(1);
+        let local_peak = full && a1.abs() >= a0.abs() && a1.abs() >= a.abs() && a0 * a1 > 0.0 && a1 * a > 0.0;
+        if !local_peak {
+            return 0.0;
+        }
+        let (s0, s1) = ((a1 - a0) / h0, (a - a1) / h1);
+        let c = (s1 - s0) / (h0 + h1);
+        if c == 0.0 || c * a1 > 0.0 {
+            return 0.0;
+        }
+        let b = s1 - c * h1;
+        // The vertex lies within the two intervals where a1 is the sampled maximum of |a|.
+        (a1 - b * b / (4.0 * c)).abs()
+    }
+}
+
 impl Accum {
-    /// Sample physics step `j` (the state before it, the outputs at its start) into the accumulators.
+    /// Nothing sampled yet; `between`: interpolate the acceleration peaks between samples.
+    pub(crate) fn new(between: bool) -> Accum {
+        Accum { last_weight: 1.0, between: between.then(Default::default), ..Accum::default() }
+    }
+
+    /// Sample physics step `j` (the state before it, the outputs at its start) into the accumulators,
+    /// with weight `w` (see [`Accum`]; the peaks take every sample).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
-    pub(crate) fn sample(&mut self, w: &Windows, j: u64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) {
+    pub(crate) fn sample(&mut self, w: &Windows, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) {
+        // The sums are the trapezoidal rule: a sample stands for half the interval before it and
+        // half the one after. On a uniform grid that is the plain sum (weight 1, bit for bit); where
+        // some steps are split into substeps the left-point sum would be biased to first order by
+        // where the splits fall (they follow the velocity reversals, not the clock).
+        let share = weight;
+        let weight = 0.5 * (self.last_weight + share);
+        self.last_weight = share;
+        if let Some([ba, bm]) = self.between.as_mut() {
+            self.peak_accel = self.peak_accel.max(ba.push(accel, share, saturated));
+            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, share, saturated));
+        }
         self.peak_accel = self.peak_accel.max(accel.abs());
         self.peak_accel_measured = self.peak_accel_measured.max(measured.abs());
+        let sq = accel * accel * weight;
         if j >= w.tail_from {
-            self.tail_sum_sq += accel * accel;
-            self.n_tail += 1;
+            self.tail_sum_sq += sq;
+            self.n_tail += weight;
         }
         if (j as f64) < w.record_steps {
-            self.sum_sq_accel += accel * accel;
-            self.n_rms += 1;
+            self.sum_sq_accel += sq;
+            self.n_rms += weight;
         }
         self.peak_disp = self.peak_disp.max(x.abs());
         self.peak_vel = self.peak_vel.max(v.abs());
         self.peak_force = self.peak_force.max(force.abs());
-        self.n_saturated += saturated as u64;
-        self.n_samples += 1;
+        if saturated {
+            self.n_saturated += weight;
+        }
+        self.n_samples += weight;
         if j >= w.residual_from {
-            self.residual_sum += x;
-            self.n_residual += 1;
+            self.residual_sum += x * weight;
+            self.n_residual += weight;
         }
     }
 }

@@ -68,6 +68,13 @@ pub struct BridgeParams {
     pub accel_filter_hz: f64,
     /// Integration step of the physics (fixed-step RK4), s (default: 0.0001).
     pub physics_dt_s: f64,
+    /// How the Wen variable `y` is advanced. 0: eq. (3) is integrated by RK4 with the rest, which its
+    /// stiffness holds to steps of about `1.4 Y / |v|` (0.1 ms). 1: `y` comes from its exact map along
+    /// the displacement ([`crate::wen`]) at every RK4 stage, RK4 integrates the rest, and a step whose
+    /// velocity changes sign or nears zero is retaken as [`crate::physics::REVERSAL_SUBSTEPS`] substeps
+    /// (the path of `x` must be monotone within a substep, and friction's `mu(v)` has its notch
+    /// there); steps of 1-2 ms then hold the metrics within 0.1 % (default: 0).
+    pub wen_map: f64,
     /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).
     /// Must be an integer multiple of `physics_dt_s`.
     pub control_dt_s: f64,
@@ -105,6 +112,7 @@ impl Default for BridgeParams {
             spring_through_actuator: CAL_SPRING_THROUGH_ACTUATOR,
             accel_filter_hz: CAL_ACCEL_FILTER_HZ,
             physics_dt_s: 1.0e-4,
+            wen_map: 0.0,
             control_dt_s: 0.01,
             tail_s: 10.0,
             stroke_limit_m: 0.3,
@@ -160,7 +168,7 @@ pub const MAX_DELAY_S: f64 = 10.0;
 
 impl BridgeParams {
     /// Every field as (name, value), in declaration order. Used for validation and reporting.
-    pub fn fields(&self) -> [(&'static str, f64); 24] {
+    pub fn fields(&self) -> [(&'static str, f64); 25] {
         [
             ("weight_n", self.weight_n),
             ("period_s", self.period_s),
@@ -180,6 +188,7 @@ impl BridgeParams {
             ("spring_through_actuator", self.spring_through_actuator),
             ("accel_filter_hz", self.accel_filter_hz),
             ("physics_dt_s", self.physics_dt_s),
+            ("wen_map", self.wen_map),
             ("control_dt_s", self.control_dt_s),
             ("tail_s", self.tail_s),
             ("stroke_limit_m", self.stroke_limit_m),
@@ -287,6 +296,9 @@ impl BridgeParams {
         if self.spring_through_actuator != 0.0 && self.spring_through_actuator != 1.0 {
             return Err(bad("spring_through_actuator", self.spring_through_actuator, "must be 0 (physical spring) or 1 (virtual spring through the actuator)"));
         }
+        if self.wen_map != 0.0 && self.wen_map != 1.0 {
+            return Err(bad("wen_map", self.wen_map, "must be 0 (eq. (3) integrated by RK4) or 1 (its exact map along the displacement)"));
+        }
         if self.servo_freq_hz > 0.0 && !(self.servo_damping_ratio > 0.0 && self.servo_damping_ratio <= 10.0) {
             return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be in (0, 10] when the servo loop is on"));
         }
@@ -324,14 +336,37 @@ impl BridgeParams {
         (self.control_dt_s / self.physics_dt_s).round() as usize
     }
 
-    /// The delay in whole physics steps (rounded to nearest).
+    /// The delay in whole physics steps: rounded to nearest, or with `wen_map = 1` and a delay of at
+    /// least two steps, the whole steps below it (see [`BridgeParams::delay_fraction`]).
     pub fn delay_steps(&self) -> usize {
-        (self.delay_s / self.physics_dt_s).round() as usize
+        self.delay_split().0
     }
 
-    /// The delay actually simulated, s (after rounding to the physics step).
+    /// The fraction of a physics step the delay has beyond [`BridgeParams::delay_steps`], in [0, 1):
+    /// 0 with `wen_map = 0` (the delay is rounded to the step) or below two steps; otherwise the
+    /// delay is simulated exactly, the delayed signals interpolated between step boundaries (the
+    /// coarse steps `wen_map = 1` allows would otherwise move it by up to half a step).
+    pub fn delay_fraction(&self) -> f64 {
+        self.delay_split().1
+    }
+
+    fn delay_split(&self) -> (usize, f64) {
+        let r = self.delay_s / self.physics_dt_s;
+        let nearest = r.round();
+        if self.wen_map != 1.0 || r < 2.0 || (r - nearest).abs() <= 1e-9 * r.max(1.0) {
+            return (nearest as usize, 0.0);
+        }
+        (r.floor() as usize, r - r.floor())
+    }
+
+    /// The delay actually simulated, s (after rounding to the physics step where it is rounded).
     pub fn effective_delay_s(&self) -> f64 {
-        self.delay_steps() as f64 * self.physics_dt_s
+        let (n, frac) = self.delay_split();
+        if frac == 0.0 {
+            n as f64 * self.physics_dt_s
+        } else {
+            self.delay_s
+        }
     }
 
     /// Today's default physics with the ideal actuator of the paper's analytical model (Table 2): no
@@ -384,6 +419,7 @@ mod tests {
         assert_eq!(field(BridgeParams { physics_dt_s: 0.0, ..d() }), "physics_dt_s");
         assert_eq!(field(BridgeParams { incline_deg: 60.0, ..d() }), "incline_deg");
         assert_eq!(field(BridgeParams { spring_through_actuator: 0.5, ..d() }), "spring_through_actuator");
+        assert_eq!(field(BridgeParams { wen_map: 0.5, ..d() }), "wen_map");
         assert_eq!(field(BridgeParams { servo_freq_hz: -1.0, ..d() }), "servo_freq_hz");
         assert_eq!(field(BridgeParams { servo_freq_hz: 1000.0, ..d() }), "servo_freq_hz");
         // Separately accepted frequency and damping whose fast pole RK4 cannot integrate.

@@ -17,6 +17,24 @@
 use crate::actuator;
 use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
+use crate::wen;
+
+/// Substeps a physics step is retaken as where its velocity changes sign or comes within the
+/// friction notch (`wen_map = 1`; see [`substep_wen_lanes`]).
+pub const REVERSAL_SUBSTEPS: usize = 8;
+
+/// A step is in friction's notch when its speed falls below this many `1 / a` (`mu` is within
+/// `df e^-4` of `fmax` above it). Chosen by the convergence study (docs/MODEL.md): at 2 ms steps, 1
+/// and 2 left peaks next to the notch 0.15 % off, where `mu(v)` bends on a scale a step does not
+/// resolve; 3 and 4 hold every metric within 0.06 %.
+pub const NOTCH_WIDTHS: f64 = 4.0;
+
+/// A step in the notch is retaken only where its velocities span more than this many `1 / a`: a
+/// stuck deck creeps through the notch for seconds with tiny changes of `v`, and retaking all of it
+/// multiplied the cost by ten at 0.4 g. In the creep, `mu`'s slope `df a` acts as a damping of rate
+/// `N df a / m` (370 1/s): at 2 ms steps 0.5 left a 2.75 mm peak displacement at 0.2 g 1.7 % off,
+/// 0.25 holds 0.1 % (at 1 ms both hold 0.02 %).
+pub const NOTCH_SPAN: f64 = 0.25;
 
 /// Constants derived from [`BridgeParams`] for the hot loop. Plain `Copy` data.
 #[derive(Clone, Copy, Debug)]
@@ -45,6 +63,16 @@ pub struct Model {
     pub inv_wen_y: f64,
     pub gamma: f64,
     pub beta: f64,
+    /// y from its exact map along the displacement (`wen_map = 1`), not integrated by RK4.
+    pub wen_map: bool,
+    /// `sqrt(beta + gamma)` and `sqrt(gamma - beta)` (see [`wen::advance_lanes`]).
+    pub wen_k_load: f64,
+    pub wen_k_unload: f64,
+    /// Velocities below this are in friction's notch ([`NOTCH_WIDTHS`] `/ a`, m/s; 0 without one).
+    pub notch_speed: f64,
+    /// [`NOTCH_SPAN`] `/ a`, m/s: a step whose velocities span more than this in the notch crosses
+    /// `mu(v)`'s steep part faster than the step resolves (infinite without a notch).
+    pub notch_span: f64,
     /// Actuator force limit, N.
     pub force_limit: f64,
     /// 1 / lag time constant, 1/s; 0 means no lag (force follows the command at once).
@@ -80,6 +108,11 @@ impl Model {
             inv_wen_y: 1.0 / p.wen_y_m,
             gamma: p.wen_gamma,
             beta: p.wen_beta,
+            wen_map: p.wen_map == 1.0,
+            wen_k_load: wen::rates(p.wen_beta, p.wen_gamma).0,
+            wen_k_unload: wen::rates(p.wen_beta, p.wen_gamma).1,
+            notch_speed: if p.friction_rate_s_per_m > 0.0 { NOTCH_WIDTHS / p.friction_rate_s_per_m } else { 0.0 },
+            notch_span: if p.friction_rate_s_per_m > 0.0 { NOTCH_SPAN / p.friction_rate_s_per_m } else { f64::INFINITY },
             force_limit: p.force_limit_n,
             inv_lag: if p.actuator_lag_s > 0.0 { 1.0 / p.actuator_lag_s } else { 0.0 },
             servo_w2,
@@ -198,6 +231,10 @@ pub struct ModelLanes<const L: usize> {
     pub inv_wen_y: Lanes<L>,
     pub gamma: Lanes<L>,
     pub beta: Lanes<L>,
+    pub wen_k_load: Lanes<L>,
+    pub wen_k_unload: Lanes<L>,
+    pub notch_speed: Lanes<L>,
+    pub notch_span: Lanes<L>,
     pub force_limit: Lanes<L>,
     pub inv_lag: Lanes<L>,
     pub servo_w2: Lanes<L>,
@@ -227,6 +264,10 @@ impl<const L: usize> ModelLanes<L> {
             inv_wen_y: f(|m| m.inv_wen_y),
             gamma: f(|m| m.gamma),
             beta: f(|m| m.beta),
+            wen_k_load: f(|m| m.wen_k_load),
+            wen_k_unload: f(|m| m.wen_k_unload),
+            notch_speed: f(|m| m.notch_speed),
+            notch_span: f(|m| m.notch_span),
             force_limit: f(|m| m.force_limit),
             inv_lag: f(|m| m.inv_lag),
             servo_w2: f(|m| m.servo_w2),
@@ -319,6 +360,19 @@ impl<const L: usize> StateLanes<L> {
         }
     }
 
+    /// Lane `i` set to `one`'s only lane.
+    pub fn set_lane(&mut self, i: usize, one: &State) {
+        let all = StateLanes::<L>::gather([one; L]);
+        let mask: Mask<L> = std::array::from_fn(|k| k == i);
+        *self = StateLanes::select(mask, &all, self);
+    }
+
+    /// `a` in the lanes of `mask`, `b` elsewhere.
+    #[inline(always)]
+    pub fn select(mask: Mask<L>, a: &StateLanes<L>, b: &StateLanes<L>) -> StateLanes<L> {
+        each_state!(|get| Lanes::select(mask, get(a), get(b)))
+    }
+
     #[inline(always)]
     fn advance(&self, r: &StateLanes<L>, h: Lanes<L>) -> StateLanes<L> {
         each_state!(|get| get(self) + h * get(r))
@@ -355,6 +409,19 @@ pub struct DriveLanes<const L: usize> {
 }
 
 impl<const L: usize> DriveLanes<L> {
+    /// Lane `i` alone.
+    pub fn lane(&self, i: usize) -> DriveLanes<1> {
+        let one = |x: Lanes<L>| Lanes([x.0[i]]);
+        DriveLanes {
+            ground_accel: self.ground_accel.map(one),
+            command: self.command.map(one),
+            instant_gain: one(self.instant_gain),
+            measured_gain: one(self.measured_gain),
+            instant_spring: one(self.instant_spring),
+            inv_mass_plus_gain: one(self.inv_mass_plus_gain),
+        }
+    }
+
     /// Set the undelayed law (acceleration gain, kg; virtual spring, N/m) and the reciprocal the
     /// algebraic loop needs.
     pub fn set_instant(&mut self, m: &ModelLanes<L>, gain: Lanes<L>, spring: Lanes<L>) {
@@ -450,6 +517,56 @@ pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d
     let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
     *s = s.advance(&sum, Lanes::splat(dt / 6.0));
     out
+}
+
+/// Advance `s` by one step `dt` with `y` from its exact map along the displacement (`wen_map = 1`):
+/// RK4 on everything else, with each stage's `y` mapped from the step's start along that stage's
+/// displacement, and the step's end `y` along the step's. That removes eq. (3)'s stiffness, which
+/// holds [`substep_lanes`] to `h < ~1.4 Y / |v|`; the motion's own time scales set the step.
+///
+/// The map is exact only along a monotone path, and `mu(v)` has a notch `1 / a` wide at `v = 0`, so
+/// the step also says, per lane, whether its velocity (at the start, the stages or the end) changed
+/// sign, or crossed the notch's steep part (speeds below [`Model::notch_speed`] spanning more than
+/// [`Model::notch_span`]: sliding into or out of a reversal, not the slow creep of a stuck deck):
+/// such a step is to be retaken as
+/// [`REVERSAL_SUBSTEPS`] substeps. Returns the outputs at the start of the step, the step's mean
+/// absolute acceleration (its impulse over `dt`) and that mask.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
+pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> (OutputsLanes<L>, Lanes<L>, Mask<L>) {
+    let half = Lanes::splat(0.5 * dt);
+    let (x0, y0) = (s.x, s.y);
+    let map = |x: Lanes<L>| wen::advance_lanes(y0, x - x0, m.inv_wen_y, m.beta, m.gamma, m.wen_k_load, m.wen_k_unload);
+    let stage = |k: &StateLanes<L>, h: Lanes<L>| {
+        let mut t = s.advance(k, h);
+        t.y = map(t.x);
+        t
+    };
+    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d);
+    let (k2, _) = rates(m, &stage(&k1, half), d.ground_accel[1], d.command[1], d);
+    let (k3, _) = rates(m, &stage(&k2, half), d.ground_accel[1], d.command[1], d);
+    let (k4, _) = rates(m, &stage(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d);
+    let two = Lanes::splat(2.0);
+    let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
+    let v_start = s.v;
+    let next = stage(&sum, Lanes::splat(dt / 6.0));
+    *s = next;
+    // The step's mean z'': RK4's weighted mean of the stages' x'' plus Simpson's mean of the table's
+    // (the same weights), i.e. the change of the absolute velocity over the step divided by dt.
+    let sixth = Lanes::splat(1.0 / 6.0);
+    let mean_accel = sum.v * sixth + (d.ground_accel[0] + Lanes::splat(4.0) * d.ground_accel[1] + d.ground_accel[2]) * sixth;
+    // k2.x, k3.x, k4.x are the stages' velocities.
+    let vs = [v_start, k2.x, k3.x, k4.x, s.v];
+    let near = std::array::from_fn(|i| {
+        let (mut lo, mut hi, mut slow) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
+        for v in vs {
+            lo = lo.min(v.0[i]);
+            hi = hi.max(v.0[i]);
+            slow = slow.min(v.0[i].abs());
+        }
+        (lo < 0.0 && hi > 0.0) | ((slow < m.notch_speed.0[i]) & (hi - lo > m.notch_span.0[i]))
+    });
+    (out, mean_accel, near)
 }
 
 // ---- One environment ------------------------------------------------------------------------------

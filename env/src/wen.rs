@@ -8,8 +8,10 @@
 //! pieces where `z` crosses 0. [`advance`] is that map; it is exact to rounding for any `dx`, where an
 //! explicit integrator of (3) is held to `h < ~1.4 Y / |v|` by the equation's stiffness (docs/MODEL.md).
 //!
-//! This is the building block of a step that integrates `(x, v)` and takes `y` from the path (issue 14);
-//! the physics does not use it yet.
+//! [`advance_lanes`] is the same map on L lanes, as the physics uses it: one exponential per lane where
+//! `y` moves toward the direction of motion (the common case), [`advance`] per lane otherwise.
+
+use crate::lanes::Lanes;
 
 /// `z` after `u` more of `dz/du = 1 - c z^2` from `z0`, on one piece (no switch of `c`), and `None` if
 /// the solution leaves every bound first (`c < 0`, or `c > 0` below `-1/sqrt(c)`: not reached from the
@@ -85,6 +87,90 @@ pub fn advance(y0: f64, dx: f64, inv_y: f64, beta: f64, gamma: f64) -> Option<f6
     piece(z, u, beta + gamma).map(|z| s * z)
 }
 
+/// [`advance`] on L lanes: `y0 + Y-map(dx)` per lane, `NaN` where no bounded solution exists.
+///
+/// `k_load` is `sqrt(beta + gamma)`, `k_unload` is `sqrt(gamma - beta)` (each 0 where its square is
+/// not positive; see [`rates`]). The two common cases are done with the addition theorems, in
+/// vectorizable arithmetic:
+/// - loading (`z0 = sgn(dx) y0 >= 0`: `y` grows toward the direction of motion), `tanh(atanh(k z0) +
+///   k u) = (k z0 + T) / (1 + k z0 T)`, `T = tanh(k u) = (1 - e) / (1 + e)`, `e = exp(-2 k u)`: one
+///   exponential, no `atanh`, valid above saturation too (the coth piece has the same theorem);
+/// - unloading without reaching 0 (`z0 < 0`, the creep of a stuck deck back and forth),
+///   `tan(atan(k z0) + k u) = (k z0 + T) / (1 - k z0 T)`, `T = tan(k u)` by its Taylor series for
+///   `k u <= 1/4` (eleven terms, within 1e-16), which stays on this piece exactly while `T <= -k z0`.
+///
+/// Other lanes (crossing 0 within `dx`, longer unloading, unusual `beta` and `gamma`) take
+/// [`advance`]. Each lane computes what it would alone.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
+#[allow(clippy::too_many_arguments)] // the map's constants, lane-wise
+pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>, beta: Lanes<L>, gamma: Lanes<L>, k_load: Lanes<L>, k_unload: Lanes<L>) -> Lanes<L> {
+    let one = Lanes::splat(1.0);
+    let mut s = [0.0; L];
+    for i in 0..L {
+        s[i] = if dx.0[i] < 0.0 { -1.0 } else { 1.0 };
+    }
+    let s = Lanes(s);
+    let z0 = s * y0;
+    let u = dx.abs() * inv_y;
+    // Loading.
+    let kz = k_load * z0;
+    let e = (Lanes::splat(-2.0) * k_load * u).exp_nonpositive();
+    let (p, q) = (one + e, one - e);
+    let load = s * (kz * p + q) / (k_load * (p + kz * q));
+    // Unloading, short of 0.
+    let w = k_unload * u;
+    let t = tan_small(w);
+    let kzu = k_unload * z0;
+    let unload = s * (kzu + t) / (k_unload * (one - kzu * t));
+    let mut y = [0.0; L];
+    for i in 0..L {
+        y[i] = if dx.0[i] == 0.0 {
+            y0.0[i]
+        } else if z0.0[i] >= 0.0 && k_load.0[i] > 0.0 {
+            load.0[i]
+        } else if z0.0[i] < 0.0 && k_unload.0[i] > 0.0 && w.0[i] <= 0.25 && t.0[i] <= -kzu.0[i] {
+            unload.0[i]
+        } else {
+            advance(y0.0[i], dx.0[i], inv_y.0[i], beta.0[i], gamma.0[i]).unwrap_or(f64::NAN)
+        };
+    }
+    Lanes(y)
+}
+
+/// `tan(w)` for `0 <= w <= 1/4` by its Taylor series to `w^21` (the next term is below 3e-19 w);
+/// meaningless beyond.
+#[inline(always)]
+fn tan_small<const L: usize>(w: Lanes<L>) -> Lanes<L> {
+    // Coefficients of w^(2k+1), k = 0..10: 2^(2n) (2^(2n) - 1) |B_2n| / (2n)!.
+    const C: [f64; 11] = [
+        1.0,
+        1.0 / 3.0,
+        2.0 / 15.0,
+        17.0 / 315.0,
+        62.0 / 2835.0,
+        1382.0 / 155_925.0,
+        21_844.0 / 6_081_075.0,
+        929_569.0 / 638_512_875.0,
+        6_404_582.0 / 10_854_718_875.0,
+        443_861_162.0 / 1_856_156_927_625.0,
+        18_888_466_084.0 / 194_896_477_400_625.0,
+    ];
+    let w2 = w * w;
+    let mut acc = Lanes::splat(C[10]);
+    for k in (0..10).rev() {
+        acc = acc * w2 + Lanes::splat(C[k]);
+    }
+    acc * w
+}
+
+/// `(sqrt(beta + gamma), sqrt(gamma - beta))`, each 0 where its square is not positive (then
+/// [`advance_lanes`] takes [`advance`] on that branch).
+pub fn rates(beta: f64, gamma: f64) -> (f64, f64) {
+    let root = |c: f64| if c > 0.0 { c.sqrt() } else { 0.0 };
+    (root(beta + gamma), root(gamma - beta))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -135,6 +221,32 @@ mod tests {
         // A long slide saturates at the bound, 1/sqrt(beta + gamma) = 1 here, in the direction of motion.
         assert!((advance(-1.0, 0.05, INV_Y, beta, gamma).unwrap() - 1.0).abs() < 1e-15);
         assert!((advance(1.0, -0.05, INV_Y, beta, gamma).unwrap() + 1.0).abs() < 1e-15);
+    }
+
+    #[test]
+    fn lanes_agree_with_the_scalar_map() {
+        // The addition-theorem form of the loading piece against atanh/tanh, on every branch, four
+        // lanes at a time; and a lane alone computes what it computes among others.
+        for (beta, gamma) in [(0.1, 0.9), (0.5, 0.5), (0.7, 0.3), (-0.6, 0.1)] {
+            let (k, ku) = rates(beta, gamma);
+            let l4 = |x: f64| Lanes::<4>::splat(x);
+            for y0 in [-1.0, -0.5, -1e-3, 0.0, 0.3, 0.999, 1.0] {
+                let dxs = [-3e-3, -2.5e-4, -1e-9, 0.0];
+                let dxs2 = [1e-9, 4e-5, 2e-4, 5e-2];
+                // Short unloading (the series), and just past the switch at 0.
+                let dxs3 = [-2e-6, -4e-5, -6e-5, 3e-5];
+                for d in [dxs, dxs2, dxs3] {
+                    let y = advance_lanes(l4(y0), Lanes(d), l4(INV_Y), l4(beta), l4(gamma), l4(k), l4(ku));
+                    for (i, &dx) in d.iter().enumerate() {
+                        let want = advance(y0, dx, INV_Y, beta, gamma).unwrap_or(f64::NAN);
+                        let got = y.0[i];
+                        assert!((got - want).abs() < 1e-14 || (got.is_nan() && want.is_nan()), "beta {beta} gamma {gamma} y0 {y0} dx {dx}: {got} vs {want}");
+                        let alone = advance_lanes(Lanes([y0]), Lanes([dx]), Lanes([INV_Y]), Lanes([beta]), Lanes([gamma]), Lanes([k]), Lanes([ku])).0[0];
+                        assert!(alone.to_bits() == got.to_bits() || (alone.is_nan() && got.is_nan()));
+                    }
+                }
+            }
+        }
     }
 
     #[test]

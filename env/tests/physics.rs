@@ -4,6 +4,8 @@
 
 use isobridge_env::*;
 
+mod common;
+
 fn linear_params() -> BridgeParams {
     BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, tail_s: 0.0, stroke_limit_m: 10.0, ..BridgeParams::analytical() }
 }
@@ -437,22 +439,7 @@ fn mixed_actuators_share_a_lane_group_bit_for_bit() {
         BridgeParams { actuator_lag_s: 0.004, delay_s: 0.0001, accel_filter_hz: 15.0, ..base.clone() },
     ];
     let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
-    let make = |p: &BridgeParams| Episode::new(p.clone(), m.clone(), gain, EpisodeConfig::default(), 0).unwrap();
-    let mut alone: Vec<Episode> = params.iter().map(make).collect();
-    let mut group: Vec<Episode> = params.iter().map(make).collect();
-    let mut k = 0u32;
-    while !alone[0].is_done() && !alone[1].is_done() {
-        let a = 0.1 * (f64::from(k) * 0.37).sin();
-        let single: Vec<StepResult> = alone.iter_mut().map(|e| e.step(a).unwrap()).collect();
-        let [g0, g1, g2, g3] = &mut group[..] else { unreachable!() };
-        let together = episode::step_lanes::<4>([g0, g1, g2, g3], [a; 4]);
-        for i in 0..4 {
-            assert_eq!(single[i].reward.to_bits(), together[i].reward.to_bits(), "row {i} step {k}");
-            assert_eq!(alone[i].state(), group[i].state(), "row {i} step {k}");
-        }
-        k += 1;
-    }
-    assert!(k > 100);
+    assert!(common::group_matches_alone(&params, &m, gain, 0.1) > 100);
 }
 
 #[test]

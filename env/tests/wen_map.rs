@@ -1,0 +1,108 @@
+//! The exact-Wen-map scheme (`wen_map = 1`): coarse steps against the converged RK4 reference on
+//! real near-fault records, its convergence as the step halves, lane groups bit for bit, the
+//! fractional delay, the energy balance. Records come from `../shared` (ISOBRIDGE_SHARED overrides).
+
+use std::path::PathBuf;
+
+use isobridge_env::*;
+
+mod common;
+
+fn record(name: &str, pga_g: f64) -> GroundMotion {
+    let p = std::env::var_os("ISOBRIDGE_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
+        .join("ground_motions")
+        .join(name);
+    ground::read_at2(&p, ground::DEFAULT_MAX_PGA_G).unwrap().scaled_to_pga(pga_g).unwrap()
+}
+
+fn exact(p: &BridgeParams, dt: f64) -> BridgeParams {
+    BridgeParams { wen_map: 1.0, physics_dt_s: dt, ..p.clone() }
+}
+
+/// The largest relative difference of the three metrics.
+fn worst(a: &EpisodeMetrics, b: &EpisodeMetrics) -> f64 {
+    [(a.peak_abs_accel, b.peak_abs_accel), (a.rms_abs_accel, b.rms_abs_accel), (a.peak_rel_disp, b.peak_rel_disp)]
+        .iter()
+        .map(|(x, y)| (x / y - 1.0).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn coarse_steps_meet_the_converged_reference_and_converge() {
+    // Passive (the virtual spring through the calibrated, delayed actuator), the paper's law at delay
+    // 0 with the ideal actuator, and the paper's law through the delayed actuator; two near-fault
+    // pulses at 0.54 g and at 1.0 g. The reference: RK4 on eq. (3) at 10 us.
+    let law = |p: &BridgeParams| Controller::paper(100.62, 1.0, p.weight_n).unwrap();
+    let cal = BridgeParams::default();
+    let ideal = BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..cal.clone() };
+    for (name, pga) in [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 1.0)] {
+        let m = record(name, pga);
+        for (what, p, c) in [("passive", &cal, Controller::Passive), ("law at delay 0", &ideal, law(&ideal)), ("delayed law", &cal, law(&cal))] {
+            let reference = BridgeParams { physics_dt_s: 1e-5, ..p.clone() };
+            let (r, _) = simulate(&reference, &m, c, 0, false).unwrap();
+            let errs: Vec<f64> = [2e-3, 1e-3, 5e-4].iter().map(|&h| worst(&simulate(&exact(p, h), &m, c, 0, false).unwrap().0, &r)).collect();
+            assert!(errs[0] < 1e-3, "{name} at {pga} g, {what}: {:.4} % off at 2 ms", 100.0 * errs[0]);
+            // Halving twice cuts the error at least in half (below 2e-5 the reference's own
+            // sampling is the limit); from one halving to the next it need not fall, as errors of
+            // opposite sign cancel at some steps.
+            assert!(errs[2] < (0.5 * errs[0].max(errs[1])).max(2e-5), "{name} at {pga} g, {what}: no convergence as the step halves: {errs:?}");
+        }
+    }
+}
+
+#[test]
+fn lane_groups_compute_what_each_row_computes_alone() {
+    // Four rows of one group: the calibrated actuator with a delay between step boundaries, the law
+    // at delay 0, a filtered accelerometer with a lag, and a pure delay; each must compute bit for
+    // bit what it computes alone, substeps and all.
+    let m = record("RSN1244_CHICHI_CHY101-N.AT2", 0.8);
+    let base = BridgeParams { tail_s: 2.0, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::default() };
+    let params = [
+        base.clone(),
+        BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..base.clone() },
+        BridgeParams { accel_filter_hz: 15.0, actuator_lag_s: 0.005, delay_s: 0.0071, ..base.clone() },
+        BridgeParams { wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::pure_delay() },
+    ];
+    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+    assert!(common::group_matches_alone(&params, &m, gain, 0.2) > 1000);
+}
+
+#[test]
+fn a_delay_between_step_boundaries_is_simulated_as_given() {
+    // 8.8 ms at 2 ms steps is 4.4 steps: not rounded to 8 ms, and the same loop as at 0.4 ms steps,
+    // where it is 22 whole steps; rounding it would move the equivalent delay by 0.8 ms.
+    let p = BridgeParams::default();
+    let coarse = exact(&p, 2e-3);
+    assert_eq!((coarse.delay_steps(), coarse.effective_delay_s()), (4, p.delay_s));
+    assert!((coarse.delay_fraction() - 0.4).abs() < 1e-9);
+    assert_eq!(exact(&p, 4e-4).delay_fraction(), 0.0);
+    assert_eq!(BridgeParams { physics_dt_s: 2e-3, ..p.clone() }.effective_delay_s(), 0.008, "RK4 on eq. (3) rounds, as before");
+    let m = record("RSN77_SFERN_PUL164.AT2", 0.54);
+    let law = Controller::paper(100.62, 1.0, p.weight_n).unwrap();
+    let (a, _) = simulate(&coarse, &m, law, 0, false).unwrap();
+    let (b, _) = simulate(&exact(&p, 4e-4), &m, law, 0, false).unwrap();
+    assert!(worst(&a, &b) < 1e-3, "{}", worst(&a, &b));
+    assert_eq!(a.delay, p.delay_s);
+    let (rounded, _) = simulate(&BridgeParams { delay_s: 0.008, ..coarse.clone() }, &m, law, 0, false).unwrap();
+    assert!(worst(&rounded, &b) > 3.0 * worst(&a, &b), "the fraction matters: {} vs {}", worst(&rounded, &b), worst(&a, &b));
+}
+
+#[test]
+fn energy_balances_and_rest_stays_at_rest() {
+    let m = record("RSN1086_NORTHR_SYL_032.AT2", 1.0);
+    let cal = exact(&BridgeParams::default(), 2e-3);
+    for (p, q22) in [(cal.clone(), 0.0), (cal.clone(), 100.62), (exact(&BridgeParams::analytical(), 2e-3), 100.62)] {
+        let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
+        assert!(r.energy.friction > 0.0 && r.energy.input > 0.0);
+        assert!(r.energy_balance_error < 1e-6, "q22 {q22}: balance error {}", r.energy_balance_error);
+    }
+    let quiet = GroundMotion::new("quiet", 0.01, vec![0.0; 200]).unwrap();
+    let p = BridgeParams { incline_deg: 0.0, ..cal };
+    let (r, _) = simulate(&p, &quiet, Controller::Passive, 0, false).unwrap();
+    assert_eq!((r.peak_rel_disp, r.peak_abs_accel), (0.0, 0.0));
+    let weak: Vec<f64> = (0..500).map(|i| 0.02 * 9.81 * (i as f64 * 0.05).sin()).collect();
+    let (r, _) = simulate(&p, &GroundMotion::new("weak", 0.01, weak).unwrap(), Controller::Passive, 0, false).unwrap();
+    assert!(r.peak_rel_disp < p.wen_y_m, "{} m", r.peak_rel_disp);
+}

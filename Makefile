@@ -72,6 +72,7 @@ tune: setup
 bench: setup
 	cargo build -q --release -p isobridge-env --example bench_batch
 	$(PY) experiments/benchmarks/bench_vector.py --update-readme
+	$(PY) experiments/benchmarks/bench_accuracy.py --update-readme
 
 clean:
 	rm -rf $(STAMPS) target

@@ -7,7 +7,9 @@ Scripts import it with ``sys.path.insert(0, <experiments/>)``; it holds no exper
 from __future__ import annotations
 
 import csv
+import json
 import os
+import re
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -30,3 +32,26 @@ def write_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]]) -
 
 
 __all__ = ["GM", "ROOT", "SHARED", "write_csv"]
+
+
+def update_readme_section(marker: str, md: str) -> None:
+    """Replace the README's text between ``<!-- {marker}:start -->`` and ``<!-- {marker}:end -->``
+    with ``md`` (the benchmarks' generated tables)."""
+    readme = ROOT / "README.md"
+    text = readme.read_text()
+    start, end = f"<!-- {marker}:start -->", f"<!-- {marker}:end -->"
+    if start not in text or end not in text:
+        raise SystemExit(f"README.md has no {start} / {end} markers")
+    readme.write_text(re.sub(f"({re.escape(start)}\n).*?({re.escape(end)})", lambda mt: mt.group(1) + md + mt.group(2), text, flags=re.S))
+
+
+def write_benchmark(out: str | os.PathLike[str], stem: str, title: str, res: Mapping[str, Any], md: str, readme_marker: str | None = None) -> None:
+    """A benchmark's results: ``<stem>.json`` and ``<stem>.md`` (headed ``# title``) in ``out``, the
+    README's section ``readme_marker`` rewritten when given, and the JSON on standard output."""
+    path = Path(out)
+    path.mkdir(parents=True, exist_ok=True)
+    (path / f"{stem}.json").write_text(json.dumps(res, indent=2) + "\n")
+    (path / f"{stem}.md").write_text(f"# {title}\n\n" + md)
+    if readme_marker:
+        update_readme_section(readme_marker, md)
+    print(json.dumps(res, indent=2))

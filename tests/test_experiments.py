@@ -132,3 +132,24 @@ def test_return_noise_decomposes_the_return_term_by_term(tmp_path):
     assert set(res["terms"]) == {k for k, v in res["reward_weights"].items() if v}
     assert abs(res["terms_sum_check"]) < 1e-6 * max(1.0, abs(res["return_mean_predictor"]))
     assert "Term by term" in (tmp_path / "return_noise.md").read_text()
+
+
+def test_accuracy_benchmark_script_runs(tmp_path):
+    """bench_accuracy.py (issue 14) in its quick form: every contender's errors and rates are there,
+    the exact map at 2 ms is within 0.1 % of the reference, and the user's plain NumPy script is
+    within a few percent (it is the same model, integrated crudely)."""
+    import json
+
+    run_script("experiments/benchmarks/bench_accuracy.py", tmp_path)
+    res = json.loads((tmp_path / "accuracy.json").read_text())
+    assert {"machine", "accuracy", "cost", "threads"} <= set(res)
+    assert len(res["accuracy"]) == 3  # one record, one PGA, three loops
+    for row in res["accuracy"]:
+        worst = {name: max(abs(e) for e in errs.values()) for name, errs in row["errors"].items()}
+        assert worst["isobridge exact map 2 ms"] < 1e-3, row
+        assert worst["isobridge RK4 0.1 ms (default)"] < 1e-3, row
+        assert 0 < worst["plain NumPy, semi-implicit Euler 0.1 ms"] < 0.05, row
+    for k, r in res["cost"]["bridge_s_per_s"].items():
+        assert r["median"] > 0, k
+    assert res["threads"]["speedup"]["median"] > 0
+    assert "Target (issue 14)" in (tmp_path / "accuracy.md").read_text()

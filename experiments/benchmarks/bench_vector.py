@@ -23,7 +23,6 @@ import argparse
 import json
 import os
 import platform
-import re
 import statistics
 import subprocess
 import sys
@@ -34,7 +33,7 @@ from typing import Any, Callable
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
-from common import GM, ROOT  # noqa: E402
+from common import GM, ROOT, write_benchmark  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
 RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
 
@@ -324,19 +323,7 @@ def main() -> None:
     res["memory"] = memory_per_env(motions)
     res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats)
     res["targets"] = targets(res)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "bench_vector.json").write_text(json.dumps(res, indent=2) + "\n")
-    md = table(res)
-    (out / "bench_vector.md").write_text("# Vectorized rollouts: benchmark\n\n" + md)
-    if args.update_readme:
-        readme = ROOT / "README.md"
-        text = readme.read_text()
-        new = re.sub(r"(<!-- bench:start -->\n).*?(<!-- bench:end -->)", lambda mt: mt.group(1) + md + mt.group(2), text, flags=re.S)
-        if new == text and "<!-- bench:start -->" not in text:
-            raise SystemExit("README.md has no <!-- bench:start --> / <!-- bench:end --> markers")
-        readme.write_text(new)
-    print(json.dumps(res, indent=2))
+    write_benchmark(args.out, "bench_vector", "Vectorized rollouts: benchmark", res, table(res), "bench" if args.update_readme else None)
 
 
 if __name__ == "__main__":

@@ -1,0 +1,204 @@
+"""Accuracy per cost: isobridge against the plain NumPy script a user would write (issue 14).
+
+Measured in one run, printed as JSON, written to experiments/results/benchmarks/accuracy.{json,md}:
+
+1. **Accuracy** against the converged reference (isobridge's RK4 on eq. (3) at 10 us) of the peak
+   and RMS absolute deck acceleration and the peak displacement, on real records (near-fault pulses
+   and a far-field record) at 0.54 g and 1.0 g, for three loops: passive (the virtual spring through
+   the calibrated, delayed actuator), the paper's law (Q22 = 100.62) at delay 0 with the ideal
+   actuator, and the same law through the delayed actuator. Contenders: isobridge's default (RK4 at
+   0.1 ms), isobridge with the exact Wen map (``wen_map = 1``) at 2 ms and 1 ms, and the plain NumPy
+   script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms).
+2. **Cost**: bridge-seconds simulated per wall second at N = 1024 through ``gymnasium.make_vec``
+   (default randomization, zero actions), against the plain NumPy script on the same N, timed
+   alternately pair by pair (the load of a shared machine drifts). The RK4 reference's cost is
+   reported too.
+3. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the exact map at 1 ms on
+   1 and 2 threads.
+
+Usage: python experiments/benchmarks/bench_accuracy.py [--quick] [--repeats 3] [--seconds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import GM, ROOT, write_benchmark  # noqa: E402
+
+import plain_numpy  # noqa: E402
+from bench_vector import RECORDS as SPEED_RECORDS, RUST_BENCH, machine, once, spread  # noqa: E402
+
+# Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
+RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
+PGAS = [0.2, 0.54, 1.0]
+Q22 = 100.62
+IDEAL = {"delay_s": 0.0, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
+LOOPS = {"passive": ({}, 0.0), "law, delay 0": (IDEAL, Q22), "law, delayed actuator": ({}, Q22)}
+METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
+FAST = {"wen_map": 1.0, "physics_dt_s": 1e-3}  # as fast as 2 ms here (fewer steps retaken) and 5x more accurate
+CONTENDERS = {
+    "isobridge RK4 0.1 ms (default)": {"physics_dt_s": 1e-4},
+    "isobridge exact map 1 ms": {"wen_map": 1.0, "physics_dt_s": 1e-3},
+    "isobridge exact map 2 ms": {"wen_map": 1.0, "physics_dt_s": 2e-3},
+}
+NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"
+
+
+def accuracy(records: list[str], pgas: list[float], window_s: float | None = None, tail_s: float | None = None) -> list[dict[str, Any]]:
+    """Errors of every contender on every record, PGA and loop (``window_s``: the records' first
+    seconds only; ``tail_s``: a shorter free-vibration tail; both for a quick run)."""
+    import isobridge
+    from isobridge.controllers import paper_gain_kg
+    from isobridge.simulate import simulate
+
+    def load(r: str, pga: float) -> Any:
+        m = isobridge.read_at2(GM / r)
+        return (m.window(0.0, window_s) if window_s else m).scaled_to_pga(pga)
+
+    motions = [(r, pga, load(r, pga)) for pga in pgas for r in records]
+    rows = []
+    for loop, (extra, q22) in LOOPS.items():
+        extra = dict(extra, **({} if tail_s is None else {"tail_s": tail_s}))
+        kw = dict(controller="paper", q22=q22) if q22 else dict(controller="passive")
+        p = isobridge.make_params(extra)
+        t0 = time.perf_counter()
+        numpy = plain_numpy.simulate([m for _, _, m in motions], p, paper_gain_kg(q22, 1.0, p["weight_n"]) if q22 else 0.0, 1e-4)
+        numpy_s = time.perf_counter() - t0
+        for i, (rec, pga, m) in enumerate(motions):
+            ref = simulate(m, params=dict(extra, physics_dt_s=1e-5), **kw)
+            errs: dict[str, dict[str, float]] = {}
+            for name, over in CONTENDERS.items():
+                r = simulate(m, params=dict(extra, **over), **kw)
+                errs[name] = {k: r[rk] / ref[rk] - 1 for k, rk in METRICS}
+            errs[NUMPY] = {k: float(numpy[k][i]) / ref[rk] - 1 for k, rk in METRICS}
+            rows.append({"record": rec, "pga_g": pga, "loop": loop, "errors": errs, "numpy_batch_s": numpy_s})
+            print(json.dumps(rows[-1]), file=sys.stderr)
+    return rows
+
+
+def make_vec_stepper(n: int, params: dict[str, float] | None) -> Callable[[], int]:
+    import gymnasium as gym
+
+    v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, params=params)
+    v.reset(seed=0)
+    a = np.zeros((n, 1), np.float32)
+    import isobridge
+
+    dt = isobridge.make_params(params)["control_dt_s"]
+
+    def run() -> float:
+        v.step(a)
+        return n * dt
+
+    run()
+    return run
+
+
+def numpy_stepper(n: int) -> Callable[[], float]:
+    import isobridge
+
+    ms = [isobridge.read_at2(GM / f).scaled_to_pga(0.4) for f in SPEED_RECORDS]
+    b = plain_numpy.PlainNumpyBridges([ms[i % len(ms)] for i in range(n)], isobridge.make_params(), 0.0, 1e-4)
+    steps = 100  # one control period of 10 ms per call, as an env step
+
+    def run() -> float:
+        b.advance(steps)
+        return n * steps * b.dt
+
+    run()
+    return run
+
+
+def cost(n: int, seconds: float, repeats: int) -> dict[str, Any]:
+    """Bridge-seconds per second, alternately: the NumPy script, make_vec default, make_vec fast."""
+    runs = {"numpy": numpy_stepper(n), "make_vec default (RK4 0.1 ms)": make_vec_stepper(n, None), "make_vec exact map 1 ms": make_vec_stepper(n, FAST), "make_vec exact map 2 ms": make_vec_stepper(n, {"wen_map": 1.0, "physics_dt_s": 2e-3})}
+    rates: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(repeats):
+        for k, run in runs.items():
+            rates[k].append(once(run, seconds))
+    ratios = {k: [a / b for a, b in zip(rates[k], rates["numpy"])] for k in runs if k != "numpy"}
+    return {"n": n, "bridge_s_per_s": {k: spread(v) for k, v in rates.items()}, "over_numpy": {k: spread(v) for k, v in ratios.items()}}
+
+
+def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
+    files = [str(GM / f) for f in SPEED_RECORDS]
+    one, two = [], []
+    for _ in range(repeats):
+        for t, out in ((1, one), (2, two)):
+            r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(FAST), *files], capture_output=True, text=True,
+                               env={"RAYON_NUM_THREADS": str(t), "PATH": "/usr/bin:/bin"}, check=True)
+            out.append(json.loads(r.stdout)["env_steps_per_s"] * 0.01)
+    ratios = [b / a for a, b in zip(one, two)]
+    return {"n": n, "one_thread": spread(one), "two_threads": spread(two), "speedup": spread(ratios)}
+
+
+def table(res: dict[str, Any]) -> str:
+    m = res["machine"]
+    out = [f"Measured by `python experiments/benchmarks/bench_accuracy.py` on {m['cpu']}, {m['logical_cores']} logical cores, "
+           f"Python {m['python']}, NumPy {m['numpy']}.\n",
+           "### Accuracy: worst relative error against RK4 at 10 us (peak and RMS |z''|, peak |x|)\n"]
+    names = list(CONTENDERS) + [NUMPY]
+    out.append("| loop | " + " | ".join(names) + " |")
+    out.append("|---" * (len(names) + 1) + "|")
+    for loop in LOOPS:
+        rows = [r for r in res["accuracy"] if r["loop"] == loop]
+        cells = []
+        for nm in names:
+            w = [max(abs(e) for e in r["errors"][nm].values()) for r in rows]
+            cells.append(f"{max(w):.3%} (median {statistics.median(w):.3%})")
+        out.append(f"| {loop} | " + " | ".join(cells) + " |")
+    recs = sorted({r["record"] for r in res["accuracy"]})
+    pgas = sorted({r["pga_g"] for r in res["accuracy"]})
+    out.append(f"\n{len(recs)} records ({', '.join(x.split('.')[0] for x in recs)}) at {', '.join(f'{p:g} g' for p in pgas)}; each cell the worst of the three metrics over them.\n")
+    c = res["cost"]
+    out.append(f"### Cost at N = {c['n']}: bridge-seconds per wall second (median of {res['repeats']} alternating runs [min-max])\n")
+    out.append("| contender | bridge-s/s | over the NumPy script |")
+    out.append("|---|---|---|")
+    fmt = lambda r: f"{r['median']:,.0f} [{r['min']:,.0f}-{r['max']:,.0f}]"  # noqa: E731
+    for k, r in c["bridge_s_per_s"].items():
+        ratio = c["over_numpy"].get(k)
+        label = NUMPY if k == "numpy" else k
+        cell = "-" if ratio is None else f"{ratio['median']:.1f}x [{ratio['min']:.1f}-{ratio['max']:.1f}]"
+        out.append(f"| {label} | {fmt(r)} | {cell} |")
+    t = res["threads"]
+    out.append(f"\nRaw Rust loop, exact map at 1 ms, N = {t['n']}: {fmt(t['one_thread'])} bridge-s/s on 1 thread, {fmt(t['two_threads'])} on 2: "
+               f"**{t['speedup']['median']:.2f}x** [{t['speedup']['min']:.2f}-{t['speedup']['max']:.2f}].")
+    worst = max(max(abs(e) for e in r["errors"]["isobridge exact map 1 ms"].values()) for r in res["accuracy"])
+    x = c["over_numpy"]["make_vec exact map 1 ms"]["median"]
+    out.append(f"\nTarget (issue 14): >= 30x the NumPy script at N = 1024 within 0.1 % of the reference. Measured (exact map at 1 ms): {x:.1f}x, worst error {worst:.3%}: "
+               f"{'met' if x >= 30 and worst <= 1e-3 else 'NOT met'}.")
+    return "\n".join(out) + "\n"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="one record, one PGA, N = 64, short timings (for tests)")
+    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
+    ap.add_argument("--update-readme", action="store_true", help="rewrite the README's section between <!-- accuracy:start --> and <!-- accuracy:end -->")
+    args = ap.parse_args()
+    if not RUST_BENCH.exists():
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+    quick = args.quick
+    seconds, repeats, n = (0.5, 1, 64) if quick else (args.seconds, args.repeats, 1024)
+    res: dict[str, Any] = {"machine": machine(), "repeats": repeats, "seconds_per_run": seconds}
+    res["accuracy"] = accuracy(RECORDS[:1], PGAS[:1], window_s=6.0, tail_s=1.0) if quick else accuracy(RECORDS, PGAS)
+    res["cost"] = cost(n, seconds, repeats)
+    res["threads"] = threads(n, seconds, repeats)
+    write_benchmark(args.out, "accuracy", "Accuracy per cost: benchmark", res, table(res), "accuracy" if args.update_readme else None)
+
+
+if __name__ == "__main__":
+    main()

@@ -443,7 +443,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
             let mut cmd = [ext_d; 3];
             if e.model.wen_map && n > 0 && (e.gain > 0.0 || e.model.virtual_stiffness > 0.0) {
                 // The delayed signals under the coarse steps of the exact Wen map (the delay may end
-                // between step boundaries, phi > 0).
+                // between step boundaries, phi > 0; then n >= 1, so every value read is known).
                 let mut u = [0.0; 3];
                 if e.gain > 0.0 {
                     if e.model.filtered() {

@@ -337,13 +337,13 @@ impl BridgeParams {
     }
 
     /// The delay in whole physics steps: rounded to nearest, or with `wen_map = 1` and a delay of at
-    /// least two steps, the whole steps below it (see [`BridgeParams::delay_fraction`]).
+    /// least one step, the whole steps below it (see [`BridgeParams::delay_fraction`]).
     pub fn delay_steps(&self) -> usize {
         self.delay_split().0
     }
 
     /// The fraction of a physics step the delay has beyond [`BridgeParams::delay_steps`], in [0, 1):
-    /// 0 with `wen_map = 0` (the delay is rounded to the step) or below two steps; otherwise the
+    /// 0 with `wen_map = 0` (the delay is rounded to the step) or below one step; otherwise the
     /// delay is simulated exactly, the delayed signals interpolated between step boundaries (the
     /// coarse steps `wen_map = 1` allows would otherwise move it by up to half a step).
     pub fn delay_fraction(&self) -> f64 {
@@ -353,7 +353,7 @@ impl BridgeParams {
     fn delay_split(&self) -> (usize, f64) {
         let r = self.delay_s / self.physics_dt_s;
         let nearest = r.round();
-        if self.wen_map != 1.0 || r < 2.0 || (r - nearest).abs() <= 1e-9 * r.max(1.0) {
+        if self.wen_map != 1.0 || r < 1.0 || (r - nearest).abs() <= 1e-9 * r.max(1.0) {
             return (nearest as usize, 0.0);
         }
         (r.floor() as usize, r - r.floor())

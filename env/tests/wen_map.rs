@@ -87,6 +87,15 @@ fn a_delay_between_step_boundaries_is_simulated_as_given() {
     assert_eq!(a.delay, p.delay_s);
     let (rounded, _) = simulate(&BridgeParams { delay_s: 0.008, ..coarse.clone() }, &m, law, 0, false).unwrap();
     assert!(worst(&rounded, &b) > 3.0 * worst(&a, &b), "the fraction matters: {} vs {}", worst(&rounded, &b), worst(&a, &b));
+    // Between one and two steps too (a randomized draw can be that short): 1.5 ms at 1 ms steps
+    // against 6 whole steps of 0.25 ms; below one step the delay is rounded.
+    let short = BridgeParams { delay_s: 0.0015, ..p.clone() };
+    assert!((exact(&short, 1e-3).delay_fraction() - 0.5).abs() < 1e-9);
+    assert_eq!(exact(&short, 2e-3).delay_fraction(), 0.0);
+    let (a, _) = simulate(&exact(&short, 1e-3), &m, law, 0, false).unwrap();
+    let (b, _) = simulate(&exact(&short, 2.5e-4), &m, law, 0, false).unwrap();
+    assert!(worst(&a, &b) < 3e-4, "{}", worst(&a, &b));
+    assert_eq!(a.delay, 0.0015);
 }
 
 #[test]

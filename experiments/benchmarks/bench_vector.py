@@ -36,6 +36,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: th
 from common import GM, ROOT, write_benchmark  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
 RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
+#: The exact Wen map at 1 ms (issue 14; see bench_accuracy.py).
+EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 
 
 def once(run: Callable[[], int], seconds: float) -> float:
@@ -184,7 +186,9 @@ def memory_per_env(motions: list[Any]) -> dict[str, float]:
     return {"kib_per_env": (d[4096] - d[16]) * 1024 / (4096 - 16), "mb_at_16": d[16], "mb_at_4096": d[4096]}
 
 
-def bench_ppo(timesteps: int, n_envs: int, repeats: int) -> dict[str, Any]:
+def bench_ppo(timesteps: int, n_envs: int, repeats: int, params: dict[str, float] | None = None) -> dict[str, Any]:
+    """SB3 PPO's frames/s on our VecEnv (with ``params``, e.g. the exact Wen map) against a zero-cost
+    VecEnv with the same spaces, alternately."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecEnv
 
@@ -225,7 +229,7 @@ def bench_ppo(timesteps: int, n_envs: int, repeats: int) -> dict[str, Any]:
         def env_is_wrapped(self, wrapper_class: Any, indices: Any = None) -> list[bool]:
             return [False] * self.num_envs
 
-    ours = make_vec_env(n_envs, seed=0)
+    ours = make_vec_env(n_envs, seed=0, params=params)
     zero = ZeroCostVecEnv(n_envs, ours.observation_space, ours.action_space)
     models = {name: PPO("MlpPolicy", venv, n_steps=256, batch_size=256, n_epochs=4, device="cpu", seed=0, verbose=0)
               for name, venv in (("isobridge", ours), ("zero_cost", zero))}
@@ -269,6 +273,10 @@ def table(res: dict[str, Any]) -> str:
         lines.append(f"SB3 PPO (MlpPolicy, {p['n_envs']} envs, {p['timesteps']} steps): {p['isobridge_fps']:,.0f} frames/s on our VecEnv, "
                      f"{p['zero_cost_fps']:,.0f} on a zero-cost VecEnv (medians of {p['repeats']} alternating runs): the env costs PPO "
                      f"**{p['env_cost_fraction']:.1%}** of its frames/s (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}).")
+    if res.get("ppo_exact_map"):
+        p = res["ppo_exact_map"]
+        lines.append(f"With the exact Wen map at 1 ms (`params={EXACT_MAP}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
+                     f"the env's cost **{p['env_cost_fraction']:.1%}** (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}).")
     lines.append("\nTargets (issue 3): >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
                  ">= 1.8x from 1 to 2 threads; env cost <= 5 % of PPO's frames/s.")
     t = res["targets"]
@@ -287,9 +295,10 @@ def targets(res: dict[str, Any]) -> dict[str, Any]:
         t["python_overhead"] = {"value": f"max {max(over):.1%}", "met": max(over) <= 0.10}
     sp = res["scaling"]["speedup"]
     t["thread_scaling"] = {"value": f"{sp:.2f}x", "met": sp >= 1.8}
-    if res.get("ppo"):
-        c = res["ppo"]["env_cost_fraction"]
-        t["ppo_env_cost"] = {"value": f"{c:.1%}", "met": c <= 0.05}
+    for key, name in (("ppo", "ppo_env_cost"), ("ppo_exact_map", "ppo_env_cost_exact_map")):
+        if res.get(key):
+            c = res[key]["env_cost_fraction"]
+            t[name] = {"value": f"{c:.1%}", "met": c <= 0.05}
     return t
 
 
@@ -322,6 +331,7 @@ def main() -> None:
     res["scaling"] = bench_scaling(n_scale, seconds, repeats)
     res["memory"] = memory_per_env(motions)
     res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats)
+    res["ppo_exact_map"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP)
     res["targets"] = targets(res)
     write_benchmark(args.out, "bench_vector", "Vectorized rollouts: benchmark", res, table(res), "bench" if args.update_readme else None)
 

@@ -580,13 +580,19 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
     let w = 1.0 / REVERSAL_SUBSTEPS as f64;
     let mut fine = *start;
     let mut di = *d;
+    di.ground_accel[2] = d.ground_accel[0];
     for q in 0..REVERSAL_SUBSTEPS {
         let f = [q as f64 * w, (q as f64 + 0.5) * w, (q + 1) as f64 * w];
         for k in 0..K {
             let e = &*eps[rows[k]];
             let (c0, c1) = (d.command[0].0[k], d.command[2].0[k]);
-            for s in 0..3 {
+            // A substep starts where the one before ended (at q = 0, where the step starts): the
+            // same fraction of the same step, so the same table acceleration, read once.
+            di.ground_accel[0].0[k] = di.ground_accel[2].0[k];
+            for s in 1..3 {
                 di.ground_accel[s].0[k] = e.ground(e.substep, f[s]);
+            }
+            for s in 0..3 {
                 di.command[s].0[k] = c0 + f[s] * (c1 - c0);
             }
         }

@@ -84,8 +84,8 @@ pub(crate) struct Accum {
     pub(crate) n_samples: f64,
     pub(crate) residual_sum: f64,
     pub(crate) n_residual: f64,
-    /// The weight of the previous sample (see [`Accum::sample`]; 1 before the first).
-    pub(crate) last_weight: f64,
+    /// The share of a step the previous sample stood for (see [`Accum::sample`]; 1 before the first).
+    pub(crate) last_share: f64,
     /// Peaks between samples, for steps too coarse to sample them (`wen_map = 1`); None: the
     /// sampled peaks (steps fine enough that the samples are the curve).
     pub(crate) between: Option<[Between; 2]>,
@@ -151,11 +151,12 @@ impl Between {
 impl Accum {
     /// Nothing sampled yet; `between`: interpolate the acceleration peaks between samples.
     pub(crate) fn new(between: bool) -> Accum {
-        Accum { last_weight: 1.0, between: between.then(Default::default), ..Accum::default() }
+        Accum { last_share: 1.0, between: between.then(Default::default), ..Accum::default() }
     }
 
-    /// Sample physics step `j` (the state before it, the outputs at its start) into the accumulators,
-    /// with weight `w` (see [`Accum`]; the peaks take every sample).
+    /// Sample physics step `j` (the state before it, the outputs at its start) into the accumulators;
+    /// `weight` is the share of the step that follows the sample (see [`Accum`]; the peaks take every
+    /// sample).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
     pub(crate) fn sample(&mut self, w: &Windows, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) {
@@ -164,8 +165,8 @@ impl Accum {
         // some steps are split into substeps the left-point sum would be biased to first order by
         // where the splits fall (they follow the velocity reversals, not the clock).
         let share = weight;
-        let weight = 0.5 * (self.last_weight + share);
-        self.last_weight = share;
+        let weight = 0.5 * (self.last_share + share);
+        self.last_share = share;
         if let Some([ba, bm]) = self.between.as_mut() {
             self.peak_accel = self.peak_accel.max(ba.push(accel, share, saturated));
             self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, share, saturated));

@@ -94,6 +94,7 @@ impl Model {
         let virtual_spring = p.spring_through_actuator == 1.0;
         let (servo_w2, servo_2zw) = actuator::second_order(p.servo_freq_hz, p.servo_damping_ratio);
         let (filter_w2, filter_2zw) = actuator::second_order(p.accel_filter_hz, actuator::BUTTERWORTH_DAMPING);
+        let (wen_k_load, wen_k_unload) = wen::rates(p.wen_beta, p.wen_gamma);
         Model {
             mass,
             inv_mass: 1.0 / mass,
@@ -109,8 +110,8 @@ impl Model {
             gamma: p.wen_gamma,
             beta: p.wen_beta,
             wen_map: p.wen_map == 1.0,
-            wen_k_load: wen::rates(p.wen_beta, p.wen_gamma).0,
-            wen_k_unload: wen::rates(p.wen_beta, p.wen_gamma).1,
+            wen_k_load,
+            wen_k_unload,
             notch_speed: if p.friction_rate_s_per_m > 0.0 { NOTCH_WIDTHS / p.friction_rate_s_per_m } else { 0.0 },
             notch_span: if p.friction_rate_s_per_m > 0.0 { NOTCH_SPAN / p.friction_rate_s_per_m } else { f64::INFINITY },
             force_limit: p.force_limit_n,

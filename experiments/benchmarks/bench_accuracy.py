@@ -46,11 +46,11 @@ Q22 = 100.62
 IDEAL = {"delay_s": 0.0, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
 LOOPS = {"passive": ({}, 0.0), "law, delay 0": (IDEAL, Q22), "law, delayed actuator": ({}, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
-FAST = EXACT_MAP  # 1 ms: as fast as 2 ms here (fewer steps retaken) and 5x more accurate
+EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 CONTENDERS = {
     "isobridge RK4 0.1 ms (default)": {"physics_dt_s": 1e-4},
-    "isobridge exact map 1 ms": {"wen_map": 1.0, "physics_dt_s": 1e-3},
-    "isobridge exact map 2 ms": {"wen_map": 1.0, "physics_dt_s": 2e-3},
+    "isobridge exact map 1 ms": EXACT_MAP,  # as fast as 2 ms here (fewer steps retaken) and 5x more accurate
+    "isobridge exact map 2 ms": EXACT_MAP_2MS,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"
 
@@ -122,7 +122,7 @@ def numpy_stepper(n: int) -> Callable[[], float]:
 
 def cost(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     """Bridge-seconds per second, alternately: the NumPy script, make_vec default, make_vec fast."""
-    runs = {"numpy": numpy_stepper(n), "make_vec default (RK4 0.1 ms)": make_vec_stepper(n, None), "make_vec exact map 1 ms": make_vec_stepper(n, FAST), "make_vec exact map 2 ms": make_vec_stepper(n, {"wen_map": 1.0, "physics_dt_s": 2e-3})}
+    runs = {"numpy": numpy_stepper(n), "make_vec default (RK4 0.1 ms)": make_vec_stepper(n, None), "make_vec exact map 1 ms": make_vec_stepper(n, EXACT_MAP), "make_vec exact map 2 ms": make_vec_stepper(n, EXACT_MAP_2MS)}
     rates: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(repeats):
         for k, run in runs.items():
@@ -136,7 +136,7 @@ def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     one, two = [], []
     for _ in range(repeats):
         for t, out in ((1, one), (2, two)):
-            r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(FAST), *files], capture_output=True, text=True,
+            r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(EXACT_MAP), *files], capture_output=True, text=True,
                                env={"RAYON_NUM_THREADS": str(t), "PATH": "/usr/bin:/bin"}, check=True)
             out.append(json.loads(r.stdout)["env_steps_per_s"] * 0.01)
     ratios = [b / a for a, b in zip(one, two)]

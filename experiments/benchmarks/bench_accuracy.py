@@ -49,7 +49,7 @@ METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs
 EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 CONTENDERS = {
     "isobridge RK4 0.1 ms (default)": {"physics_dt_s": 1e-4},
-    "isobridge exact map 1 ms": EXACT_MAP,  # as fast as 2 ms here (fewer steps retaken) and 5x more accurate
+    "isobridge exact map 1 ms": EXACT_MAP,  # as fast as 2 ms here (fewer steps retaken) and about 4x more accurate
     "isobridge exact map 2 ms": EXACT_MAP_2MS,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"

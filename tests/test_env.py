@@ -342,4 +342,4 @@ def test_the_inloop_controller_crosses_as_its_serde_enum():
     cfg = _core.default_config_json()
     for bad, needle in (('{"kind": "magic"}', "controller"), ('{"kind": "accel_feedback", "gain_kg": -1}', "gain_kg"), ("[", "controller")):
         with pytest.raises(ValueError, match=needle):
-            _core.Episode(p, m.name, m.dt, m.accel, bad, cfg, 0)
+            _core.Episode(p, m.record, bad, cfg, 0)

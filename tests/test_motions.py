@@ -89,3 +89,41 @@ def test_scaling_and_resolve(pacoima):
             isobridge.resolve(bad)
     with pytest.raises(ValueError, match="not finite"):
         motions.Motion("m", 0.01, np.array([0.0, np.nan]))
+
+
+def test_views_read_the_scaled_copy_bit_for_bit(pacoima):
+    m = isobridge.read_at2(pacoima)
+    for scale, window in [(None, None), (0.731, None), (None, (3.2, 5.0)), (1.37, (0.0, 2.5)), (-0.4, (10.0, 100.0))]:
+        view, copy = isobridge.MotionView.of(m), m
+        if scale is not None:
+            view, copy = view.scaled(scale), copy.scaled(scale)
+        if window is not None:
+            view, copy = view.window(*window), copy.window(*window)
+        assert view.name == copy.name and view.dt == copy.dt and view.duration == copy.duration
+        assert view.pga_g == copy.pga_g  # exactly: max |a s| = max |a| |s| in floats
+        np.testing.assert_array_equal(view.record.accel(), copy.accel)
+        np.testing.assert_array_equal(view.motion().accel, copy.accel)
+        assert len(view.record) == copy.accel.size and view.record.pga == copy.peak
+    # Scaling twice rounds twice: the view scales the copy, as Motion.scaled does.
+    twice = isobridge.MotionView.of(m).scaled(0.3).scaled(1.7)
+    np.testing.assert_array_equal(twice.record.accel(), m.scaled(0.3).scaled(1.7).accel)
+    assert isobridge.MotionView.of(m).scaled_to_pga(0.54).pga_g == m.scaled_to_pga(0.54).pga_g
+
+
+def test_views_share_the_samples_and_pickle_without_them(pacoima):
+    import pickle
+
+    m = isobridge.read_at2(pacoima)
+    view = isobridge.MotionView.of(m).scaled(0.5).window(1.0, 4.0)
+    assert view.record is view.record and m.record is m.record  # built once
+    back = pickle.loads(pickle.dumps(view))
+    assert "_record" not in back.__dict__ and "_record" not in back.source.__dict__
+    np.testing.assert_array_equal(back.record.accel(), view.record.accel())
+    with pytest.raises(ValueError, match="window of 5 samples from sample .*not within the record"):
+        m.record.view(1.0, m.accel.size - 2, m.accel.size + 3, "past the end")
+    with pytest.raises(ValueError, match="stop 3 < start 4"):
+        m.record.view(1.0, 4, 3, "backwards")
+    with pytest.raises(ValueError, match="scale factor inf must be finite"):
+        m.record.view(float("inf"), 0, 10, "inf")
+    with pytest.raises(ValueError, match="makes the peak"):
+        m.record.view(1e308, 0, m.accel.size, "huge")

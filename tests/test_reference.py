@@ -50,7 +50,7 @@ def test_numpy_reference_matches_rust_episode():
     ref = NumpyBridgeBatch(ps, motions, gains, n_pending=n_pending, vel_scale=obs_cfg["vel_scale_m_s"], delay_scale=obs_cfg["delay_scale_s"])
     cfg = json.dumps(json.loads(_core.default_config_json()))
     ctrl = lambda g: json.dumps({"kind": "accel_feedback", "gain_kg": g} if g else {"kind": "passive"})  # noqa: E731  (the core's serde enum)
-    eps = [_core.Episode(params_json(p), m.name, m.dt, m.accel, ctrl(g), cfg, 0) for p, m, g in zip(ps, motions, gains)]
+    eps = [_core.Episode(params_json(p), m.record, ctrl(g), cfg, 0) for p, m, g in zip(ps, motions, gains)]
     rng = np.random.default_rng(0)
     ob = np.zeros(6 + n_pending, np.float32)
     for _ in range(400):

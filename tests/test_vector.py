@@ -137,3 +137,22 @@ def test_disabled_autoreset_with_reset_mask():
         v.step(np.zeros((2, 1)))
     v.reset(options={"reset_mask": term | trunc})
     v.step(np.zeros((2, 1)))
+
+
+def test_rows_share_their_records_instead_of_copying_them(pacoima):
+    # 2000 rows on 30 s windows of a 42 s record at 0.01 s (24 KiB of samples), each scaled: a copy
+    # per row would add about 50 MB; shared, each row holds its state only (about 6 KiB).
+    code = (
+        "import numpy as np, gymnasium as gym, isobridge\n"
+        "from isobridge.env import NO_RANDOMIZATION\n"
+        "def rss():\n"
+        "    with open('/proc/self/statm') as f: return int(f.read().split()[1]) * 4096 / 2**20\n"
+        f"m = isobridge.read_at2({str(pacoima)!r})\n"
+        "kw = dict(NO_RANDOMIZATION, suite=[m], pga_g=(0.2, 0.8), window_s=30.0)\n"
+        "v = gym.make_vec(isobridge.ENV_ID, num_envs=16, **kw); v.reset(seed=0); v.step(np.zeros((16, 1), np.float32))\n"
+        "before = rss()\n"
+        "w = gym.make_vec(isobridge.ENV_ID, num_envs=2000, **kw); w.reset(seed=0); w.step(np.zeros((2000, 1), np.float32))\n"
+        "print(rss() - before)\n"
+    )
+    grown = float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+    assert grown < 30.0, f"2000 rows added {grown:.1f} MB"

@@ -11,7 +11,7 @@ use rand_distr::{Distribution, Normal};
 
 use crate::actuator::{equivalent_delay_s, DelayLine};
 use crate::controller::{self, Controller};
-use crate::ground::GroundMotion;
+use crate::ground::{GroundMotion, MotionView};
 use crate::params::BridgeParams;
 use crate::lanes::Lanes;
 use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes, REVERSAL_SUBSTEPS};
@@ -40,7 +40,7 @@ pub struct Episode {
     params: BridgeParams,
     config: EpisodeConfig,
     model: Model,
-    motion: GroundMotion,
+    motion: MotionView,
     gain: f64,
     dt: f64,
     /// physics_dt / record dt: record samples per physics step.
@@ -79,12 +79,14 @@ pub struct Episode {
 }
 
 impl Episode {
-    /// Start an episode at rest. `seed` drives the sensor noise only.
-    pub fn new(params: BridgeParams, motion: GroundMotion, controller: Controller, config: EpisodeConfig, seed: u64) -> Result<Episode, String> {
+    /// Start an episode at rest on `motion` (a [`GroundMotion`], or a [`MotionView`] of a shared
+    /// one). `seed` drives the sensor noise only.
+    pub fn new(params: BridgeParams, motion: impl Into<MotionView>, controller: Controller, config: EpisodeConfig, seed: u64) -> Result<Episode, String> {
         params.validate().map_err(|e| e.to_string())?;
         controller.validate()?;
         config.validate()?;
-        let motion = GroundMotion::new(motion.name, motion.dt, motion.accel).map_err(|e| e.to_string())?;
+        let motion = motion.into();
+        motion.check().map_err(|e| e.to_string())?;
         let dt = params.physics_dt_s;
         let n_sub = params.substeps_per_control();
         let n_delay = params.delay_steps();
@@ -129,7 +131,7 @@ impl Episode {
             model: Model::new(&params),
             gain: controller.gain_kg(),
             dt,
-            samples_per_step: dt / motion.dt,
+            samples_per_step: dt / motion.dt(),
             n_sub,
             n_delay,
             delay_frac: params.delay_fraction(),
@@ -167,7 +169,7 @@ impl Episode {
     pub fn params(&self) -> &BridgeParams {
         &self.params
     }
-    pub fn motion(&self) -> &GroundMotion {
+    pub fn motion(&self) -> &MotionView {
         &self.motion
     }
     pub fn config(&self) -> &EpisodeConfig {

@@ -11,6 +11,7 @@
 
 use std::fmt;
 use std::path::Path;
+use std::sync::Arc;
 
 use crate::units::{show as num, G, INCH};
 
@@ -61,23 +62,34 @@ pub const DEFAULT_MAX_PGA_G: f64 = 5.0;
 impl GroundMotion {
     /// Build from samples in m/s^2, checking `dt` and every value.
     pub fn new(name: impl Into<String>, dt: f64, accel: Vec<f64>) -> Result<GroundMotion, MotionError> {
-        let name = name.into();
+        let m = GroundMotion { name: name.into(), dt, accel };
+        m.check_window(0, m.accel.len())?;
+        Ok(m)
+    }
+
+    /// Check `dt` and the samples `start..start + len` (the fields are public: a record built
+    /// field by field is checked where it is used).
+    pub fn check_window(&self, start: usize, len: usize) -> Result<(), MotionError> {
+        let (name, dt, n) = (&self.name, self.dt, self.accel.len());
         if !(dt.is_finite() && dt > 0.0) {
-            return Err(err(&name, 0, format!("time step dt = {} must be a finite number > 0", num(dt))));
+            return Err(err(name, 0, format!("time step dt = {} must be a finite number > 0", num(dt))));
         }
         if !(MIN_DT_S..=MAX_DT_S).contains(&dt) {
-            return Err(err(&name, 0, format!("time step dt = {} s must be within [{MIN_DT_S}, {MAX_DT_S}] s", num(dt))));
+            return Err(err(name, 0, format!("time step dt = {} s must be within [{MIN_DT_S}, {MAX_DT_S}] s", num(dt))));
         }
-        if accel.is_empty() {
-            return Err(err(&name, 0, "record has no samples"));
+        if n == 0 {
+            return Err(err(name, 0, "record has no samples"));
         }
-        if accel.len() as f64 * dt > MAX_DURATION_S {
-            return Err(err(&name, 0, format!("record is {} s long ({} samples at dt = {} s): at most {MAX_DURATION_S} s", num(accel.len() as f64 * dt), accel.len(), num(dt))));
+        if len == 0 || start >= n || len > n - start {
+            return Err(err(name, 0, format!("a window of {len} samples from sample {start} is not within the record's {n} samples")));
         }
-        if let Some(i) = accel.iter().position(|a| !a.is_finite()) {
-            return Err(err(&name, 0, format!("sample {i} is not a finite number ({})", accel[i])));
+        if len as f64 * dt > MAX_DURATION_S {
+            return Err(err(name, 0, format!("record is {} s long ({len} samples at dt = {} s): at most {MAX_DURATION_S} s", num(len as f64 * dt), num(dt))));
         }
-        Ok(GroundMotion { name, dt, accel })
+        if let Some(i) = self.accel[start..start + len].iter().position(|a| !a.is_finite()) {
+            return Err(err(name, 0, format!("sample {} is not a finite number ({})", start + i, self.accel[start + i])));
+        }
+        Ok(())
     }
 
     /// Build from samples in g.
@@ -125,18 +137,141 @@ impl GroundMotion {
     /// Acceleration at fractional sample position `s = t / dt` (see [`GroundMotion::at`]).
     #[inline]
     pub fn at_sample(&self, s: f64) -> f64 {
-        let n = self.accel.len();
-        // Also false for NaN. Before 0 and from one step after the last sample on, the table is at rest.
-        if !(s >= 0.0 && s < n as f64) {
-            return 0.0;
-        }
-        // SAFETY: 0 <= s < n <= usize::MAX, so the truncation is in range (and equals floor).
-        let i: usize = unsafe { s.to_int_unchecked() };
-        let frac = s - i as f64;
-        let a0 = self.accel[i];
-        let a1 = if i + 1 < n { self.accel[i + 1] } else { 0.0 };
-        a0 + frac * (a1 - a0)
+        interpolate(self.accel.len(), s, |i| self.accel[i])
     }
+}
+
+/// What an episode reads: a window of a shared record, scaled. Rows of a vector env that draw the
+/// same record share its samples (one [`Arc`]) instead of each holding a scaled copy: the view
+/// holds the scale and the window, and reads sample `i` as `source[start + i] * scale`, the same
+/// IEEE product as an element of the scaled copy, so an episode on a view is bit-identical to one on
+/// the copy ([`MotionView::to_motion`]).
+#[derive(Clone, Debug)]
+pub struct MotionView {
+    name: String,
+    source: Arc<GroundMotion>,
+    scale: f64,
+    start: usize,
+    len: usize,
+    /// Peak absolute acceleration of the view, m/s^2 (max |a| of the window times |scale|: rounding
+    /// is monotonic, so this is the scaled copy's peak, bit for bit).
+    peak: f64,
+}
+
+impl MotionView {
+    /// The samples `start..start + len` of `source` times `scale`, named `name`. Refused: an empty or
+    /// out-of-range window, a non-finite scale, or one that makes a sample infinite.
+    pub fn new(source: Arc<GroundMotion>, scale: f64, start: usize, len: usize, name: impl Into<String>) -> Result<MotionView, MotionError> {
+        let name = name.into();
+        if !scale.is_finite() {
+            return Err(err(&name, 0, format!("scale factor {scale} must be finite")));
+        }
+        source.check_window(start, len)?;
+        let window_peak = source.accel[start..start + len].iter().fold(0.0_f64, |m, a| m.max(a.abs()));
+        let peak = window_peak * scale.abs();
+        if !peak.is_finite() {
+            return Err(err(&name, 0, format!("scale factor {} makes the peak {peak} m/s^2: not a finite number", num(scale))));
+        }
+        Ok(MotionView { name, source, scale, start, len, peak })
+    }
+
+    /// Check the samples read (see [`GroundMotion::check_window`]): a view made by [`MotionView::whole`]
+    /// of a record built field by field is checked here.
+    pub fn check(&self) -> Result<(), MotionError> {
+        self.source.check_window(self.start, self.len)
+    }
+
+    /// The whole of `source`, unscaled.
+    pub fn whole(source: Arc<GroundMotion>) -> MotionView {
+        let (name, len, peak) = (source.name.clone(), source.accel.len(), source.pga());
+        MotionView { name, source, scale: 1.0, start: 0, len, peak }
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Sampling interval, s.
+    pub fn dt(&self) -> f64 {
+        self.source.dt
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Never true: a view has at least one sample.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The record whose samples are read.
+    pub fn source(&self) -> &Arc<GroundMotion> {
+        &self.source
+    }
+
+    /// Duration, `len * dt`, s.
+    pub fn duration(&self) -> f64 {
+        self.len as f64 * self.source.dt
+    }
+
+    /// Peak absolute acceleration, m/s^2.
+    pub fn pga(&self) -> f64 {
+        self.peak
+    }
+
+    /// Sample `i` (`i < len`), m/s^2.
+    #[inline]
+    fn sample(&self, i: usize) -> f64 {
+        self.source.accel[self.start + i] * self.scale
+    }
+
+    /// Acceleration at time `t`, as [`GroundMotion::at`] reads the scaled copy.
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        self.at_sample(t / self.source.dt)
+    }
+
+    /// Acceleration at fractional sample position `s = t / dt`, as [`GroundMotion::at_sample`]
+    /// reads the scaled copy (zero before 0 and from one step after the last sample).
+    #[inline]
+    pub fn at_sample(&self, s: f64) -> f64 {
+        interpolate(self.len, s, |i| self.sample(i))
+    }
+
+    /// The scaled copy this view reads (a new record of `len` samples).
+    pub fn to_motion(&self) -> GroundMotion {
+        GroundMotion { name: self.name.clone(), dt: self.source.dt, accel: (0..self.len).map(|i| self.sample(i)).collect() }
+    }
+}
+
+impl From<GroundMotion> for MotionView {
+    fn from(m: GroundMotion) -> MotionView {
+        MotionView::whole(Arc::new(m))
+    }
+}
+
+impl From<Arc<GroundMotion>> for MotionView {
+    fn from(m: Arc<GroundMotion>) -> MotionView {
+        MotionView::whole(m)
+    }
+}
+
+/// Linear interpolation at fractional sample position `s` in `n` samples: zero before 0 and from one
+/// step after the last sample on (the record ramps to rest over one step).
+#[inline(always)]
+fn interpolate(n: usize, s: f64, sample: impl Fn(usize) -> f64) -> f64 {
+    // Also false for NaN.
+    if !(s >= 0.0 && s < n as f64) {
+        return 0.0;
+    }
+    // SAFETY: 0 <= s < n <= usize::MAX, so the truncation is in range (and equals floor).
+    let i: usize = unsafe { s.to_int_unchecked() };
+    let frac = s - i as f64;
+    let a0 = sample(i);
+    let a1 = if i + 1 < n { sample(i + 1) } else { 0.0 };
+    a0 + frac * (a1 - a0)
 }
 
 /// Parse a Fortran-style real (`.123E-03`, `1.0D+00`).

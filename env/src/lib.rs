@@ -38,6 +38,6 @@ pub mod wen;
 pub use batch::{Batch, StepBuffers};
 pub use controller::{paper_gain_kg, Controller};
 pub use episode::{simulate, Episode, EpisodeConfig, EpisodeMetrics, History, ObsConfig, RewardWeights, StepResult};
-pub use ground::{GroundMotion, MotionError};
+pub use ground::{GroundMotion, MotionError, MotionView};
 pub use params::{BridgeParams, ParamError};
 pub use synthetic::SyntheticSpec;

@@ -165,25 +165,37 @@ def bench_scaling(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     return {"n": n, "one_thread": spread(one), "two_threads": spread(two), "speedup": statistics.median(ratios), "speedup_range": spread(ratios)}
 
 
-def memory_per_env(motions: list[Any]) -> dict[str, float]:
-    """Resident memory added per environment, from a vector env of 16 to one of 4096 (fresh process)."""
+def memory_per_env(motions: list[Any], large: int | None = None) -> dict[str, float]:
+    """Resident memory added per environment, from a vector env of 16 to one of 4096 (fresh process),
+    and the first reset's time per environment; with ``large``, also a vector env of that many rows
+    (its memory and reset time), in a process of its own."""
     code = (
-        "import sys, json, numpy as np, gymnasium as gym, isobridge\n"
+        "import sys, json, time, numpy as np, gymnasium as gym, isobridge\n"
         "sys.path.insert(0, %r)\n"
         "import bench_vector as b\n"
         "ms = [isobridge.read_at2(b.GM / f).scaled_to_pga(0.4) for f in b.RECORDS]\n"
         "out = {}\n"
-        "for n in (16, 4096):\n"
+        "for n in [int(a) for a in sys.argv[1:]]:\n"
         "    before = b.rss_mb()\n"
         "    v = gym.make_vec('isobridge/SlidingBridge-v0', num_envs=n, **b.fixed_kwargs(ms))\n"
-        "    v.reset(seed=0); v.step(np.zeros((n, 1), np.float32))\n"
-        "    out[n] = b.rss_mb() - before\n"
+        "    t = time.perf_counter(); v.reset(seed=0); t = time.perf_counter() - t\n"
+        "    v.step(np.zeros((n, 1), np.float32))\n"
+        "    out[n] = [b.rss_mb() - before, t]\n"
         "    del v\n"
         "print(json.dumps(out))\n" % str(Path(__file__).parent)
     )
-    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    d = {int(k): v for k, v in json.loads(r.stdout).items()}
-    return {"kib_per_env": (d[4096] - d[16]) * 1024 / (4096 - 16), "mb_at_16": d[16], "mb_at_4096": d[4096]}
+
+    def run(*ns: int) -> dict[int, list[float]]:
+        r = subprocess.run([sys.executable, "-c", code, *map(str, ns)], capture_output=True, text=True, check=True)
+        return {int(k): v for k, v in json.loads(r.stdout).items()}
+
+    d = run(16, 4096)
+    out = {"kib_per_env": (d[4096][0] - d[16][0]) * 1024 / (4096 - 16), "mb_at_16": d[16][0], "mb_at_4096": d[4096][0],
+           "reset_us_per_env_4096": d[4096][1] / 4096 * 1e6}
+    if large:
+        big = run(large)[large]
+        out.update({"large_n": large, "mb_at_large": big[0], "reset_s_large": big[1]})
+    return out
 
 
 def bench_ppo(timesteps: int, n_envs: int, repeats: int, params: dict[str, float] | None = None) -> dict[str, Any]:
@@ -267,7 +279,9 @@ def table(res: dict[str, Any]) -> str:
                  f"{s['two_threads']['median']:,.0f} on 2: **{s['speedup']:.2f}x** (per-pair range "
                  f"{s['speedup_range']['min']:.2f}-{s['speedup_range']['max']:.2f}).")
     mem = res["memory"]
-    lines.append(f"Memory: {mem['kib_per_env']:.1f} KiB per environment (resident, 16 -> 4096 envs).")
+    lines.append(f"Memory: {mem['kib_per_env']:.1f} KiB per environment (resident, 16 -> 4096 envs; the rows share their records); "
+                 f"the first reset takes {mem['reset_us_per_env_4096']:.0f} us per environment at N = 4096"
+                 + (f", and {mem['large_n']:,} environments take {mem['mb_at_large']:,.0f} MB and a {mem['reset_s_large']:.1f} s reset." if mem.get("large_n") else "."))
     if res.get("ppo"):
         p = res["ppo"]
         lines.append(f"SB3 PPO (MlpPolicy, {p['n_envs']} envs, {p['timesteps']} steps): {p['isobridge_fps']:,.0f} frames/s on our VecEnv, "
@@ -278,7 +292,7 @@ def table(res: dict[str, Any]) -> str:
         lines.append(f"With the exact Wen map at 1 ms (`params={EXACT_MAP}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
                      f"the env's cost **{p['env_cost_fraction']:.1%}** (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}).")
     lines.append("\nTargets (issue 3): >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
-                 ">= 1.8x from 1 to 2 threads; env cost <= 5 % of PPO's frames/s.")
+                 ">= 1.8x from 1 to 2 threads; env cost <= 5 % of PPO's frames/s. Issue 14: <= 8 KiB per environment.")
     t = res["targets"]
     lines.append("Met: " + ", ".join(f"{k} {'yes' if v['met'] else 'NO'} ({v['value']})" for k, v in t.items()) + ".")
     return "\n".join(lines) + "\n"
@@ -295,6 +309,8 @@ def targets(res: dict[str, Any]) -> dict[str, Any]:
         t["python_overhead"] = {"value": f"max {max(over):.1%}", "met": max(over) <= 0.10}
     sp = res["scaling"]["speedup"]
     t["thread_scaling"] = {"value": f"{sp:.2f}x", "met": sp >= 1.8}
+    kib = res["memory"]["kib_per_env"]
+    t["memory_per_env"] = {"value": f"{kib:.1f} KiB", "met": kib <= 8.0}
     for key, name in (("ppo", "ppo_env_cost"), ("ppo_exact_map", "ppo_env_cost_exact_map")):
         if res.get(key):
             c = res[key]["env_cost_fraction"]
@@ -329,7 +345,7 @@ def main() -> None:
         print(json.dumps(row), file=sys.stderr)
     n_scale = 16 if args.quick else 1024
     res["scaling"] = bench_scaling(n_scale, seconds, repeats)
-    res["memory"] = memory_per_env(motions)
+    res["memory"] = memory_per_env(motions, large=None if args.quick else 100_000)
     res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats)
     res["ppo_exact_map"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP)
     res["targets"] = targets(res)

@@ -86,7 +86,7 @@ def run_sampled_law(rows: list[tuple[dict[str, float], isobridge.Motion, float]]
     batch = _core.Batch(n, _core.OBS_MEASURED)
     laws = {}
     for i, (p, m, q) in enumerate(rows):
-        batch.set(i, params_json(make_params(p)), m.name, m.dt, m.accel, _core.passive_controller_json(), cfg_json, 0)
+        batch.set(i, params_json(make_params(p)), m.record, _core.passive_controller_json(), cfg_json, 0)
         laws.setdefault(q, isobridge.PaperLaw(q22=q))
     q_of = np.array([q for _, _, q in rows])
     groups = {q: np.flatnonzero(q_of == q) for q in laws}

@@ -6,7 +6,7 @@ Importing the package registers ``isobridge/SlidingBridge-v0``.
 from gymnasium.envs.registration import register, registry
 
 from .controllers import PAPER_Q22, Passive, PaperLaw, paper_gain_kg
-from .motions import Motion, artificial, fema, fema_ids, fema_suite, read_at2, read_table, resolve, synthetic
+from .motions import Motion, MotionView, artificial, fema, fema_ids, fema_suite, read_at2, read_table, resolve, synthetic
 from .params import default_params, make_params
 from .simulate import simulate
 from .suites import SUITES, suite
@@ -38,6 +38,7 @@ _install_hook()
 __all__ = [
     "ENV_ID",
     "Motion",
+    "MotionView",
     "PAPER_Q22",
     "PaperLaw",
     "Passive",

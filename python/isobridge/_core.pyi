@@ -20,6 +20,7 @@ __all__ = [
     "default_synthetic_json",
     "synthetic",
     "simulate",
+    "Record",
     "Episode",
     "Batch",
     "N_SIGNALS",
@@ -69,13 +70,24 @@ def simulate(
 ) -> tuple[str, dict[str, npt.NDArray[np.float64]] | None]: ...
 
 @final
+class Record:
+    def __new__(cls, name: str, dt: float, accel: npt.NDArray[np.float64]) -> Record: ...
+    def view(self, scale: float, start: int, stop: int, name: str) -> Record: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def pga(self) -> float: ...
+    def __len__(self) -> int: ...
+    def accel(self) -> npt.NDArray[np.float64]: ...
+
+@final
 class Episode:
     def __new__(
         cls,
         params_json: str,
-        name: str,
-        dt: float,
-        accel: npt.NDArray[np.float64],
+        record: Record,
         controller_json: str,
         config_json: str,
         seed: int,
@@ -109,9 +121,7 @@ class Batch:
         self,
         i: int,
         params_json: str,
-        name: str,
-        dt: float,
-        accel: npt.NDArray[np.float64],
+        record: Record,
         controller_json: str,
         config_json: str,
         seed: int,

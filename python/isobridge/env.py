@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from . import _core
 from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
-from .motions import Motion, resolve
+from .motions import Motion, MotionView, resolve
 from .suites import suite as load_suite
 from .params import G, is_real, make_params, params_json
 from .simulate import summarize
@@ -47,7 +47,8 @@ class EpisodeSpec(NamedTuple):
     """Everything that defines one episode, drawn at reset."""
 
     params: dict[str, float]
-    motion: Motion
+    #: The record as the episode reads it: a view of one of the env's motions, no copy of its samples.
+    motion: MotionView
     noise_seed: int
     #: The actuator chain's equivalent delay for ``params`` (:func:`equivalent_delay_s`), s.
     equivalent_delay_s: float
@@ -347,7 +348,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         then gives the same episode for the randomized quantities that were not fixed.
         """
         opts = dict(options or {})
-        motion = self._pick_motion(opts.pop("record", None))
+        motion = MotionView.of(self._pick_motion(opts.pop("record", None)))
         pga = self._uniform(self.pga_range)
         scale = self._uniform(self.scale_range)
         fmax = self._uniform(self.fmax_range)
@@ -447,8 +448,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def episode_args(self, spec: EpisodeSpec) -> tuple[Any, ...]:
         """Arguments of ``_core.Episode`` / ``_core.Batch.set`` for ``spec``."""
-        m = spec.motion
-        return (params_json(spec.params), m.name, m.dt, m.accel, self._controller_json, self._config_json, spec.noise_seed)
+        return (params_json(spec.params), spec.motion.record, self._controller_json, self._config_json, spec.noise_seed)
 
     @staticmethod
     def episode_info(spec: EpisodeSpec) -> dict[str, Any]:

@@ -52,33 +52,119 @@ class Motion:
         return self.accel.size * self.dt
 
     @property
+    def peak(self) -> float:
+        """Peak absolute acceleration, m/s^2 (computed once)."""
+        p = self.__dict__.get("_peak")
+        if p is None:
+            p = float(np.abs(self.accel).max())
+            object.__setattr__(self, "_peak", p)
+        return p
+
+    @property
     def pga_g(self) -> float:
         """Peak absolute table acceleration, g."""
-        return float(np.abs(self.accel).max() / G)
+        return self.peak / G
+
+    @property
+    def record(self) -> _core.Record:
+        """The samples as the Rust core reads them: copied there once per Motion and shared by every
+        episode on it or on a :class:`MotionView` of it."""
+        r = self.__dict__.get("_record")
+        if r is None:
+            r = _core.Record(self.name, self.dt, self.accel)
+            object.__setattr__(self, "_record", r)
+        return r
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The core's copy is rebuilt on demand, not pickled.
+        return {k: v for k, v in self.__dict__.items() if k != "_record"}
 
     def scaled(self, factor: float) -> "Motion":
         """Every sample times ``factor``."""
-        if not is_real(factor) or not np.isfinite(factor):
-            raise ValueError(f"scale factor {factor!r} must be a finite number")
-        peak = float(np.abs(self.accel).max()) * abs(float(factor))
-        if not np.isfinite(peak) or peak > 1e6 * G:
-            raise ValueError(f"motion {self.name!r}: scale factor {factor:g} makes the peak {peak / G:.3g} g (at most 1e6 g)")
-        return Motion(self.name, self.dt, self.accel * factor)
+        return MotionView.of(self).scaled(factor).motion()
 
     def window(self, start_s: float, length_s: float) -> "Motion":
         """The samples from ``start_s`` for ``length_s`` seconds (to the record's end at most), named
         ``"<name> [start-end s]"``; the acceleration is not rescaled."""
-        if not is_real(start_s) or not is_real(length_s) or not (np.isfinite(start_s) and np.isfinite(length_s)):
-            raise ValueError(f"window start {start_s!r} s and length {length_s!r} s must be finite numbers")
-        if not 0 <= start_s < self.duration or length_s <= 0:
-            raise ValueError(f"motion {self.name!r}: window [{start_s:g}, {start_s + length_s:g}] s must start within the record "
-                             f"(0 to {self.duration:g} s) and have a length > 0")
-        i0 = int(round(start_s / self.dt))
-        i1 = min(self.accel.size, max(i0 + 1, i0 + int(round(length_s / self.dt))))
-        i0 = min(i0, i1 - 1)
-        return Motion(f"{self.name} [{i0 * self.dt:.2f}-{i1 * self.dt:.2f} s]", self.dt, self.accel[i0:i1])
+        return MotionView.of(self).window(start_s, length_s).motion()
 
     def scaled_to_pga(self, pga_g: float) -> "Motion":
+        """Scaled so that the peak absolute acceleration is ``pga_g`` (g)."""
+        return MotionView.of(self).scaled_to_pga(pga_g).motion()
+
+
+@dataclass(frozen=True)
+class MotionView:
+    """A window of a :class:`Motion`, scaled, that holds no samples of its own: what an episode
+    reads. Sample ``i`` is ``source.accel[start + i] * scale``, the same float as in the copy that
+    :meth:`Motion.scaled` and :meth:`Motion.window` make (:meth:`motion` makes it), so an episode on a
+    view is bit-identical to one on the copy, and N rows drawing one record hold it once."""
+
+    source: Motion
+    scale: float
+    start: int
+    stop: int
+    name: str
+
+    @staticmethod
+    def of(m: Motion) -> "MotionView":
+        """The whole of ``m``, unscaled."""
+        return MotionView(m, 1.0, 0, m.accel.size, m.name)
+
+    @property
+    def dt(self) -> float:
+        return self.source.dt
+
+    @property
+    def duration(self) -> float:
+        """Length, s."""
+        return (self.stop - self.start) * self.source.dt
+
+    @property
+    def record(self) -> _core.Record:
+        """The view as the Rust core reads it (sharing the source's samples)."""
+        r = self.__dict__.get("_record")
+        if r is None:
+            src = self.source.record
+            r = src if self.whole else src.view(self.scale, self.start, self.stop, self.name)
+            object.__setattr__(self, "_record", r)
+        return r
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "_record"}
+
+    @property
+    def whole(self) -> bool:
+        """Whether this is all of the source, unscaled."""
+        return self.scale == 1.0 and self.start == 0 and self.stop == self.source.accel.size and self.name == self.source.name
+
+    @property
+    def peak(self) -> float:
+        """Peak absolute acceleration, m/s^2 (of the scaled copy, bit for bit)."""
+        return self.source.peak if self.whole else float(self.record.pga)
+
+    @property
+    def pga_g(self) -> float:
+        """Peak absolute table acceleration, g."""
+        return self.peak / G
+
+    def motion(self) -> Motion:
+        """The scaled copy of the window, as a Motion of its own."""
+        a = self.source.accel[self.start:self.stop]
+        return Motion(self.name, self.dt, a if self.scale == 1.0 else a * self.scale)
+
+    def scaled(self, factor: float) -> "MotionView":
+        """Every sample times ``factor``."""
+        if not is_real(factor) or not np.isfinite(factor):
+            raise ValueError(f"scale factor {factor!r} must be a finite number")
+        peak = self.peak * abs(float(factor))
+        if not np.isfinite(peak) or peak > 1e6 * G:
+            raise ValueError(f"motion {self.name!r}: scale factor {factor:g} makes the peak {peak / G:.3g} g (at most 1e6 g)")
+        if self.scale != 1.0:  # (a * s1) * s2 is not a * (s1 * s2) in floats: scale the copy
+            return MotionView.of(self.motion()).scaled(factor)
+        return MotionView(self.source, float(factor), self.start, self.stop, self.name)
+
+    def scaled_to_pga(self, pga_g: float) -> "MotionView":
         """Scaled so that the peak absolute acceleration is ``pga_g`` (g)."""
         if not is_real(pga_g) or not (np.isfinite(pga_g) and 0 <= pga_g <= 1e6):
             raise ValueError(f"target PGA {pga_g!r} g must be a finite number within [0, 1e6]")
@@ -86,6 +172,21 @@ class Motion:
         if peak == 0:
             raise ValueError(f"motion {self.name!r} is all zeros: cannot scale to a PGA")
         return self.scaled(pga_g / peak)
+
+    def window(self, start_s: float, length_s: float) -> "MotionView":
+        """The samples from ``start_s`` for ``length_s`` seconds (to the end at most), named
+        ``"<name> [start-end s]"``; the acceleration is not rescaled."""
+        if not is_real(start_s) or not is_real(length_s) or not (np.isfinite(start_s) and np.isfinite(length_s)):
+            raise ValueError(f"window start {start_s!r} s and length {length_s!r} s must be finite numbers")
+        if not 0 <= start_s < self.duration or length_s <= 0:
+            raise ValueError(f"motion {self.name!r}: window [{start_s:g}, {start_s + length_s:g}] s must start within the record "
+                             f"(0 to {self.duration:g} s) and have a length > 0")
+        n = self.stop - self.start
+        i0 = int(round(start_s / self.dt))
+        i1 = min(n, max(i0 + 1, i0 + int(round(length_s / self.dt))))
+        i0 = min(i0, i1 - 1)
+        name = f"{self.name} [{i0 * self.dt:.2f}-{i1 * self.dt:.2f} s]"
+        return MotionView(self.source, self.scale, self.start + i0, self.start + i1, name)
 
 
 #: The readers' default bound on a record's peak, g: the largest accelerations ever recorded are

@@ -8,7 +8,9 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use isobridge_env as core;
-use isobridge_env::{BridgeParams, Controller, EpisodeConfig, GroundMotion, SyntheticSpec};
+use std::sync::Arc;
+
+use isobridge_env::{BridgeParams, Controller, EpisodeConfig, GroundMotion, MotionView, SyntheticSpec};
 
 /// Physics substeps between two checks for Ctrl-C in a long call (about 0.1 s of one core).
 const SIGNAL_CHUNK_SUBSTEPS: u64 = 1_000_000;
@@ -203,9 +205,53 @@ fn simulate<'py>(
     Ok((to_json(&metrics)?, h))
 }
 
-#[allow(clippy::too_many_arguments)] // mirrors the Python constructor
-fn build_episode(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<core::Episode> {
-    core::Episode::new(params_from(params_json)?, motion_from(name, dt, accel)?, controller_from(controller_json)?, config_from(config_json)?, seed).map_err(value_err)
+fn build_episode(params_json: &str, record: &Record, controller_json: &str, config_json: &str, seed: u64) -> PyResult<core::Episode> {
+    core::Episode::new(params_from(params_json)?, record.inner.clone(), controller_from(controller_json)?, config_from(config_json)?, seed).map_err(value_err)
+}
+
+/// A ground motion as the core reads it: the samples of a record, held once and shared by every
+/// episode built on it or on a view of it (a window, scaled), never copied per episode.
+#[pyclass(module = "isobridge._core", frozen)]
+struct Record {
+    inner: MotionView,
+}
+
+#[pymethods]
+impl Record {
+    /// The samples `accel` (m/s^2, at `dt` s), checked and copied once.
+    #[new]
+    fn new(name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>) -> PyResult<Self> {
+        Ok(Record { inner: MotionView::whole(Arc::new(motion_from(name, dt, accel)?)) })
+    }
+
+    /// The source record's samples `start..stop` times `scale`, named `name`, sharing this record's
+    /// samples: each reads as the same float as the element of ``accel[start:stop] * scale``.
+    fn view(&self, scale: f64, start: usize, stop: usize, name: &str) -> PyResult<Record> {
+        let len = stop.checked_sub(start).ok_or_else(|| value_err(format!("record view: stop {stop} < start {start}")))?;
+        let inner = MotionView::new(self.inner.source().clone(), scale, start, len, name).map_err(value_err)?;
+        Ok(Record { inner })
+    }
+
+    #[getter]
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.dt()
+    }
+    /// Peak absolute acceleration, m/s^2.
+    #[getter]
+    fn pga(&self) -> f64 {
+        self.inner.pga()
+    }
+    fn __len__(&self) -> usize {
+        self.inner.len()
+    }
+    /// The samples read, m/s^2 (a new array).
+    fn accel<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.inner.to_motion().accel)
+    }
 }
 
 /// One running episode, stepped one control period at a time.
@@ -217,9 +263,9 @@ struct Episode {
 #[pymethods]
 impl Episode {
     #[new]
-    #[pyo3(signature = (params_json, name, dt, accel, controller_json, config_json, seed))]
-    fn new(params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<Self> {
-        Ok(Episode { inner: build_episode(params_json, name, dt, accel, controller_json, config_json, seed)? })
+    #[pyo3(signature = (params_json, record, controller_json, config_json, seed))]
+    fn new(params_json: &str, record: PyRef<'_, Record>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<Self> {
+        Ok(Episode { inner: build_episode(params_json, &record, controller_json, config_json, seed)? })
     }
 
     /// Advance one control period; returns (reward, terminated, truncated, diverged, stroke_exceeded).
@@ -313,10 +359,9 @@ impl Batch {
     }
 
     /// Reset row `i` to a new episode (same arguments as `Episode`).
-    #[pyo3(signature = (i, params_json, name, dt, accel, controller_json, config_json, seed))]
-    #[allow(clippy::too_many_arguments)]
-    fn set(&mut self, i: usize, params_json: &str, name: &str, dt: f64, accel: PyReadonlyArray1<'_, f64>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<()> {
-        let ep = build_episode(params_json, name, dt, accel, controller_json, config_json, seed)?;
+    #[pyo3(signature = (i, params_json, record, controller_json, config_json, seed))]
+    fn set(&mut self, i: usize, params_json: &str, record: PyRef<'_, Record>, controller_json: &str, config_json: &str, seed: u64) -> PyResult<()> {
+        let ep = build_episode(params_json, &record, controller_json, config_json, seed)?;
         self.inner.set(i, ep).map_err(value_err)
     }
 
@@ -413,6 +458,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_synthetic_json, m)?)?;
     m.add_function(wrap_pyfunction!(synthetic, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_class::<Record>()?;
     m.add_class::<Episode>()?;
     m.add_class::<Batch>()?;
     m.add("N_SIGNALS", core::episode::N_SIGNALS)?;

@@ -520,6 +520,16 @@ pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d
     out
 }
 
+/// An RK stage of the exact-map step from `s`: everything advanced by `h` times the rates `k`,
+/// `y` mapped from `s.y` along the stage's displacement. A function, not a closure, so that it is
+/// inlined into the caller's AVX2 code (a closure called five times was not, and ran without it).
+#[inline(always)]
+fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLanes<L>, h: Lanes<L>) -> StateLanes<L> {
+    let mut t = s.advance(k, h);
+    t.y = wen::advance_lanes(s.y, t.x - s.x, m.inv_wen_y, m.beta, m.gamma, m.wen_k_load, m.wen_k_unload);
+    t
+}
+
 /// Advance `s` by one step `dt` with `y` from its exact map along the displacement (`wen_map = 1`):
 /// RK4 on everything else, with each stage's `y` mapped from the step's start along that stage's
 /// displacement, and the step's end `y` along the step's. That removes eq. (3)'s stiffness, which
@@ -536,21 +546,14 @@ pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d
 #[allow(clippy::needless_range_loop)] // lane-wise
 pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> (OutputsLanes<L>, Lanes<L>, Mask<L>) {
     let half = Lanes::splat(0.5 * dt);
-    let (x0, y0) = (s.x, s.y);
-    let map = |x: Lanes<L>| wen::advance_lanes(y0, x - x0, m.inv_wen_y, m.beta, m.gamma, m.wen_k_load, m.wen_k_unload);
-    let stage = |k: &StateLanes<L>, h: Lanes<L>| {
-        let mut t = s.advance(k, h);
-        t.y = map(t.x);
-        t
-    };
     let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d);
-    let (k2, _) = rates(m, &stage(&k1, half), d.ground_accel[1], d.command[1], d);
-    let (k3, _) = rates(m, &stage(&k2, half), d.ground_accel[1], d.command[1], d);
-    let (k4, _) = rates(m, &stage(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d);
+    let (k2, _) = rates(m, &wen_stage(m, s, &k1, half), d.ground_accel[1], d.command[1], d);
+    let (k3, _) = rates(m, &wen_stage(m, s, &k2, half), d.ground_accel[1], d.command[1], d);
+    let (k4, _) = rates(m, &wen_stage(m, s, &k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d);
     let two = Lanes::splat(2.0);
     let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
     let v_start = s.v;
-    let next = stage(&sum, Lanes::splat(dt / 6.0));
+    let next = wen_stage(m, s, &sum, Lanes::splat(dt / 6.0));
     *s = next;
     // The step's mean z'': RK4's weighted mean of the stages' x'' plus Simpson's mean of the table's
     // (the same weights), i.e. the change of the absolute velocity over the step divided by dt.

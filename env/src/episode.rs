@@ -14,7 +14,7 @@ use crate::controller::{self, Controller};
 use crate::ground::{GroundMotion, MotionView};
 use crate::params::BridgeParams;
 use crate::lanes::Lanes;
-use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes, REVERSAL_SUBSTEPS};
+use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes};
 use crate::metrics::{Accum, Windows};
 use crate::reward;
 use crate::observation;
@@ -569,7 +569,7 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
     })
 }
 
-/// Retake one physics step of the lanes of `take` as [`REVERSAL_SUBSTEPS`] substeps (the exact Wen
+/// Retake one physics step of the lanes of `take` as [`Model::reversal_substeps`] substeps (the exact Wen
 /// map's steps that reversed or crossed the notch): the drive at their fractions of the step (the
 /// record; the command, linear over the step), each substep sampled with its share of the step
 /// (which also catches the peaks at the cusps). Lane `k` is episode `rows[k]` of `eps`; its cost
@@ -579,11 +579,13 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
 #[allow(clippy::too_many_arguments)] // one step's inputs and outputs, lane-wise
 #[allow(clippy::needless_range_loop)] // lane k of every per-lane array
 fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [bool; K], model: &ModelLanes<K>, start: &StateLanes<K>, d: &DriveLanes<K>, dt: f64, cost: &mut [f64], mean: &mut [f64]) -> StateLanes<K> {
-    let w = 1.0 / REVERSAL_SUBSTEPS as f64;
+    // The same for every lane (lanes share their step).
+    let n = eps[rows[0]].model.reversal_substeps;
+    let w = 1.0 / n as f64;
     let mut fine = *start;
     let mut di = *d;
     di.ground_accel[2] = d.ground_accel[0];
-    for q in 0..REVERSAL_SUBSTEPS {
+    for q in 0..n {
         let f = [q as f64 * w, (q as f64 + 0.5) * w, (q + 1) as f64 * w];
         for k in 0..K {
             let e = &*eps[rows[k]];

@@ -67,7 +67,7 @@ pub struct EpisodeMetrics {
 }
 
 /// Running sums over the physics steps, each sample weighted by the fraction of a physics step it
-/// stands for (1, or `1 / REVERSAL_SUBSTEPS` inside a step retaken as substeps), so the RMS and the
+/// stands for (1, or `1 / n` inside a step retaken as `n` substeps), so the RMS and the
 /// fractions are time averages whatever the substeps. The counts are those weights' sums.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Accum {

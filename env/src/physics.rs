@@ -19,9 +19,18 @@ use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
 use crate::wen;
 
-/// Substeps a physics step is retaken as where its velocity changes sign or comes within the
-/// friction notch (`wen_map = 1`; see [`substep_wen_lanes`]).
-pub const REVERSAL_SUBSTEPS: usize = 8;
+/// The longest substep a physics step is retaken in where its velocity changes sign or crosses the
+/// friction notch (`wen_map = 1`; see [`substep_wen_lanes`]), s: a 2 ms step is retaken as 4
+/// substeps, a 1 ms step as 2 (at least 2). Chosen by the accuracy benchmark's 36 cases: 8 substeps
+/// at either step size held the same worst errors (0.077 % at 2 ms, 0.019 % at 1 ms) as 0.5 ms
+/// substeps (0.072 %, 0.016 %), at up to 1.5x the cost under a policy's jittery commands (every
+/// reversal is retaken); 1 ms substeps left 2 ms steps 0.72 % off (a peak displacement at 0.2 g).
+pub const REVERSAL_SUBSTEP_S: f64 = 5.0e-4;
+
+/// The substeps a step of `dt` is retaken as (see [`REVERSAL_SUBSTEP_S`]).
+pub fn reversal_substeps(dt: f64) -> usize {
+    ((dt / REVERSAL_SUBSTEP_S) * (1.0 - 1e-9)).ceil().max(2.0) as usize
+}
 
 /// A step is in friction's notch when its speed falls below this many `1 / a` (`mu` is within
 /// `df e^-4` of `fmax` above it). Chosen by the convergence study (docs/MODEL.md): at 2 ms steps, 1
@@ -68,6 +77,8 @@ pub struct Model {
     /// `sqrt(beta + gamma)` and `sqrt(gamma - beta)` (see [`wen::advance_lanes`]).
     pub wen_k_load: f64,
     pub wen_k_unload: f64,
+    /// Substeps a step that reversed or crossed the notch is retaken as ([`reversal_substeps`]).
+    pub reversal_substeps: usize,
     /// Velocities below this are in friction's notch ([`NOTCH_WIDTHS`] `/ a`, m/s; 0 without one).
     pub notch_speed: f64,
     /// [`NOTCH_SPAN`] `/ a`, m/s: a step whose velocities span more than this in the notch crosses
@@ -112,6 +123,7 @@ impl Model {
             wen_map: p.wen_map == 1.0,
             wen_k_load,
             wen_k_unload,
+            reversal_substeps: reversal_substeps(p.physics_dt_s),
             notch_speed: if p.friction_rate_s_per_m > 0.0 { NOTCH_WIDTHS / p.friction_rate_s_per_m } else { 0.0 },
             notch_span: if p.friction_rate_s_per_m > 0.0 { NOTCH_SPAN / p.friction_rate_s_per_m } else { f64::INFINITY },
             force_limit: p.force_limit_n,
@@ -540,7 +552,7 @@ fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLane
 /// sign, or crossed the notch's steep part (speeds below [`Model::notch_speed`] spanning more than
 /// [`Model::notch_span`]: sliding into or out of a reversal, not the slow creep of a stuck deck):
 /// such a step is to be retaken as
-/// [`REVERSAL_SUBSTEPS`] substeps. Returns the outputs at the start of the step, the step's mean
+/// [`Model::reversal_substeps`] substeps. Returns the outputs at the start of the step, the step's mean
 /// absolute acceleration (its impulse over `dt`) and that mask.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise

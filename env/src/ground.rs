@@ -70,24 +70,31 @@ impl GroundMotion {
     /// Check `dt` and the samples `start..start + len` (the fields are public: a record built
     /// field by field is checked where it is used).
     pub fn check_window(&self, start: usize, len: usize) -> Result<(), MotionError> {
-        let (name, dt, n) = (&self.name, self.dt, self.accel.len());
+        let (name, dt) = (&self.name, self.dt);
         if !(dt.is_finite() && dt > 0.0) {
             return Err(err(name, 0, format!("time step dt = {} must be a finite number > 0", num(dt))));
         }
         if !(MIN_DT_S..=MAX_DT_S).contains(&dt) {
             return Err(err(name, 0, format!("time step dt = {} s must be within [{MIN_DT_S}, {MAX_DT_S}] s", num(dt))));
         }
-        if n == 0 {
-            return Err(err(name, 0, "record has no samples"));
-        }
-        if len == 0 || start >= n || len > n - start {
-            return Err(err(name, 0, format!("a window of {len} samples from sample {start} is not within the record's {n} samples")));
-        }
+        self.check_bounds(start, len)?;
         if len as f64 * dt > MAX_DURATION_S {
             return Err(err(name, 0, format!("record is {} s long ({len} samples at dt = {} s): at most {MAX_DURATION_S} s", num(len as f64 * dt), num(dt))));
         }
         if let Some(i) = self.accel[start..start + len].iter().position(|a| !a.is_finite()) {
             return Err(err(name, 0, format!("sample {} is not a finite number ({})", start + i, self.accel[start + i])));
+        }
+        Ok(())
+    }
+
+    /// Check that `start..start + len` is a non-empty window of the samples.
+    fn check_bounds(&self, start: usize, len: usize) -> Result<(), MotionError> {
+        let n = self.accel.len();
+        if n == 0 {
+            return Err(err(&self.name, 0, "record has no samples"));
+        }
+        if len == 0 || start >= n || len > n - start {
+            return Err(err(&self.name, 0, format!("a window of {len} samples from sample {start} is not within the record's {n} samples")));
         }
         Ok(())
     }
@@ -160,13 +167,16 @@ pub struct MotionView {
 
 impl MotionView {
     /// The samples `start..start + len` of `source` times `scale`, named `name`. Refused: an empty or
-    /// out-of-range window, a non-finite scale, or one that makes a sample infinite.
+    /// out-of-range window, a non-finite scale, or one that makes a sample infinite. The samples
+    /// themselves are checked where they are read ([`MotionView::check`], by [`Episode::new`]), once.
+    ///
+    /// [`Episode::new`]: crate::Episode::new
     pub fn new(source: Arc<GroundMotion>, scale: f64, start: usize, len: usize, name: impl Into<String>) -> Result<MotionView, MotionError> {
         let name = name.into();
         if !scale.is_finite() {
             return Err(err(&name, 0, format!("scale factor {scale} must be finite")));
         }
-        source.check_window(start, len)?;
+        source.check_bounds(start, len)?;
         let window_peak = source.accel[start..start + len].iter().fold(0.0_f64, |m, a| m.max(a.abs()));
         let peak = window_peak * scale.abs();
         if !peak.is_finite() {
@@ -175,8 +185,8 @@ impl MotionView {
         Ok(MotionView { name, source, scale, start, len, peak })
     }
 
-    /// Check the samples read (see [`GroundMotion::check_window`]): a view made by [`MotionView::whole`]
-    /// of a record built field by field is checked here.
+    /// Check `dt` and the samples read (see [`GroundMotion::check_window`]; a record's fields are
+    /// public, so a view is checked where it is used, not where it is made).
     pub fn check(&self) -> Result<(), MotionError> {
         self.source.check_window(self.start, self.len)
     }

@@ -551,9 +551,8 @@ fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLane
 /// the step also says, per lane, whether its velocity (at the start, the stages or the end) changed
 /// sign, or crossed the notch's steep part (speeds below [`Model::notch_speed`] spanning more than
 /// [`Model::notch_span`]: sliding into or out of a reversal, not the slow creep of a stuck deck):
-/// such a step is to be retaken as
-/// [`Model::reversal_substeps`] substeps. Returns the outputs at the start of the step, the step's mean
-/// absolute acceleration (its impulse over `dt`) and that mask.
+/// such a step is to be retaken as [`Model::reversal_substeps`] substeps. Returns the outputs at the
+/// start of the step, the step's mean absolute acceleration (its impulse over `dt`) and that mask.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise
 pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> (OutputsLanes<L>, Lanes<L>, Mask<L>) {

@@ -37,7 +37,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import GM, ROOT, write_benchmark  # noqa: E402
 
 import plain_numpy  # noqa: E402
-from bench_vector import EXACT_MAP, RECORDS as SPEED_RECORDS, RUST_BENCH, machine, once, spread  # noqa: E402
+from bench_vector import EXACT_MAP, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, once, spread  # noqa: E402
 
 # Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
 RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
@@ -189,8 +189,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
     ap.add_argument("--update-readme", action="store_true", help="rewrite the README's section between <!-- accuracy:start --> and <!-- accuracy:end -->")
     args = ap.parse_args()
-    if not RUST_BENCH.exists():
-        subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+    ensure_rust_bench()
     quick = args.quick
     seconds, repeats, n = (0.5, 1, 64) if quick else (args.seconds, args.repeats, 1024)
     res: dict[str, Any] = {"machine": machine(), "repeats": repeats, "seconds_per_run": seconds}

@@ -40,6 +40,12 @@ RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
 EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 
 
+def ensure_rust_bench() -> None:
+    """Build the raw Rust loop (``env/examples/bench_batch``) if it is not there."""
+    if not RUST_BENCH.exists():
+        subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+
+
 def once(run: Callable[[], int], seconds: float) -> float:
     """env-steps/s of ``run`` (which does some steps and returns how many env-steps it did) over
     at least ``seconds``."""
@@ -328,8 +334,7 @@ def main() -> None:
     args = ap.parse_args()
     import isobridge
 
-    if not RUST_BENCH.exists():
-        subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+    ensure_rust_bench()
     seconds, repeats = (0.3, 1) if args.quick else (args.seconds, args.repeats)
     ns = [1, 16] if args.quick else [1, 16, 256, 1024, 4096]
     motions = [isobridge.read_at2(GM / f).scaled_to_pga(0.4) for f in RECORDS]

@@ -7,7 +7,7 @@
 
 use rayon::prelude::*;
 
-use crate::episode::{step_lanes, Episode, StepResult, N_SIGNALS};
+use crate::episode::{step_groups, step_lanes, Episode, StepResult, N_SIGNALS};
 
 /// Batches of at most this many rows are stepped on the calling thread (tunable by measurement:
 /// `SEQUENTIAL_ROWS`; see experiments/benchmarks).
@@ -15,6 +15,13 @@ pub const SEQUENTIAL_ROWS: usize = 16;
 
 /// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 measured no faster).
 pub const LANES: usize = 4;
+
+/// Lane groups stepped in lock-step, so that the exact Wen map's retakes gather into full groups
+/// across them (see [`step_groups`]; tunable by measurement, experiments/benchmarks).
+pub const GROUPS: usize = 4;
+
+/// Rows of one task: `GROUPS` groups of `LANES`.
+pub const CHUNK_ROWS: usize = LANES * GROUPS;
 
 /// Step LANES compatible episodes together, with AVX2 code where the processor has it. The
 /// arithmetic is the same IEEE operations either way (no FMA), so the results are too.
@@ -33,6 +40,24 @@ fn step_group(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult;
 #[target_feature(enable = "avx2")]
 unsafe fn step_group_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
     step_lanes::<LANES>(eps, actions)
+}
+
+/// Step `CHUNK_ROWS` compatible episodes as `GROUPS` lane groups in lock-step (AVX2 where present).
+fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return unsafe { step_groups_avx2(eps, actions) };
+        }
+    }
+    step_groups::<LANES, GROUPS>(eps, actions)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn step_groups_avx2(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
+    step_groups::<LANES, GROUPS>(eps, actions)
 }
 
 /// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.
@@ -127,40 +152,40 @@ impl Batch {
             }
         }
         let d = self.obs_size;
-        // Groups of LANES rows run on vector lanes (see `step_chunk`). Small batches run on the
+        // Chunks of CHUNK_ROWS rows run as lane groups in lock-step (see `step_chunk`). Small batches run on the
         // calling thread: waking the worker threads costs more than they would save there.
         if n <= SEQUENTIAL_ROWS {
             let chunks = self
                 .rows
-                .chunks_mut(LANES)
-                .zip(out.obs.chunks_mut(d * LANES).zip(out.signals.chunks_mut(N_SIGNALS * LANES)))
-                .zip(out.rewards.chunks_mut(LANES))
-                .zip(out.terminated.chunks_mut(LANES))
-                .zip(out.truncated.chunks_mut(LANES))
-                .zip(out.diverged.chunks_mut(LANES))
-                .zip(out.stroke_exceeded.chunks_mut(LANES))
-                .zip(actions.chunks(LANES).zip(skip.chunks(LANES)));
+                .chunks_mut(CHUNK_ROWS)
+                .zip(out.obs.chunks_mut(d * CHUNK_ROWS).zip(out.signals.chunks_mut(N_SIGNALS * CHUNK_ROWS)))
+                .zip(out.rewards.chunks_mut(CHUNK_ROWS))
+                .zip(out.terminated.chunks_mut(CHUNK_ROWS))
+                .zip(out.truncated.chunks_mut(CHUNK_ROWS))
+                .zip(out.diverged.chunks_mut(CHUNK_ROWS))
+                .zip(out.stroke_exceeded.chunks_mut(CHUNK_ROWS))
+                .zip(actions.chunks(CHUNK_ROWS).zip(skip.chunks(CHUNK_ROWS)));
             for (((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk)) in chunks {
                 step_chunk(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)?;
             }
             return Ok(());
         }
         self.rows
-            .par_chunks_mut(LANES)
-            .zip(out.obs.par_chunks_mut(d * LANES).zip(out.signals.par_chunks_mut(N_SIGNALS * LANES)))
-            .zip(out.rewards.par_chunks_mut(LANES))
-            .zip(out.terminated.par_chunks_mut(LANES))
-            .zip(out.truncated.par_chunks_mut(LANES))
-            .zip(out.diverged.par_chunks_mut(LANES))
-            .zip(out.stroke_exceeded.par_chunks_mut(LANES))
-            .zip(actions.par_chunks(LANES).zip(skip.par_chunks(LANES)))
+            .par_chunks_mut(CHUNK_ROWS)
+            .zip(out.obs.par_chunks_mut(d * CHUNK_ROWS).zip(out.signals.par_chunks_mut(N_SIGNALS * CHUNK_ROWS)))
+            .zip(out.rewards.par_chunks_mut(CHUNK_ROWS))
+            .zip(out.terminated.par_chunks_mut(CHUNK_ROWS))
+            .zip(out.truncated.par_chunks_mut(CHUNK_ROWS))
+            .zip(out.diverged.par_chunks_mut(CHUNK_ROWS))
+            .zip(out.stroke_exceeded.par_chunks_mut(CHUNK_ROWS))
+            .zip(actions.par_chunks(CHUNK_ROWS).zip(skip.par_chunks(CHUNK_ROWS)))
             .try_for_each(|(((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk))| {
                 step_chunk(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)
             })
     }
 }
 
-/// One chunk's output slices (up to LANES rows).
+/// One chunk's output slices (up to CHUNK_ROWS rows).
 struct ChunkOut<'a> {
     obs: &'a mut [f32],
     sig: &'a mut [f64],
@@ -171,24 +196,38 @@ struct ChunkOut<'a> {
     stroke: &'a mut [bool],
 }
 
-/// Step up to LANES rows: together on vector lanes when there are LANES compatible, unskipped rows,
-/// else one lane per row. Either way each row computes the same bits.
+/// Whether `rows` are all reset, unskipped and can share lanes with the first.
+fn compatible(rows: &[Option<Episode>], sk: &[bool]) -> Result<bool, String> {
+    let first = rows[0].as_ref().ok_or("row was never reset")?;
+    Ok(!sk.iter().any(|s| *s) && rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first))))
+}
+
+/// Step up to CHUNK_ROWS rows: as GROUPS lane groups in lock-step when all CHUNK_ROWS are
+/// compatible and unskipped; else by groups of LANES, together on vector lanes where LANES
+/// compatible, unskipped rows are, else one lane per row. Either way each row computes the same bits.
 fn step_chunk(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk: &[bool], d: usize) -> Result<(), String> {
     let n = rows.len();
-    let mut results = [StepResult::default(); LANES];
-    let grouped = n == LANES && !sk.iter().any(|s| *s) && {
-        let first = rows[0].as_ref().ok_or("row was never reset")?;
-        rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first)))
-    };
-    if grouped {
+    let mut results = [StepResult::default(); CHUNK_ROWS];
+    if n == CHUNK_ROWS && compatible(rows, sk)? {
         let mut it = rows.iter_mut();
-        let eps: [&mut Episode; LANES] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
-        results = step_group(eps, std::array::from_fn(|k| acts[k]));
+        let mut eps: [&mut Episode; CHUNK_ROWS] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
+        for (g, r) in step_groups_chunk(&mut eps, acts).iter().enumerate() {
+            results[g * LANES..(g + 1) * LANES].copy_from_slice(r);
+        }
     } else {
-        for k in 0..n {
-            if !sk[k] {
-                let ep = rows[k].as_mut().ok_or("row was never reset")?;
-                results[k] = ep.step(acts[k])?;
+        for (c, (rows, (acts, sk))) in rows.chunks_mut(LANES).zip(acts.chunks(LANES).zip(sk.chunks(LANES))).enumerate() {
+            let res = &mut results[c * LANES..];
+            if rows.len() == LANES && compatible(rows, sk)? {
+                let mut it = rows.iter_mut();
+                let eps: [&mut Episode; LANES] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
+                res[..LANES].copy_from_slice(&step_group(eps, std::array::from_fn(|k| acts[k])));
+            } else {
+                for k in 0..rows.len() {
+                    if !sk[k] {
+                        let ep = rows[k].as_mut().ok_or("row was never reset")?;
+                        res[k] = ep.step(acts[k])?;
+                    }
+                }
             }
         }
     }

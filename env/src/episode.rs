@@ -13,7 +13,7 @@ use crate::actuator::{equivalent_delay_s, DelayLine};
 use crate::controller::{self, Controller};
 use crate::ground::{GroundMotion, MotionView};
 use crate::params::BridgeParams;
-use crate::lanes::Lanes;
+use crate::lanes::{Lanes, Mask};
 use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes};
 use crate::metrics::{Accum, Windows};
 use crate::reward;
@@ -389,45 +389,124 @@ impl Episode {
 /// exactly what `eps[i].step(actions[i])` alone would. The caller guarantees every episode passes
 /// `check_step` and all are `lanes_compatible`.
 #[inline(always)]
-#[allow(clippy::needless_range_loop)] // lane i of every per-lane array
 pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L]) -> [StepResult; L] {
+    let [r] = step_groups::<L, 1>(&mut eps, &actions);
+    r
+}
+
+/// Advance `G` groups of `L` episodes (`eps[g * L + i]` is lane `i` of group `g`) one control period
+/// in lock-step: each group's physics on `Lanes<L>` as [`step_lanes`] does, and the exact map's
+/// retakes (the steps that reversed or crossed the notch, `retake`) gathered across the groups
+/// into full groups of four lanes, so that a lane retaking alone does not cost a whole group's
+/// substeps. Every lane computes exactly what its episode would alone (the lanes of a computation
+/// never mix), whichever lanes it shares a retake with. The caller guarantees `eps.len() == L * G`,
+/// that every episode passes `check_step` and that all are `lanes_compatible`.
+#[inline(always)]
+pub fn step_groups<const L: usize, const G: usize>(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; L]; G] {
+    assert!(eps.len() == L * G && actions.len() == L * G, "step_groups: {} episodes and {} actions for {G} groups of {L}", eps.len(), actions.len());
     let dt = eps[0].dt;
     let n_sub = eps[0].n_sub;
-    let mut ext = [0.0; L];
-    let mut before = [State::default(); L];
-    let mut acc_before = [Accum::default(); L];
-    let mut inst = [0.0; L];
-    let mut inst_spring = [0.0; L];
-    for i in 0..L {
-        let e = &mut *eps[i];
-        let a = actions[i].clamp(-1.0, 1.0);
-        let jump = (a - e.action) * e.model.force_limit / e.params.weight_n;
-        e.rate_cost = e.config.reward.command_rate * jump * jump;
-        e.action = a;
-        e.actions.push(a);
-        ext[i] = a * e.model.force_limit;
-        before[i] = e.state;
-        acc_before[i] = e.acc;
-        if e.n_delay == 0 {
-            inst[i] = e.gain;
-            inst_spring[i] = e.model.virtual_stiffness;
+    let wen_map = eps[0].model.wen_map;
+    let mut groups: [Group<L>; G] = std::array::from_fn(|g| Group::begin(&mut eps[g * L..(g + 1) * L], &actions[g * L..(g + 1) * L]));
+    for _ in 0..n_sub {
+        for (g, group) in groups.iter_mut().enumerate() {
+            let rows = &mut eps[g * L..(g + 1) * L];
+            group.drive(rows);
+            group.take_step(rows, wen_map, dt);
+        }
+        if wen_map {
+            retake_near(eps, &mut groups, dt);
+        }
+        for (g, group) in groups.iter_mut().enumerate() {
+            group.end_substep(&mut eps[g * L..(g + 1) * L], wen_map);
         }
     }
-    let model = ModelLanes::gather(std::array::from_fn(|i| &eps[i].model));
-    let mut st = StateLanes::gather(std::array::from_fn(|i| &eps[i].state));
-    // The delayed law reads the measured acceleration at step boundaries. Filtered, it is a state,
-    // known at the start of a step; unfiltered, it is z'' at the start of the step, which a delay of
-    // one step needs before the step is taken (evaluated up front).
-    let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1 && !eps[i].model.filtered() && !eps[i].model.wen_map);
-    let any_now = needs_now.iter().any(|b| *b);
-    let wen_map = eps[0].model.wen_map;
-    let mut cost = [0.0; L];
-    let mut d = DriveLanes::default();
-    d.set_instant(&model, Lanes(inst), Lanes(inst_spring));
-    // The end of one substep is the start of the next: (j + 1.0) and ((j + 1) + 0.0) are the same
-    // float for j < 2^53, so the table acceleration there is reused bit for bit.
-    let mut ag_start: [f64; L] = std::array::from_fn(|i| eps[i].ground(eps[i].substep, 0.0));
-    for _ in 0..n_sub {
+    std::array::from_fn(|g| groups[g].finish(&mut eps[g * L..(g + 1) * L]))
+}
+
+/// One group of L episodes through a control step: what its lanes carry from one physics step to
+/// the next ([`step_groups`]).
+struct Group<const L: usize> {
+    model: ModelLanes<L>,
+    st: StateLanes<L>,
+    /// The state at the start of the current physics step (where a retake starts from).
+    start: StateLanes<L>,
+    d: DriveLanes<L>,
+    /// The external command, N.
+    ext: [f64; L],
+    before: [State; L],
+    acc_before: [Accum; L],
+    /// Lanes whose delayed law needs z'' at the step's start before the step (see [`Group::begin`]).
+    needs_now: [bool; L],
+    any_now: bool,
+    cost: [f64; L],
+    /// The table acceleration at the start of the current physics step.
+    ag_start: [f64; L],
+    /// The current physics step's z'' at its start, and its mean (the exact map's coarse steps).
+    accel_start: Lanes<L>,
+    mean_accel: Lanes<L>,
+    /// Lanes whose current physics step is to be retaken.
+    near: Mask<L>,
+}
+
+#[allow(clippy::needless_range_loop)] // lane i of every per-lane array
+impl<const L: usize> Group<L> {
+    /// Take the actions (rows `eps`, `eps.len() == L`) and gather the lanes.
+    #[inline(always)]
+    fn begin(eps: &mut [&mut Episode], actions: &[f64]) -> Group<L> {
+        let mut ext = [0.0; L];
+        let mut before = [State::default(); L];
+        let mut acc_before = [Accum::default(); L];
+        let mut inst = [0.0; L];
+        let mut inst_spring = [0.0; L];
+        for i in 0..L {
+            let e = &mut *eps[i];
+            let a = actions[i].clamp(-1.0, 1.0);
+            let jump = (a - e.action) * e.model.force_limit / e.params.weight_n;
+            e.rate_cost = e.config.reward.command_rate * jump * jump;
+            e.action = a;
+            e.actions.push(a);
+            ext[i] = a * e.model.force_limit;
+            before[i] = e.state;
+            acc_before[i] = e.acc;
+            if e.n_delay == 0 {
+                inst[i] = e.gain;
+                inst_spring[i] = e.model.virtual_stiffness;
+            }
+        }
+        let model = ModelLanes::gather(std::array::from_fn(|i| &eps[i].model));
+        let st = StateLanes::gather(std::array::from_fn(|i| &eps[i].state));
+        // The delayed law reads the measured acceleration at step boundaries. Filtered, it is a state,
+        // known at the start of a step; unfiltered, it is z'' at the start of the step, which a delay of
+        // one step needs before the step is taken (evaluated up front).
+        let needs_now: [bool; L] = std::array::from_fn(|i| eps[i].gain > 0.0 && eps[i].n_delay == 1 && !eps[i].model.filtered() && !eps[i].model.wen_map);
+        let mut d = DriveLanes::default();
+        d.set_instant(&model, Lanes(inst), Lanes(inst_spring));
+        Group {
+            model,
+            st,
+            start: st,
+            d,
+            ext,
+            before,
+            acc_before,
+            any_now: needs_now.iter().any(|b| *b),
+            needs_now,
+            cost: [0.0; L],
+            // The end of one substep is the start of the next: (j + 1.0) and ((j + 1) + 0.0) are the
+            // same float for j < 2^53, so the table acceleration there is reused bit for bit.
+            ag_start: std::array::from_fn(|i| eps[i].ground(eps[i].substep, 0.0)),
+            accel_start: Lanes::splat(0.0),
+            mean_accel: Lanes::splat(0.0),
+            near: [false; L],
+        }
+    }
+
+    /// The drive of the coming physics step: the record, the delayed command and the delayed law.
+    #[inline(always)]
+    fn drive(&mut self, eps: &mut [&mut Episode]) {
+        let st = &self.st;
+        let d = &mut self.d;
         let mut cmd0 = [0.0; L];
         let mut a0s = [0.0; L];
         let mut spring_terms = [[0.0; 3]; L];
@@ -436,12 +515,12 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
             let j = e.substep;
             let n = e.n_delay;
             let phi = e.delay_frac;
-            e.ext_line.push(ext[i]);
+            e.ext_line.push(self.ext[i]);
             // The command is constant within a physics step; delayed by a fraction of a step more, its
             // step mean (exact in impulse) mixes two steps.
             let ext_d = if phi == 0.0 { e.ext_line.get(n) } else { (1.0 - phi) * e.ext_line.get(n) + phi * e.ext_line.get(n + 1) };
-            let ga = [ag_start[i], e.ground(j, 0.5), e.ground(j, 1.0)];
-            ag_start[i] = ga[2];
+            let ga = [self.ag_start[i], e.ground(j, 0.5), e.ground(j, 1.0)];
+            self.ag_start[i] = ga[2];
             let mut cmd = [ext_d; 3];
             if e.model.wen_map && n > 0 && (e.gain > 0.0 || e.model.virtual_stiffness > 0.0) {
                 // The delayed signals under the coarse steps of the exact Wen map (the delay may end
@@ -504,13 +583,13 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                 d.command[k].0[i] = cmd[k];
             }
         }
-        if any_now {
+        if self.any_now {
             // One step of delay: z''(t_j) is needed before this step, so evaluate it now.
             let mut d0 = DriveLanes::default();
-            d0.set_instant(&model, Lanes::splat(0.0), Lanes::splat(0.0));
-            let now = physics::outputs_lanes(&model, &st, d.ground_accel[0], Lanes(cmd0), &d0).abs_accel;
+            d0.set_instant(&self.model, Lanes::splat(0.0), Lanes::splat(0.0));
+            let now = physics::outputs_lanes(&self.model, st, d.ground_accel[0], Lanes(cmd0), &d0).abs_accel;
             for i in 0..L {
-                if needs_now[i] {
+                if self.needs_now[i] {
                     let e = &mut *eps[i];
                     let ext_d = e.ext_line.get(e.n_delay);
                     let (a0, a1) = (a0s[i], now.0[i]);
@@ -522,51 +601,110 @@ pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L])
                 }
             }
         }
-        let start = st;
-        let (out, mut mean_accel, near) = if wen_map {
-            physics::substep_wen_lanes(&model, &mut st, &d, dt)
+    }
+
+    /// Take the physics step (RK4, or the exact map's coarse step) and sample the lanes that keep it.
+    #[inline(always)]
+    fn take_step(&mut self, eps: &mut [&mut Episode], wen_map: bool, dt: f64) {
+        self.start = self.st;
+        let start = &self.start;
+        let (out, mean_accel, near) = if wen_map {
+            physics::substep_wen_lanes(&self.model, &mut self.st, &self.d, dt)
         } else {
-            let out = physics::substep_lanes(&model, &mut st, &d, dt);
+            let out = physics::substep_lanes(&self.model, &mut self.st, &self.d, dt);
             (out, out.abs_accel, [false; L])
         };
         for i in 0..L {
-            let e = &mut *eps[i];
             if !near[i] {
+                let e = &mut *eps[i];
                 let j = e.substep;
-                cost[i] += e.sample(j, 1.0, start.x.0[i], start.v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i]);
+                self.cost[i] += e.sample(j, 1.0, start.x.0[i], start.v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i]);
             }
         }
-        let n_near = near.iter().filter(|n| **n).count();
-        if n_near > 1 {
-            let fine = retake(&mut eps, std::array::from_fn(|i| i), near, &model, &start, &d, dt, &mut cost, &mut mean_accel.0);
-            st = StateLanes::select(near, &fine, &st);
-        } else if n_near == 1 {
-            // One lane (the common case: rows reverse independently) retakes its step alone, on one
-            // lane, rather than the whole group; it computes the same bits either way.
-            let i = near.iter().position(|n| *n).unwrap_or(0);
-            let m1 = ModelLanes::gather([&eps[i].model]);
-            let (mut c1, mut a1) = ([cost[i]], [mean_accel.0[i]]);
-            let fine = retake(&mut eps, [i], [true], &m1, &StateLanes::gather([&start.lane(i)]), &d.lane(i), dt, &mut c1, &mut a1);
-            (cost[i], mean_accel.0[i]) = (c1[0], a1[0]);
-            st.set_lane(i, &fine.lane(0));
-        }
+        (self.accel_start, self.mean_accel, self.near) = (out.abs_accel, mean_accel, near);
+    }
+
+    /// After the physics step (and its retakes): the delayed law's line, the step count.
+    #[inline(always)]
+    fn end_substep(&mut self, eps: &mut [&mut Episode], wen_map: bool) {
         for i in 0..L {
             let e = &mut *eps[i];
             // The delayed law's line: the acceleration at the step's start (RK4 on eq. (3)) or the
             // step's mean (the exact map's coarse steps; see above); a filtered measurement is pushed
             // as a state before the step.
-            if !needs_now[i] && !e.model.filtered() {
-                e.acc_line.push(if wen_map { mean_accel.0[i] } else { out.abs_accel.0[i] });
+            if !self.needs_now[i] && !e.model.filtered() {
+                e.acc_line.push(if wen_map { self.mean_accel.0[i] } else { self.accel_start.0[i] });
             }
             e.substep += 1;
         }
     }
-    std::array::from_fn(|i| {
-        let e = &mut *eps[i];
-        e.state = st.lane(i);
-        e.left_cmd = d.command[2].0[i];
-        e.finish_step(before[i], acc_before[i], cost[i])
-    })
+
+    /// The control step's end: states back into the episodes, flags, sensors.
+    #[inline(always)]
+    fn finish(&self, eps: &mut [&mut Episode]) -> [StepResult; L] {
+        std::array::from_fn(|i| {
+            let e = &mut *eps[i];
+            e.state = self.st.lane(i);
+            e.left_cmd = self.d.command[2].0[i];
+            e.finish_step(self.before[i], self.acc_before[i], self.cost[i])
+        })
+    }
+}
+
+/// Retake the current physics step of every lane of `groups` that asked for it, four lanes at a
+/// time from wherever they are (a last one alone; two or three on four lanes, the rest idle).
+#[inline(always)]
+fn retake_near<const L: usize, const G: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], dt: f64) {
+    let mut picks = [(0usize, 0usize); 4];
+    let mut n = 0;
+    for g in 0..G {
+        if !groups[g].near.iter().any(|b| *b) {
+            continue;
+        }
+        for i in 0..L {
+            if groups[g].near[i] {
+                picks[n] = (g, i);
+                n += 1;
+                if n == 4 {
+                    retake_lanes::<L, G, 4>(eps, groups, picks, [true; 4], dt);
+                    n = 0;
+                }
+            }
+        }
+    }
+    match n {
+        0 => {}
+        1 => retake_lanes::<L, G, 1>(eps, groups, [picks[0]], [true], dt),
+        _ => {
+            // The idle lanes repeat the first pick and are not taken (nothing of theirs is kept).
+            let take: [bool; 4] = std::array::from_fn(|k| k < n);
+            let padded: [(usize, usize); 4] = std::array::from_fn(|k| if k < n { picks[k] } else { picks[0] });
+            retake_lanes::<L, G, 4>(eps, groups, padded, take, dt);
+        }
+    }
+}
+
+/// [`retake`] of lanes `picks` (group, lane) of `groups` on K lanes, and the results put back.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane k of every per-lane array
+fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], picks: [(usize, usize); K], take: [bool; K], dt: f64) {
+    let rows = picks.map(|(g, i)| g * L + i);
+    let model = ModelLanes::gather(rows.map(|r| &eps[r].model));
+    let starts = picks.map(|(g, i)| groups[g].start.lane(i));
+    let start = StateLanes::gather(std::array::from_fn(|k| &starts[k]));
+    let d = DriveLanes::gather(picks.map(|(g, i)| groups[g].d.lane(i)));
+    let mut cost = picks.map(|(g, i)| groups[g].cost[i]);
+    let mut mean = picks.map(|(g, i)| groups[g].mean_accel.0[i]);
+    let fine = retake(eps, rows, take, &model, &start, &d, dt, &mut cost, &mut mean);
+    for k in 0..K {
+        if take[k] {
+            let (g, i) = picks[k];
+            let group = &mut groups[g];
+            group.cost[i] = cost[k];
+            group.mean_accel.0[i] = mean[k];
+            group.st.set_lane(i, &fine.lane(k));
+        }
+    }
 }
 
 /// Retake one physics step of the lanes of `take` as [`Model::reversal_substeps`] substeps (the exact Wen

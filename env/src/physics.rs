@@ -435,6 +435,19 @@ impl<const L: usize> DriveLanes<L> {
         }
     }
 
+    /// Lanes gathered from one-lane drives: lane `k` is `ones[k]`'s.
+    pub fn gather(ones: [DriveLanes<1>; L]) -> DriveLanes<L> {
+        let f = |get: fn(&DriveLanes<1>) -> Lanes<1>| Lanes(std::array::from_fn(|k| get(&ones[k]).0[0]));
+        DriveLanes {
+            ground_accel: [f(|o| o.ground_accel[0]), f(|o| o.ground_accel[1]), f(|o| o.ground_accel[2])],
+            command: [f(|o| o.command[0]), f(|o| o.command[1]), f(|o| o.command[2])],
+            instant_gain: f(|o| o.instant_gain),
+            measured_gain: f(|o| o.measured_gain),
+            instant_spring: f(|o| o.instant_spring),
+            inv_mass_plus_gain: f(|o| o.inv_mass_plus_gain),
+        }
+    }
+
     /// Set the undelayed law (acceleration gain, kg; virtual spring, N/m) and the reciprocal the
     /// algebraic loop needs.
     pub fn set_instant(&mut self, m: &ModelLanes<L>, gain: Lanes<L>, spring: Lanes<L>) {

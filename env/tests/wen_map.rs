@@ -70,6 +70,51 @@ fn lane_groups_compute_what_each_row_computes_alone() {
 }
 
 #[test]
+fn lock_step_chunks_compute_what_each_row_computes_alone() {
+    // A batch of one full lock-step chunk and a partial one (batch::CHUNK_ROWS + 5 rows): two
+    // records, the four loops above and a jittery command per row, so that steps reverse in many
+    // rows at once and their retakes gather across lane groups. Every row must compute, bit for
+    // bit, what it computes alone.
+    let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
+    let base = BridgeParams { tail_s: 1.0, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::default() };
+    let params = [
+        base.clone(),
+        BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..base.clone() },
+        BridgeParams { accel_filter_hz: 15.0, actuator_lag_s: 0.005, delay_s: 0.0071, ..base.clone() },
+        BridgeParams { wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::pure_delay() },
+    ];
+    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+    let n = batch::CHUNK_ROWS + 5;
+    let config = EpisodeConfig::default();
+    let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, config, i as u64).unwrap();
+    let mut alone: Vec<Episode> = (0..n).map(make).collect();
+    let d = config.obs.size();
+    let mut b = Batch::new(n, d);
+    for i in 0..n {
+        b.set(i, make(i)).unwrap();
+    }
+    let (mut obs, mut signals, mut rew) = (vec![0.0f32; n * d], vec![0.0; n * episode::N_SIGNALS], vec![0.0; n]);
+    let (mut term, mut trunc, mut div, mut stroke) = (vec![false; n], vec![false; n], vec![false; n], vec![false; n]);
+    let skip = vec![false; n];
+    let mut k = 0u32;
+    while !alone.iter().any(|e| e.is_done()) {
+        let actions: Vec<f64> = (0..n).map(|i| 0.3 * (0.37 * f64::from(k) + i as f64).sin() + 0.2 * (2.9 * f64::from(k)).cos()).collect();
+        let bufs = StepBuffers { obs: &mut obs, signals: &mut signals, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, diverged: &mut div, stroke_exceeded: &mut stroke };
+        b.step(&actions, &skip, bufs).unwrap();
+        for (i, e) in alone.iter_mut().enumerate() {
+            let r = e.step(actions[i]).unwrap();
+            assert_eq!(r.reward.to_bits(), rew[i].to_bits(), "row {i} step {k}");
+            assert_eq!(e.state(), b.get(i).unwrap().state(), "row {i} step {k}");
+        }
+        k += 1;
+    }
+    assert!(k > 1000, "only {k} steps");
+    for (i, e) in alone.iter().enumerate() {
+        assert_eq!(e.metrics(), b.get(i).unwrap().metrics(), "row {i}");
+    }
+}
+
+#[test]
 fn a_delay_between_step_boundaries_is_simulated_as_given() {
     // 8.8 ms at 2 ms steps is 4.4 steps: not rounded to 8 ms, and the same loop as at 0.4 ms steps,
     // where it is 22 whole steps; rounding it would move the equivalent delay by 0.8 ms.

@@ -174,10 +174,15 @@ def table(res: dict[str, Any]) -> str:
     t = res["threads"]
     out.append(f"\nRaw Rust loop, exact map at 1 ms, N = {t['n']}: {fmt(t['one_thread'])} bridge-s/s on 1 thread, {fmt(t['two_threads'])} on 2: "
                f"**{t['speedup']['median']:.2f}x** [{t['speedup']['min']:.2f}-{t['speedup']['max']:.2f}].")
-    worst = max(max(abs(e) for e in r["errors"]["isobridge exact map 1 ms"].values()) for r in res["accuracy"])
-    x = c["over_numpy"]["make_vec exact map 1 ms"]["median"]
-    out.append(f"\nTarget (issue 14): >= 30x the NumPy script at N = 1024 within 0.1 % of the reference. Measured (exact map at 1 ms): {x:.1f}x, worst error {worst:.3%}: "
-               f"{'met' if x >= 30 and worst <= 1e-3 else 'NOT met'}.")
+    # The target is judged on the fastest contender that holds 0.1 % on every case.
+    judged = []
+    for step in ("1 ms", "2 ms"):
+        worst = max(max(abs(e) for e in r["errors"][f"isobridge exact map {step}"].values()) for r in res["accuracy"])
+        judged.append((c["over_numpy"][f"make_vec exact map {step}"]["median"], worst, step))
+    held = [j for j in judged if j[1] <= 1e-3]
+    x, worst, step = max(held) if held else max(judged)
+    out.append(f"\nTarget (issue 14): >= 30x the NumPy script at N = 1024 within 0.1 % of the reference. Measured (the fastest contender within 0.1 %, the exact map at {step}): "
+               f"{x:.1f}x, worst error {worst:.3%}: {'met' if x >= 30 and worst <= 1e-3 else 'NOT met'}.")
     return "\n".join(out) + "\n"
 
 

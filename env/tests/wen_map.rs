@@ -52,20 +52,28 @@ fn coarse_steps_meet_the_converged_reference_and_converge() {
     }
 }
 
-#[test]
-fn lane_groups_compute_what_each_row_computes_alone() {
-    // Four rows of one group: the calibrated actuator with a delay between step boundaries, the law
-    // at delay 0, a filtered accelerometer with a lag, and a pure delay; each must compute bit for
-    // bit what it computes alone, substeps and all.
-    let m = record("RSN1244_CHICHI_CHY101-N.AT2", 0.8);
-    let base = BridgeParams { tail_s: 2.0, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::default() };
+/// The lane-group tests' four loops at 2 ms with a `tail_s` tail: the calibrated actuator with a
+/// delay between step boundaries, the law at delay 0, a filtered accelerometer with a lag, and a
+/// pure delay; and the paper's law they run.
+fn four_loops(tail_s: f64) -> ([BridgeParams; 4], Controller) {
+    let base = BridgeParams { tail_s, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::default() };
+    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
     let params = [
         base.clone(),
         BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..base.clone() },
         BridgeParams { accel_filter_hz: 15.0, actuator_lag_s: 0.005, delay_s: 0.0071, ..base.clone() },
         BridgeParams { wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::pure_delay() },
     ];
-    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+    (params, gain)
+}
+
+#[test]
+fn lane_groups_compute_what_each_row_computes_alone() {
+    // Four rows of one group: the calibrated actuator with a delay between step boundaries, the law
+    // at delay 0, a filtered accelerometer with a lag, and a pure delay; each must compute bit for
+    // bit what it computes alone, substeps and all.
+    let m = record("RSN1244_CHICHI_CHY101-N.AT2", 0.8);
+    let (params, gain) = four_loops(2.0);
     assert!(common::group_matches_alone(&params, &m, gain, 0.2) > 1000);
 }
 
@@ -76,14 +84,7 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
     // rows at once and their retakes gather across lane groups. Every row must compute, bit for
     // bit, what it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
-    let base = BridgeParams { tail_s: 1.0, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::default() };
-    let params = [
-        base.clone(),
-        BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..base.clone() },
-        BridgeParams { accel_filter_hz: 15.0, actuator_lag_s: 0.005, delay_s: 0.0071, ..base.clone() },
-        BridgeParams { wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::pure_delay() },
-    ];
-    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+    let (params, gain) = four_loops(1.0);
     let n = batch::CHUNK_ROWS + 5;
     let config = EpisodeConfig::default();
     let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, config, i as u64).unwrap();

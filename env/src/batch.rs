@@ -13,8 +13,13 @@ use crate::episode::{step_groups, step_lanes, Episode, StepResult, N_SIGNALS};
 /// `SEQUENTIAL_ROWS`; see experiments/benchmarks).
 pub const SEQUENTIAL_ROWS: usize = 16;
 
-/// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 measured no faster).
+/// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 on AVX2 measured no faster).
 pub const LANES: usize = 4;
+
+/// Rows of one lane group where the processor has AVX-512 F, DQ and VL (8 f64 = one 512-bit register): a
+/// lock-step chunk is `CHUNK_ROWS / WIDE_LANES` such groups (+21 % bridge-s/s at 1 ms, about +13 % at
+/// 2 ms, measured; see experiments/benchmarks).
+pub const WIDE_LANES: usize = 8;
 
 /// Lane groups stepped in lock-step, so that the exact Wen map's retakes gather into full groups
 /// across them (see [`step_groups`]; tunable by measurement, experiments/benchmarks).
@@ -42,22 +47,45 @@ unsafe fn step_group_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> 
     step_lanes::<LANES>(eps, actions)
 }
 
-/// Step `CHUNK_ROWS` compatible episodes as `GROUPS` lane groups in lock-step (AVX2 where present).
-fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
+/// Step `CHUNK_ROWS` compatible episodes in lock-step into `results` (one per row): as `GROUPS`
+/// groups of `LANES` (AVX2 where present), or, where the processor has AVX-512, as
+/// `CHUNK_ROWS / WIDE_LANES` groups of [`WIDE_LANES`] (one 512-bit register per quantity). Each lane
+/// is the same IEEE operations whatever the width (no FMA), so the results are the same bits.
+fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
     #[cfg(target_arch = "x86_64")]
     {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl") {
+            // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
+            let r = unsafe { step_groups_avx512(eps, actions) };
+            for (out, r) in results.chunks_mut(WIDE_LANES).zip(r.iter()) {
+                out.copy_from_slice(r);
+            }
+            return;
+        }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return unsafe { step_groups_avx2(eps, actions) };
+            let r = unsafe { step_groups_avx2(eps, actions) };
+            for (out, r) in results.chunks_mut(LANES).zip(r.iter()) {
+                out.copy_from_slice(r);
+            }
+            return;
         }
     }
-    step_groups::<LANES, GROUPS>(eps, actions)
+    for (out, r) in results.chunks_mut(LANES).zip(step_groups::<LANES, GROUPS>(eps, actions).iter()) {
+        out.copy_from_slice(r);
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn step_groups_avx2(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
     step_groups::<LANES, GROUPS>(eps, actions)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+unsafe fn step_groups_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; WIDE_LANES]; CHUNK_ROWS / WIDE_LANES] {
+    step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }>(eps, actions)
 }
 
 /// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.
@@ -211,9 +239,7 @@ fn step_chunk(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk:
     if n == CHUNK_ROWS && compatible(rows, sk)? {
         let mut it = rows.iter_mut();
         let mut eps: [&mut Episode; CHUNK_ROWS] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
-        for (g, r) in step_groups_chunk(&mut eps, acts).iter().enumerate() {
-            results[g * LANES..(g + 1) * LANES].copy_from_slice(r);
-        }
+        step_groups_chunk(&mut eps, acts, &mut results);
     } else {
         for (c, (rows, (acts, sk))) in rows.chunks_mut(LANES).zip(acts.chunks(LANES).zip(sk.chunks(LANES))).enumerate() {
             let res = &mut results[c * LANES..];

@@ -116,6 +116,47 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
 }
 
 #[test]
+fn both_lane_widths_compute_what_each_row_computes_alone() {
+    // The batch steps a lock-step chunk as four groups of four lanes (AVX2) or, where the processor
+    // has AVX-512, two groups of eight: both widths, called directly (portable code, whatever this
+    // processor has), must compute every row bit for bit as it computes alone.
+    let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
+    let (params, gain) = four_loops(1.0);
+    let n = batch::CHUNK_ROWS;
+    let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, EpisodeConfig::default(), i as u64).unwrap();
+    let mut alone: Vec<Episode> = (0..n).map(make).collect();
+    let mut four: Vec<Episode> = (0..n).map(make).collect();
+    let mut eight: Vec<Episode> = (0..n).map(make).collect();
+    let mut k = 0u32;
+    while !alone.iter().any(|e| e.is_done()) {
+        let actions: Vec<f64> = (0..n).map(|i| 0.3 * (0.53 * f64::from(k) + i as f64).sin() + 0.2 * (3.1 * f64::from(k)).cos()).collect();
+        let r4 = episode::step_groups::<4, 4>(&mut four.iter_mut().collect::<Vec<_>>(), &actions);
+        let r8 = episode::step_groups::<8, 2>(&mut eight.iter_mut().collect::<Vec<_>>(), &actions);
+        for (i, e) in alone.iter_mut().enumerate() {
+            let r = e.step(actions[i]).unwrap();
+            assert_eq!(r.reward.to_bits(), r4[i / 4][i % 4].reward.to_bits(), "four lanes: row {i} step {k}");
+            assert_eq!(r.reward.to_bits(), r8[i / 8][i % 8].reward.to_bits(), "eight lanes: row {i} step {k}");
+            assert_eq!(e.state(), four[i].state(), "four lanes: row {i} step {k}");
+            assert_eq!(e.state(), eight[i].state(), "eight lanes: row {i} step {k}");
+            // What the user sees: the signals and the observation.
+            let bits = |x: &Episode| {
+                let mut obs = vec![0.0f32; EpisodeConfig::default().obs.size()];
+                x.observe(&mut obs).unwrap();
+                (x.signals().map(f64::to_bits), obs.iter().map(|o| o.to_bits()).collect::<Vec<_>>())
+            };
+            assert_eq!(bits(e), bits(&four[i]), "four lanes: row {i} step {k}");
+            assert_eq!(bits(e), bits(&eight[i]), "eight lanes: row {i} step {k}");
+        }
+        k += 1;
+    }
+    assert!(k > 1000, "only {k} steps");
+    for (i, e) in alone.iter().enumerate() {
+        assert_eq!(e.metrics(), four[i].metrics(), "four lanes: row {i}");
+        assert_eq!(e.metrics(), eight[i].metrics(), "eight lanes: row {i}");
+    }
+}
+
+#[test]
 fn a_delay_between_step_boundaries_is_simulated_as_given() {
     // 8.8 ms at 2 ms steps is 4.4 steps: not rounded to 8 ms, and the same loop as at 0.4 ms steps,
     // where it is 22 whole steps; rounding it would move the equivalent delay by 0.8 ms.

@@ -56,24 +56,14 @@ fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64], results: &mut [S
     {
         if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl") {
             // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
-            let r = unsafe { step_groups_avx512(eps, actions) };
-            for (out, r) in results.chunks_mut(WIDE_LANES).zip(r.iter()) {
-                out.copy_from_slice(r);
-            }
-            return;
+            return results.copy_from_slice(unsafe { step_groups_avx512(eps, actions) }.as_flattened());
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            let r = unsafe { step_groups_avx2(eps, actions) };
-            for (out, r) in results.chunks_mut(LANES).zip(r.iter()) {
-                out.copy_from_slice(r);
-            }
-            return;
+            return results.copy_from_slice(unsafe { step_groups_avx2(eps, actions) }.as_flattened());
         }
     }
-    for (out, r) in results.chunks_mut(LANES).zip(step_groups::<LANES, GROUPS>(eps, actions).iter()) {
-        out.copy_from_slice(r);
-    }
+    results.copy_from_slice(step_groups::<LANES, GROUPS>(eps, actions).as_flattened());
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -67,6 +67,13 @@ fn four_loops(tail_s: f64) -> ([BridgeParams; 4], Controller) {
     (params, gain)
 }
 
+/// What the user sees of an episode, as bits: its signals and its observation.
+fn seen(e: &Episode) -> ([u64; episode::N_SIGNALS], Vec<u32>) {
+    let mut obs = vec![0.0f32; e.config().obs.size()];
+    e.observe(&mut obs).unwrap();
+    (e.signals().map(f64::to_bits), obs.iter().map(|o| o.to_bits()).collect())
+}
+
 #[test]
 fn lane_groups_compute_what_each_row_computes_alone() {
     // Four rows of one group: the calibrated actuator with a delay between step boundaries, the law
@@ -106,6 +113,7 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
             let r = e.step(actions[i]).unwrap();
             assert_eq!(r.reward.to_bits(), rew[i].to_bits(), "row {i} step {k}");
             assert_eq!(e.state(), b.get(i).unwrap().state(), "row {i} step {k}");
+            assert_eq!(seen(e), seen(b.get(i).unwrap()), "row {i} step {k}");
         }
         k += 1;
     }
@@ -138,14 +146,8 @@ fn both_lane_widths_compute_what_each_row_computes_alone() {
             assert_eq!(r.reward.to_bits(), r8[i / 8][i % 8].reward.to_bits(), "eight lanes: row {i} step {k}");
             assert_eq!(e.state(), four[i].state(), "four lanes: row {i} step {k}");
             assert_eq!(e.state(), eight[i].state(), "eight lanes: row {i} step {k}");
-            // What the user sees: the signals and the observation.
-            let bits = |x: &Episode| {
-                let mut obs = vec![0.0f32; EpisodeConfig::default().obs.size()];
-                x.observe(&mut obs).unwrap();
-                (x.signals().map(f64::to_bits), obs.iter().map(|o| o.to_bits()).collect::<Vec<_>>())
-            };
-            assert_eq!(bits(e), bits(&four[i]), "four lanes: row {i} step {k}");
-            assert_eq!(bits(e), bits(&eight[i]), "eight lanes: row {i} step {k}");
+            assert_eq!(seen(e), seen(&four[i]), "four lanes: row {i} step {k}");
+            assert_eq!(seen(e), seen(&eight[i]), "eight lanes: row {i} step {k}");
         }
         k += 1;
     }

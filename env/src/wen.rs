@@ -117,29 +117,38 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
     let kz = k_load * z0;
     let e = (Lanes::splat(-2.0) * k_load * u).exp_nonpositive();
     let (p, q) = (one + e, one - e);
-    let load = s * (kz * p + q) / (k_load * (p + kz * q));
     // Unloading, short of 0.
     let w = k_unload * u;
     let t = tan_small(w);
     let kzu = k_unload * z0;
-    let unload = s * (kzu + t) / (k_unload * (one - kzu * t));
-    let mut y = [0.0; L];
+    // Which piece each lane is on, without branches (`&`, not `&&`), so that the choice below is a
+    // blend of whole registers and one division serves both pieces: the quotient a lane keeps is
+    // the same two operands divided, so the same bits, as when each piece had its own division.
+    let mut load = [false; L];
+    let mut unload = [false; L];
+    let mut other = false;
     for i in 0..L {
-        y[i] = if dx.0[i] == 0.0 {
-            y0.0[i]
-        } else if z0.0[i] >= 0.0 && k_load.0[i] > 0.0 {
-            load.0[i]
-        } else if z0.0[i] < 0.0 && k_unload.0[i] > 0.0 && w.0[i] <= 0.25 && t.0[i] <= -kzu.0[i] {
-            unload.0[i]
-        } else {
-            advance(y0.0[i], dx.0[i], inv_y.0[i], beta.0[i], gamma.0[i]).unwrap_or(f64::NAN)
-        };
+        let (zi, ti, wi) = (z0.0[i], t.0[i], w.0[i]);
+        load[i] = (zi >= 0.0) & (k_load.0[i] > 0.0);
+        unload[i] = !load[i] & (zi < 0.0) & (k_unload.0[i] > 0.0) & (wi <= 0.25) & (ti <= -kzu.0[i]);
+        other |= !(load[i] | unload[i]) & (dx.0[i] != 0.0);
+    }
+    let num = Lanes::select(load, s * (kz * p + q), s * (kzu + t));
+    let den = Lanes::select(load, k_load * (p + kz * q), k_unload * (one - kzu * t));
+    let mut y = Lanes::select(dx.eq(Lanes::splat(0.0)), y0, num / den).0;
+    if other {
+        // Crossing 0 within `dx`, longer unloading, unusual `beta` and `gamma`: the general map.
+        for i in 0..L {
+            if !(load[i] | unload[i]) & (dx.0[i] != 0.0) {
+                y[i] = advance(y0.0[i], dx.0[i], inv_y.0[i], beta.0[i], gamma.0[i]).unwrap_or(f64::NAN);
+            }
+        }
     }
     Lanes(y)
 }
 
-/// `tan(w)` for `0 <= w <= 1/4` by its Taylor series to `w^21` (the next term is below 3e-19 w);
-/// meaningless beyond.
+/// `tan(w)` for `0 <= w <= 1/4` by its Taylor series to `w^21` (the next term is below 3e-19 w;
+/// within 1 ulp of libm, tested); meaningless beyond.
 #[inline(always)]
 fn tan_small<const L: usize>(w: Lanes<L>) -> Lanes<L> {
     // Coefficients of w^(2k+1), k = 0..10: 2^(2n) (2^(2n) - 1) |B_2n| / (2n)!.
@@ -247,6 +256,19 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn tan_series_is_accurate_on_its_range() {
+        // The Taylor series by Horner's scheme against libm's tan, on 0 <= w <= 1/4.
+        let mut worst = 0.0f64;
+        for i in 1..=100_000 {
+            let w = 0.25 * i as f64 / 100_000.0;
+            let got = tan_small(Lanes::<1>([w])).0[0];
+            worst = worst.max((got / w.tan() - 1.0).abs());
+        }
+        assert!(worst < 2.3e-16, "relative error {worst}");
+        assert_eq!(tan_small(Lanes::<1>([0.0])).0[0], 0.0);
     }
 
     #[test]

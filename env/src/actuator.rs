@@ -194,6 +194,15 @@ impl DelayLine {
         }
     }
 
+    /// Ask for the line's cache lines where it is short (at most 16 lines of f64; a hint, see
+    /// [`crate::prefetch`]): a longer line is read a few slots per step, which the hint would not help.
+    #[inline(always)]
+    pub fn prefetch(&self) {
+        if self.buf.len() <= 128 {
+            crate::prefetch::lines(&self.buf);
+        }
+    }
+
     /// The value pushed `lag` pushes ago (0 = the newest). `lag` must be <= `max_lag`.
     #[inline]
     pub fn get(&self, lag: usize) -> f64 {

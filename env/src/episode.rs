@@ -201,6 +201,21 @@ impl Episode {
         self.history.as_ref()
     }
 
+    /// Ask for what the coming control step reads first from outside the episode: the record at
+    /// the current step and the delay lines (a hint; see [`crate::prefetch`]).
+    #[inline(always)]
+    fn prefetch(&self) {
+        self.motion.prefetch_sample(self.substep as f64 * self.samples_per_step);
+        self.ext_line.prefetch();
+        self.actions.prefetch();
+        if self.gain > 0.0 {
+            self.acc_line.prefetch();
+        }
+        if self.model.virtual_stiffness > 0.0 {
+            self.x_line.prefetch();
+        }
+    }
+
     /// Table acceleration at physics step `j` plus `frac` of a step.
     #[inline]
     fn ground(&self, j: u64, frac: f64) -> f64 {
@@ -407,6 +422,12 @@ pub fn step_groups<const L: usize, const G: usize>(eps: &mut [&mut Episode], act
     let dt = eps[0].dt;
     let n_sub = eps[0].n_sub;
     let wen_map = eps[0].model.wen_map;
+    if L * G > 1 {
+        // Every row's record and delay lines asked for at once, so that their cache misses overlap.
+        for e in eps.iter() {
+            e.prefetch();
+        }
+    }
     let mut groups: [Group<L>; G] = std::array::from_fn(|g| Group::begin(&mut eps[g * L..(g + 1) * L], &actions[g * L..(g + 1) * L]));
     for _ in 0..n_sub {
         for (g, group) in groups.iter_mut().enumerate() {

@@ -250,6 +250,15 @@ impl MotionView {
         interpolate(self.len, s, |i| self.sample(i))
     }
 
+    /// Ask for the record's cache line at fractional sample position `s` (a hint; see [`crate::prefetch`]).
+    #[inline(always)]
+    pub fn prefetch_sample(&self, s: f64) {
+        if s >= 0.0 && s < self.len as f64 {
+            // Truncation of 0 <= s < len: a sample of the view, so an index of the source.
+            crate::prefetch::line(&self.source.accel[self.start + s as usize]);
+        }
+    }
+
     /// The scaled copy this view reads (a new record of `len` samples).
     pub fn to_motion(&self) -> GroundMotion {
         GroundMotion { name: self.name.clone(), dt: self.source.dt, accel: (0..self.len).map(|i| self.sample(i)).collect() }

@@ -30,6 +30,7 @@ pub mod metrics;
 pub mod observation;
 pub mod params;
 pub mod physics;
+pub mod prefetch;
 pub mod reward;
 pub mod synthetic;
 pub mod units;

@@ -3,9 +3,9 @@
 //!
 //! A batch step touches every row's record and delay lines once per control step; with 1024 rows
 //! their working set is larger than the L2 cache, so those lines are gone by the row's next turn,
-//! and each row's first read of them stalled on its own (perf: the first record read was 10 % of
-//! the raw loop's time at 2 ms). Asking for all of a lock-step chunk's lines up front lets the
-//! misses overlap.
+//! and each row's first reads of them stalled on their own (perf, N = 1024, 2 ms: building the
+//! lane groups, where those first reads are, was 18 % of the lock-step code's samples). Asking for
+//! all of a lock-step chunk's lines up front lets the misses overlap.
 
 /// Ask for the cache line holding `*x`.
 #[inline(always)]

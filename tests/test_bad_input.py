@@ -179,7 +179,11 @@ def test_ctrl_c_stops_a_long_simulate_within_a_second(tmp_path):
     # 20,000 s of record: about half a minute of compute in one Rust call.
     p = tmp_path / "long.txt"
     p.write_text("\n".join(f"{0.1 * math.sin(0.05 * i):.5f}" for i in range(2_000_000)) + "\n")
-    proc = subprocess.Popen([sys.executable, "-m", "isobridge.cli", "simulate", "--record", str(p), "--dt", "0.01"],
+    # The CLI as from a terminal, whatever launched this suite: a shell running it in the background
+    # hands SIGINT down ignored, and Python then keeps ignoring it (as it should under nohup), which
+    # made this test wait for the whole run. So the child takes Ctrl-C as an interactive Python does.
+    terminal = "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); runpy.run_module('isobridge.cli', run_name='__main__')"
+    proc = subprocess.Popen([sys.executable, "-c", terminal, "simulate", "--record", str(p), "--dt", "0.01"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     time.sleep(4.0)
     assert proc.poll() is None, "finished before the interrupt; the test needs a longer record"

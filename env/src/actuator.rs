@@ -194,7 +194,7 @@ impl DelayLine {
         }
     }
 
-    /// Ask for the line's cache lines where it is short (at most 16 lines of f64; a hint, see
+    /// Ask for the line's cache lines where it is short (at most 128 values, 16 cache lines; a hint, see
     /// [`crate::prefetch`]): a longer line is read a few slots per step, which the hint would not help.
     #[inline(always)]
     pub fn prefetch(&self) {

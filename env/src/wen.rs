@@ -125,21 +125,20 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
     // blend of whole registers and one division serves both pieces: the quotient a lane keeps is
     // the same two operands divided, so the same bits, as when each piece had its own division.
     let mut load = [false; L];
-    let mut unload = [false; L];
-    let mut other = false;
+    // Crossing 0 within `dx`, longer unloading, unusual `beta` and `gamma`: the general map.
+    let mut general = [false; L];
     for i in 0..L {
         let (zi, ti, wi) = (z0.0[i], t.0[i], w.0[i]);
         load[i] = (zi >= 0.0) & (k_load.0[i] > 0.0);
-        unload[i] = !load[i] & (zi < 0.0) & (k_unload.0[i] > 0.0) & (wi <= 0.25) & (ti <= -kzu.0[i]);
-        other |= !(load[i] | unload[i]) & (dx.0[i] != 0.0);
+        let unload = (zi < 0.0) & (k_unload.0[i] > 0.0) & (wi <= 0.25) & (ti <= -kzu.0[i]);
+        general[i] = !(load[i] | unload) & (dx.0[i] != 0.0);
     }
     let num = Lanes::select(load, s * (kz * p + q), s * (kzu + t));
     let den = Lanes::select(load, k_load * (p + kz * q), k_unload * (one - kzu * t));
     let mut y = Lanes::select(dx.eq(Lanes::splat(0.0)), y0, num / den).0;
-    if other {
-        // Crossing 0 within `dx`, longer unloading, unusual `beta` and `gamma`: the general map.
+    if general.iter().any(|g| *g) {
         for i in 0..L {
-            if !(load[i] | unload[i]) & (dx.0[i] != 0.0) {
+            if general[i] {
                 y[i] = advance(y0.0[i], dx.0[i], inv_y.0[i], beta.0[i], gamma.0[i]).unwrap_or(f64::NAN);
             }
         }

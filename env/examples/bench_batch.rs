@@ -1,13 +1,22 @@
 //! The raw Rust batch loop, no Python: env-steps/s of `Batch::step` over N rows.
 //!
-//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]
+//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS [--same-rows] [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]
 //!
-//! Rows cycle through the records, each scaled to PGA 0.4 g, with default parameters (updated by
-//! `--params`, e.g. `--params={"wen_map":1,"physics_dt_s":0.002}`) and zero
+//! Rows cycle through the records (shared, as the vector env's rows share theirs), with default
+//! parameters (updated by `--params`, e.g. `--params={"wen_map":1,"physics_dt_s":0.002}`) and zero
 //! actions; a finished row is reset to a fresh episode (a clone made before timing), as an autoreset
 //! would. Threads: RAYON_NUM_THREADS. Prints one JSON object.
+//!
+//! Row `i`'s record is scaled to a PGA of `0.2 + 0.4 frac(i / phi)` g (phi the golden ratio: spread
+//! evenly over the vector env's default PGA range, 0.2-0.6 g, mean 0.4 g), so
+//! that no two rows run the same trajectory, as under `gymnasium.make_vec`'s randomized draws. With
+//! `--same-rows` every row is at 0.4 g: rows `i` and `i + R` (R records) are then the same episode in
+//! lock-step, and the exact Wen map's retakes of one chunk come in identical sets that fill its
+//! retake groups; that measured 15-25 % faster than distinct rows at 2 ms (not what a user's batch
+//! does).
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 use isobridge_env::*;
@@ -20,24 +29,33 @@ fn main() {
     }
     let n: usize = args[1].parse().expect("N must be a whole number");
     let seconds: f64 = args[2].parse().expect("SECONDS must be a number");
-    let (params, files) = match args[3].strip_prefix("--params=") {
+    let same_rows = args[3] == "--same-rows";
+    let rest = if same_rows { 4 } else { 3 };
+    if args.len() <= rest {
+        eprintln!("usage: bench_batch N SECONDS [--same-rows] [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]");
+        std::process::exit(2);
+    }
+    let (params, files) = match args[rest].strip_prefix("--params=") {
         Some(json) => {
             let mut v = serde_json::to_value(BridgeParams::default()).expect("params");
             let over: serde_json::Value = serde_json::from_str(json).unwrap_or_else(|e| panic!("--params: {e}"));
             for (k, x) in over.as_object().expect("--params must be a JSON object") {
                 v[k] = x.clone();
             }
-            (serde_json::from_value::<BridgeParams>(v).unwrap_or_else(|e| panic!("--params: {e}")), &args[4..])
+            (serde_json::from_value::<BridgeParams>(v).unwrap_or_else(|e| panic!("--params: {e}")), &args[rest + 1..])
         }
-        None => (BridgeParams::default(), &args[3..]),
+        None => (BridgeParams::default(), &args[rest..]),
     };
-    let motions: Vec<GroundMotion> = files
-        .iter()
-        .map(|p| ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).and_then(|m| m.scaled_to_pga(0.4)).unwrap_or_else(|e| panic!("{e}")))
-        .collect();
+    let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| panic!("{e}")))).collect();
+    let golden = 0.5 * (1.0 + 5f64.sqrt());
+    let view = |i: usize| {
+        let r = &records[i % records.len()];
+        let pga_g = if same_rows { 0.4 } else { 0.2 + 0.4 * (i as f64 / golden).fract() };
+        MotionView::new(r.clone(), pga_g * units::G / r.pga(), 0, r.accel.len(), r.name.clone()).unwrap_or_else(|e| panic!("{e}"))
+    };
     let config = EpisodeConfig { obs: ObsConfig { n_pending: 6, ..ObsConfig::default() }, ..EpisodeConfig::default() };
     let fresh: Vec<Episode> = (0..n)
-        .map(|i| Episode::new(params.clone(), motions[i % motions.len()].clone(), Controller::Passive, config, i as u64).expect("episode"))
+        .map(|i| Episode::new(params.clone(), view(i), Controller::Passive, config, i as u64).expect("episode"))
         .collect();
     let d = config.obs.size();
     let mut batch = Batch::new(n, d);

@@ -14,7 +14,8 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
    alternately pair by pair (the load of a shared machine drifts). The RK4 reference's cost is
    reported too.
 3. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the exact map at 1 ms on
-   1 and 2 threads.
+   1 and 2 threads, its rows distinct (each record at its own PGA), as the randomized rows of
+   ``make_vec`` are: identical rows would share their retakes.
 
 Usage: python experiments/benchmarks/bench_accuracy.py [--quick] [--repeats 3] [--seconds 3]
 """

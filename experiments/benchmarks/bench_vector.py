@@ -157,7 +157,8 @@ def rust_once(n: int, seconds: float, threads: int | None = None) -> float:
     env = dict(os.environ)
     if threads is not None:
         env["RAYON_NUM_THREADS"] = str(threads)
-    r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), *[str(GM / f) for f in RECORDS]], capture_output=True, text=True, env=env, check=True)
+    # --same-rows: every row at PGA 0.4 g, the fixed configuration make_vec is compared with here.
+    r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), "--same-rows", *[str(GM / f) for f in RECORDS]], capture_output=True, text=True, env=env, check=True)
     return float(json.loads(r.stdout)["env_steps_per_s"])
 
 

@@ -12,6 +12,7 @@ use crate::episode::{step_groups, step_lanes, Episode, StepResult, N_SIGNALS};
 /// Batches of at most this many rows are stepped on the calling thread (tunable by measurement:
 /// `SEQUENTIAL_ROWS`; see experiments/benchmarks).
 pub const SEQUENTIAL_ROWS: usize = 16;
+const _: () = assert!(SEQUENTIAL_ROWS <= TASK_ROWS, "a sequential batch is one task");
 
 /// Rows stepped together on `Lanes<LANES>` (4 f64 = one AVX2 register; 8 on AVX2 measured no faster).
 pub const LANES: usize = 4;
@@ -25,8 +26,18 @@ pub const WIDE_LANES: usize = 8;
 /// across them (see [`step_groups`]; tunable by measurement, experiments/benchmarks).
 pub const GROUPS: usize = 4;
 
-/// Rows of one task: `GROUPS` groups of `LANES`.
+/// Rows of one lock-step chunk: `GROUPS` groups of `LANES`.
 pub const CHUNK_ROWS: usize = LANES * GROUPS;
+
+/// Rows of one task (rayon's unit of work): two lock-step chunks, or, where the processor has
+/// AVX-512, one lock-step chunk of `TASK_ROWS / WIDE_LANES` groups of [`WIDE_LANES`]. Retakes gather
+/// across more lanes there: with distinct rows (the exact map at 2 ms, PGA 0.2-0.8 g) a 16-row
+/// chunk had 2.4 lanes to retake per physics step on average (none in 24 % of the steps, exactly
+/// one, retaken alone, in 14 %), a 32-row chunk 4.7. Against 16-row tasks, alternately (the raw
+/// loop, N = 1024, distinct rows at 0.2-0.6 g): +6 % bridge-s/s at 2 ms on one pinned thread (8
+/// pairs, 7 wins, 0.97-1.10x), +3 % on two threads (6 pairs, 5 wins), none at 1 ms (6 pairs,
+/// 0.98-1.03x), where fewer steps are retaken.
+pub const TASK_ROWS: usize = 2 * CHUNK_ROWS;
 
 /// Step LANES compatible episodes together, with AVX2 code where the processor has it. The
 /// arithmetic is the same IEEE operations either way (no FMA), so the results are too.
@@ -76,6 +87,26 @@ unsafe fn step_groups_avx2(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepR
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn step_groups_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; WIDE_LANES]; CHUNK_ROWS / WIDE_LANES] {
     step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }>(eps, actions)
+}
+
+/// Whether the processor has AVX-512 F, DQ and VL (the wide lane groups).
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
+/// Step `TASK_ROWS` compatible episodes in lock-step into `results` as `TASK_ROWS / WIDE_LANES`
+/// groups of [`WIDE_LANES`]. Only where the processor has AVX-512 F, DQ and VL ([`has_avx512`]).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+unsafe fn step_task_avx512(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
+    results.copy_from_slice(step_groups::<WIDE_LANES, { TASK_ROWS / WIDE_LANES }>(eps, actions).as_flattened());
 }
 
 /// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.
@@ -170,40 +201,29 @@ impl Batch {
             }
         }
         let d = self.obs_size;
-        // Chunks of CHUNK_ROWS rows run as lane groups in lock-step (see `step_chunk`). Small batches run on the
+        // Tasks of TASK_ROWS rows run as lane groups in lock-step (see `step_task`). Small batches run on the
         // calling thread: waking the worker threads costs more than they would save there.
         if n <= SEQUENTIAL_ROWS {
-            let chunks = self
-                .rows
-                .chunks_mut(CHUNK_ROWS)
-                .zip(out.obs.chunks_mut(d * CHUNK_ROWS).zip(out.signals.chunks_mut(N_SIGNALS * CHUNK_ROWS)))
-                .zip(out.rewards.chunks_mut(CHUNK_ROWS))
-                .zip(out.terminated.chunks_mut(CHUNK_ROWS))
-                .zip(out.truncated.chunks_mut(CHUNK_ROWS))
-                .zip(out.diverged.chunks_mut(CHUNK_ROWS))
-                .zip(out.stroke_exceeded.chunks_mut(CHUNK_ROWS))
-                .zip(actions.chunks(CHUNK_ROWS).zip(skip.chunks(CHUNK_ROWS)));
-            for (((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk)) in chunks {
-                step_chunk(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)?;
-            }
-            return Ok(());
+            // One task (SEQUENTIAL_ROWS <= TASK_ROWS).
+            let StepBuffers { obs, signals: sig, rewards: rew, terminated: term, truncated: trunc, diverged: div, stroke_exceeded: stroke } = out;
+            return step_task(&mut self.rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, actions, skip, d);
         }
         self.rows
-            .par_chunks_mut(CHUNK_ROWS)
-            .zip(out.obs.par_chunks_mut(d * CHUNK_ROWS).zip(out.signals.par_chunks_mut(N_SIGNALS * CHUNK_ROWS)))
-            .zip(out.rewards.par_chunks_mut(CHUNK_ROWS))
-            .zip(out.terminated.par_chunks_mut(CHUNK_ROWS))
-            .zip(out.truncated.par_chunks_mut(CHUNK_ROWS))
-            .zip(out.diverged.par_chunks_mut(CHUNK_ROWS))
-            .zip(out.stroke_exceeded.par_chunks_mut(CHUNK_ROWS))
-            .zip(actions.par_chunks(CHUNK_ROWS).zip(skip.par_chunks(CHUNK_ROWS)))
+            .par_chunks_mut(TASK_ROWS)
+            .zip(out.obs.par_chunks_mut(d * TASK_ROWS).zip(out.signals.par_chunks_mut(N_SIGNALS * TASK_ROWS)))
+            .zip(out.rewards.par_chunks_mut(TASK_ROWS))
+            .zip(out.terminated.par_chunks_mut(TASK_ROWS))
+            .zip(out.truncated.par_chunks_mut(TASK_ROWS))
+            .zip(out.diverged.par_chunks_mut(TASK_ROWS))
+            .zip(out.stroke_exceeded.par_chunks_mut(TASK_ROWS))
+            .zip(actions.par_chunks(TASK_ROWS).zip(skip.par_chunks(TASK_ROWS)))
             .try_for_each(|(((((((rows, (obs, sig)), rew), term), trunc), div), stroke), (acts, sk))| {
-                step_chunk(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)
+                step_task(rows, ChunkOut { obs, sig, rew, term, trunc, div, stroke }, acts, sk, d)
             })
     }
 }
 
-/// One chunk's output slices (up to CHUNK_ROWS rows).
+/// One task's output slices (up to TASK_ROWS rows).
 struct ChunkOut<'a> {
     obs: &'a mut [f32],
     sig: &'a mut [f64],
@@ -220,16 +240,50 @@ fn compatible(rows: &[Option<Episode>], sk: &[bool]) -> Result<bool, String> {
     Ok(!sk.iter().any(|s| *s) && rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first))))
 }
 
-/// Step up to CHUNK_ROWS rows: as GROUPS lane groups in lock-step when all CHUNK_ROWS are
+/// Step up to TASK_ROWS rows: in one lock-step chunk of TASK_ROWS where the processor has AVX-512
+/// and all are compatible and unskipped, else chunk by chunk ([`step_chunk`]); then their outputs.
+/// Either way each row computes the same bits.
+fn step_task(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk: &[bool], d: usize) -> Result<(), String> {
+    let n = rows.len();
+    let mut results = [StepResult::default(); TASK_ROWS];
+    if n == TASK_ROWS && has_avx512() && compatible(rows, sk)? {
+        let mut it = rows.iter_mut();
+        let mut eps: [&mut Episode; TASK_ROWS] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
+        // SAFETY: the processor supports AVX-512F, DQ and VL (has_avx512, checked just above).
+        #[cfg(target_arch = "x86_64")]
+        unsafe {
+            step_task_avx512(&mut eps, acts, &mut results)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        unreachable!("has_avx512 is false off x86_64 ({} rows)", eps.len());
+    } else {
+        for ((rows, (acts, sk)), res) in rows.chunks_mut(CHUNK_ROWS).zip(acts.chunks(CHUNK_ROWS).zip(sk.chunks(CHUNK_ROWS))).zip(results.chunks_mut(CHUNK_ROWS)) {
+            step_chunk(rows, acts, sk, res)?;
+        }
+    }
+    for k in 0..n {
+        let ep = rows[k].as_ref().ok_or("row was never reset")?;
+        ep.observe(&mut out.obs[k * d..(k + 1) * d])?;
+        out.sig[k * N_SIGNALS..(k + 1) * N_SIGNALS].copy_from_slice(&ep.signals());
+        let r = &results[k];
+        out.rew[k] = r.reward;
+        out.term[k] = r.terminated;
+        out.trunc[k] = r.truncated;
+        out.div[k] = r.diverged;
+        out.stroke[k] = r.stroke_exceeded;
+    }
+    Ok(())
+}
+
+/// Step up to CHUNK_ROWS rows into `results`: as GROUPS lane groups in lock-step when all CHUNK_ROWS are
 /// compatible and unskipped; else by groups of LANES, together on vector lanes where LANES
 /// compatible, unskipped rows are, else one lane per row. Either way each row computes the same bits.
-fn step_chunk(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk: &[bool], d: usize) -> Result<(), String> {
+fn step_chunk(rows: &mut [Option<Episode>], acts: &[f64], sk: &[bool], results: &mut [StepResult]) -> Result<(), String> {
     let n = rows.len();
-    let mut results = [StepResult::default(); CHUNK_ROWS];
     if n == CHUNK_ROWS && compatible(rows, sk)? {
         let mut it = rows.iter_mut();
         let mut eps: [&mut Episode; CHUNK_ROWS] = std::array::from_fn(|_| it.next().and_then(|r| r.as_mut()).expect("checked above"));
-        step_groups_chunk(&mut eps, acts, &mut results);
+        step_groups_chunk(&mut eps, acts, results);
     } else {
         for (c, (rows, (acts, sk))) in rows.chunks_mut(LANES).zip(acts.chunks(LANES).zip(sk.chunks(LANES))).enumerate() {
             let res = &mut results[c * LANES..];
@@ -246,17 +300,6 @@ fn step_chunk(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk:
                 }
             }
         }
-    }
-    for k in 0..n {
-        let ep = rows[k].as_ref().ok_or("row was never reset")?;
-        ep.observe(&mut out.obs[k * d..(k + 1) * d])?;
-        out.sig[k * N_SIGNALS..(k + 1) * N_SIGNALS].copy_from_slice(&ep.signals());
-        let r = &results[k];
-        out.rew[k] = r.reward;
-        out.term[k] = r.terminated;
-        out.trunc[k] = r.truncated;
-        out.div[k] = r.diverged;
-        out.stroke[k] = r.stroke_exceeded;
     }
     Ok(())
 }

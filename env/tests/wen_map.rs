@@ -86,13 +86,14 @@ fn lane_groups_compute_what_each_row_computes_alone() {
 
 #[test]
 fn lock_step_chunks_compute_what_each_row_computes_alone() {
-    // A batch of one full lock-step chunk and a partial one (batch::CHUNK_ROWS + 5 rows): two
-    // records, the four loops above and a jittery command per row, so that steps reverse in many
-    // rows at once and their retakes gather across lane groups. Every row must compute, bit for
-    // bit, what it computes alone.
+    // A batch of one full task (batch::TASK_ROWS rows: one lock-step chunk of four groups of eight
+    // where the processor has AVX-512, else two of four groups of four), then a task of one full
+    // lock-step chunk (batch::CHUNK_ROWS) and 5 rows more: two records, the four loops above and a
+    // jittery command per row, so that steps reverse in many rows at once and their retakes gather
+    // across lane groups. Every row must compute, bit for bit, what it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
-    let n = batch::CHUNK_ROWS + 5;
+    let n = batch::TASK_ROWS + batch::CHUNK_ROWS + 5;
     let config = EpisodeConfig::default();
     let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, config, i as u64).unwrap();
     let mut alone: Vec<Episode> = (0..n).map(make).collect();

@@ -12,8 +12,8 @@
 //! that no two rows run the same trajectory, as under `gymnasium.make_vec`'s randomized draws. With
 //! `--same-rows` every row is at 0.4 g: rows `i` and `i + R` (R records) are then the same episode in
 //! lock-step, and the exact Wen map's retakes of one chunk come in identical sets that fill its
-//! retake groups; that measured 15-25 % faster than distinct rows at 2 ms (not what a user's batch
-//! does).
+//! retake groups; at 2 ms that measured 22-28 % faster than distinct rows at the same mean PGA (3
+//! pairs, one thread; not what a user's batch does).
 
 use std::path::Path;
 use std::sync::Arc;

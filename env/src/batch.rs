@@ -65,7 +65,7 @@ unsafe fn step_group_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> 
 fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl") {
+        if has_avx512() {
             // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
             return results.copy_from_slice(unsafe { step_groups_avx512(eps, actions) }.as_flattened());
         }

@@ -29,14 +29,25 @@ pub const GROUPS: usize = 4;
 /// Rows of one lock-step chunk: `GROUPS` groups of `LANES`.
 pub const CHUNK_ROWS: usize = LANES * GROUPS;
 
+/// Lanes the exact map's retakes of a lock-step chunk of `LANES`-wide groups are gathered into (see
+/// [`step_groups`]): four at a time, a last one alone (+12 % bridge-s/s at 2 ms against each group
+/// retaking on all its lanes, measured in issue 14's third stop).
+pub const RETAKE_LANES: usize = LANES;
+
+/// Lanes the retakes of a chunk of [`WIDE_LANES`]-wide groups run on: one, each retaking lane alone.
+/// Retakes cost about the same per lane whatever their width. Against four at a time (the raw loop,
+/// N = 1024, distinct rows, one pinned thread, alternately): 2 ms 1.00x (11 pairs, 0.96-1.06x), 1 ms
+/// 1.01x (4 pairs, 4 wins); eight at a time (512-bit) 0.88x at 2 ms (4 pairs, 0.86-0.89x). One lane
+/// is also the least code to compile.
+pub const WIDE_RETAKE_LANES: usize = 1;
+
 /// Rows of one task (rayon's unit of work): two lock-step chunks, or, where the processor has
-/// AVX-512, one lock-step chunk of `TASK_ROWS / WIDE_LANES` groups of [`WIDE_LANES`]. Retakes gather
-/// across more lanes there: with distinct rows (the exact map at 2 ms, PGA 0.2-0.8 g) a 16-row
-/// chunk had 2.4 lanes to retake per physics step on average (none in 24 % of the steps, exactly
-/// one, retaken alone, in 14 %), a 32-row chunk 4.7. Against 16-row tasks, alternately (the raw
-/// loop, N = 1024, distinct rows at 0.2-0.6 g): +6 % bridge-s/s at 2 ms on one pinned thread (8
-/// pairs, 7 wins, 0.97-1.10x), +3 % on two threads (6 pairs, 5 wins), none at 1 ms (6 pairs,
-/// 0.98-1.03x), where fewer steps are retaken.
+/// AVX-512, one lock-step chunk of `TASK_ROWS / WIDE_LANES` groups of [`WIDE_LANES`]. With distinct
+/// rows (the exact map at 2 ms, PGA 0.2-0.8 g) a 16-row chunk had 2.4 lanes to retake per physics
+/// step on average (none in 24 % of the steps, exactly one in 14 %), a 32-row chunk 4.7. Against
+/// 16-row tasks, alternately (the raw loop, N = 1024, distinct rows at 0.2-0.6 g, retakes then four
+/// at a time): +6 % bridge-s/s at 2 ms on one pinned thread (8 pairs, 7 wins, 0.97-1.10x), +3 % on
+/// two threads (6 pairs, 5 wins), none at 1 ms (6 pairs, 0.98-1.03x).
 pub const TASK_ROWS: usize = 2 * CHUNK_ROWS;
 
 /// Step LANES compatible episodes together, with AVX2 code where the processor has it. The
@@ -74,19 +85,19 @@ fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64], results: &mut [S
             return results.copy_from_slice(unsafe { step_groups_avx2(eps, actions) }.as_flattened());
         }
     }
-    results.copy_from_slice(step_groups::<LANES, GROUPS>(eps, actions).as_flattened());
+    results.copy_from_slice(step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions).as_flattened());
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn step_groups_avx2(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
-    step_groups::<LANES, GROUPS>(eps, actions)
+    step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn step_groups_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; WIDE_LANES]; CHUNK_ROWS / WIDE_LANES] {
-    step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }>(eps, actions)
+    step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }, WIDE_RETAKE_LANES>(eps, actions)
 }
 
 /// Whether the processor has AVX-512 F, DQ and VL (the wide lane groups).
@@ -106,7 +117,7 @@ fn has_avx512() -> bool {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn step_task_avx512(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
-    results.copy_from_slice(step_groups::<WIDE_LANES, { TASK_ROWS / WIDE_LANES }>(eps, actions).as_flattened());
+    results.copy_from_slice(step_groups::<WIDE_LANES, { TASK_ROWS / WIDE_LANES }, WIDE_RETAKE_LANES>(eps, actions).as_flattened());
 }
 
 /// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.

@@ -405,19 +405,19 @@ impl Episode {
 /// `check_step` and all are `lanes_compatible`.
 #[inline(always)]
 pub fn step_lanes<const L: usize>(mut eps: [&mut Episode; L], actions: [f64; L]) -> [StepResult; L] {
-    let [r] = step_groups::<L, 1>(&mut eps, &actions);
+    let [r] = step_groups::<L, 1, L>(&mut eps, &actions);
     r
 }
 
 /// Advance `G` groups of `L` episodes (`eps[g * L + i]` is lane `i` of group `g`) one control period
 /// in lock-step: each group's physics on `Lanes<L>` as [`step_lanes`] does, and the exact map's
 /// retakes (the steps that reversed or crossed the notch, `retake`) gathered across the groups
-/// into full groups of four lanes, so that a lane retaking alone does not cost a whole group's
+/// into groups of `R` lanes, so that a lane retaking alone does not cost a whole group's
 /// substeps. Every lane computes exactly what its episode would alone (the lanes of a computation
 /// never mix), whichever lanes it shares a retake with. The caller guarantees `eps.len() == L * G`,
 /// that every episode passes `check_step` and that all are `lanes_compatible`.
 #[inline(always)]
-pub fn step_groups<const L: usize, const G: usize>(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; L]; G] {
+pub fn step_groups<const L: usize, const G: usize, const R: usize>(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; L]; G] {
     assert!(eps.len() == L * G && actions.len() == L * G, "step_groups: {} episodes and {} actions for {G} groups of {L}", eps.len(), actions.len());
     let dt = eps[0].dt;
     let n_sub = eps[0].n_sub;
@@ -436,7 +436,7 @@ pub fn step_groups<const L: usize, const G: usize>(eps: &mut [&mut Episode], act
             group.take_step(rows, wen_map, dt);
         }
         if wen_map {
-            retake_near(eps, &mut groups, dt);
+            retake_near::<L, G, R>(eps, &mut groups, dt);
         }
         for (g, group) in groups.iter_mut().enumerate() {
             group.end_substep(&mut eps[g * L..(g + 1) * L], wen_map);
@@ -672,35 +672,39 @@ impl<const L: usize> Group<L> {
     }
 }
 
-/// Retake the current physics step of every lane of `groups` that asked for it, four lanes at a
-/// time from wherever they are (a last one alone; two or three on four lanes, the rest idle).
+/// Retake the current physics step of every lane of `groups` that asked for it, `R` lanes at a time
+/// in the order of the rows (the last two to `R - 1` on `R` lanes, the rest idle; a last one alone).
+/// Each width is one call of [`retake_lanes`], so that its code is inlined once.
 #[inline(always)]
-fn retake_near<const L: usize, const G: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], dt: f64) {
-    let mut picks = [(0usize, 0usize); 4];
-    let mut n = 0;
-    for g in 0..G {
-        if !groups[g].near.iter().any(|b| *b) {
-            continue;
-        }
-        for i in 0..L {
-            if groups[g].near[i] {
-                picks[n] = (g, i);
-                n += 1;
-                if n == 4 {
-                    retake_lanes::<L, G, 4>(eps, groups, picks, [true; 4], dt);
-                    n = 0;
+fn retake_near<const L: usize, const G: usize, const R: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], dt: f64) {
+    let near: [Mask<L>; G] = std::array::from_fn(|g| groups[g].near);
+    let mut lanes = (0..G).flat_map(|g| (0..L).map(move |i| (g, i))).filter(|&(g, i)| near[g][i]);
+    loop {
+        let mut picks = [(0usize, 0usize); R];
+        let mut n = 0;
+        while n < R {
+            match lanes.next() {
+                Some(p) => {
+                    picks[n] = p;
+                    n += 1;
                 }
+                None => break,
             }
         }
-    }
-    match n {
-        0 => {}
-        1 => retake_lanes::<L, G, 1>(eps, groups, [picks[0]], [true], dt),
-        _ => {
-            // The idle lanes repeat the first pick and are not taken (nothing of theirs is kept).
-            let take: [bool; 4] = std::array::from_fn(|k| k < n);
-            let padded: [(usize, usize); 4] = std::array::from_fn(|k| if k < n { picks[k] } else { picks[0] });
-            retake_lanes::<L, G, 4>(eps, groups, padded, take, dt);
+        if n == 0 {
+            return;
+        }
+        if n == 1 && R > 1 {
+            return retake_lanes::<L, G, 1>(eps, groups, [picks[0]], [true], dt);
+        }
+        // The idle lanes repeat the first pick and are not taken (nothing of theirs is kept).
+        let take: [bool; R] = std::array::from_fn(|k| k < n);
+        for k in n..R {
+            picks[k] = picks[0];
+        }
+        retake_lanes::<L, G, R>(eps, groups, picks, take, dt);
+        if n < R {
+            return;
         }
     }
 }

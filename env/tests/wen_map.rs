@@ -90,7 +90,8 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
     // where the processor has AVX-512, else two of four groups of four), then a task of one full
     // lock-step chunk (batch::CHUNK_ROWS) and 5 rows more: two records, the four loops above and a
     // jittery command per row, so that steps reverse in many rows at once and their retakes gather
-    // across lane groups. Every row must compute, bit for bit, what it computes alone.
+    // across lane groups (four at a time on AVX2; one at a time on AVX-512). Every row must compute,
+    // bit for bit, what it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
     let n = batch::TASK_ROWS + batch::CHUNK_ROWS + 5;
@@ -126,9 +127,10 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
 
 #[test]
 fn both_lane_widths_compute_what_each_row_computes_alone() {
-    // The batch steps a lock-step chunk as four groups of four lanes (AVX2) or, where the processor
-    // has AVX-512, two groups of eight: both widths, called directly (portable code, whatever this
-    // processor has), must compute every row bit for bit as it computes alone.
+    // The batch steps a lock-step chunk as four groups of four lanes (AVX2; retakes four at a time)
+    // or, where the processor has AVX-512, two groups of eight (retakes one at a time): both, called
+    // directly (portable code, whatever this processor has), must compute every row bit for bit as
+    // it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
     let n = batch::CHUNK_ROWS;
@@ -139,8 +141,8 @@ fn both_lane_widths_compute_what_each_row_computes_alone() {
     let mut k = 0u32;
     while !alone.iter().any(|e| e.is_done()) {
         let actions: Vec<f64> = (0..n).map(|i| 0.3 * (0.53 * f64::from(k) + i as f64).sin() + 0.2 * (3.1 * f64::from(k)).cos()).collect();
-        let r4 = episode::step_groups::<4, 4>(&mut four.iter_mut().collect::<Vec<_>>(), &actions);
-        let r8 = episode::step_groups::<8, 2>(&mut eight.iter_mut().collect::<Vec<_>>(), &actions);
+        let r4 = episode::step_groups::<4, 4, { batch::RETAKE_LANES }>(&mut four.iter_mut().collect::<Vec<_>>(), &actions);
+        let r8 = episode::step_groups::<8, 2, { batch::WIDE_RETAKE_LANES }>(&mut eight.iter_mut().collect::<Vec<_>>(), &actions);
         for (i, e) in alone.iter_mut().enumerate() {
             let r = e.step(actions[i]).unwrap();
             assert_eq!(r.reward.to_bits(), r4[i / 4][i % 4].reward.to_bits(), "four lanes: row {i} step {k}");

@@ -36,9 +36,9 @@ pub const RETAKE_LANES: usize = LANES;
 
 /// Lanes the retakes of a chunk of [`WIDE_LANES`]-wide groups run on: one, each retaking lane alone.
 /// Retakes cost about the same per lane whatever their width. Against four at a time (the raw loop,
-/// N = 1024, distinct rows, one pinned thread, alternately): 2 ms 1.00x (11 pairs, 0.96-1.06x), 1 ms
+/// N = 1024, distinct rows, one pinned thread, alternately): 2 ms 0.99x (23 pairs, 0.95-1.17x), 1 ms
 /// 1.01x (4 pairs, 4 wins); eight at a time (512-bit) 0.88x at 2 ms (4 pairs, 0.86-0.89x). One lane
-/// is also the least code to compile.
+/// is also the least code to compile (the raw loop's release build 310 s against 631 s).
 pub const WIDE_RETAKE_LANES: usize = 1;
 
 /// Rows of one task (rayon's unit of work): two lock-step chunks, or, where the processor has

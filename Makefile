@@ -26,7 +26,7 @@ $(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
 	@touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
-# randomization, seeds 0-4), ranked, through `isobridge bench` (1 min 51 s measured in a fresh clone on 2 cores with 15 models, nothing else running; 12 min beside a training run in an earlier stop).
+# randomization, seeds 0-4), ranked, through `isobridge bench` (2 min 10 s measured in a fresh clone on 2 cores in issue 14's stop 25, nothing else running; 1 min 51 s in an earlier stop; 12 min beside a training run).
 run: setup
 	$(VENV)/bin/isobridge bench --all
 

@@ -551,8 +551,8 @@ impl<const L: usize> Group<L> {
                     if e.model.filtered() {
                         // The measured acceleration is a state: its boundary samples, linear between.
                         e.acc_line.push(st.af.0[i]);
-                        for (q, uq) in u.iter_mut().enumerate() {
-                            *uq -= e.gain * e.acc_line.get_frac(n as f64 + phi - 0.5 * q as f64);
+                        for (uq, a) in u.iter_mut().zip(e.acc_line.get_frac_halves(n as f64 + phi)) {
+                            *uq -= e.gain * a;
                         }
                     } else {
                         // The true z'' has cusps far narrower than a step at velocity reversals; the
@@ -566,8 +566,8 @@ impl<const L: usize> Group<L> {
                 let k = e.model.virtual_stiffness;
                 if k > 0.0 {
                     e.x_line.push(st.x.0[i]);
-                    for (q, uq) in u.iter_mut().enumerate() {
-                        *uq -= k * e.x_line.get_frac(n as f64 + phi - 0.5 * q as f64);
+                    for (uq, x) in u.iter_mut().zip(e.x_line.get_frac_halves(n as f64 + phi)) {
+                        *uq -= k * x;
                     }
                 }
                 for q in 0..3 {

@@ -374,10 +374,22 @@ impl<const L: usize> StateLanes<L> {
     }
 
     /// Lane `i` set to `one`'s only lane.
+    #[inline(always)]
     pub fn set_lane(&mut self, i: usize, one: &State) {
-        let all = StateLanes::<L>::gather([one; L]);
-        let mask: Mask<L> = std::array::from_fn(|k| k == i);
-        *self = StateLanes::select(mask, &all, self);
+        self.x.0[i] = one.rel_disp;
+        self.v.0[i] = one.rel_vel;
+        self.y.0[i] = one.wen_y;
+        self.f.0[i] = one.actuator_force;
+        self.sf.0[i] = one.servo_force;
+        self.sr.0[i] = one.servo_rate;
+        self.af.0[i] = one.accel_measured;
+        self.ar.0[i] = one.accel_measured_rate;
+        self.gf.0[i] = one.ground_measured;
+        self.gr.0[i] = one.ground_measured_rate;
+        self.e_in.0[i] = one.energy.input;
+        self.e_fric.0[i] = one.energy.friction;
+        self.e_damp.0[i] = one.energy.damping;
+        self.e_ctrl.0[i] = one.energy.control;
     }
 
     /// `a` in the lanes of `mask`, `b` elsewhere.
@@ -583,17 +595,13 @@ pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L
     // (the same weights), i.e. the change of the absolute velocity over the step divided by dt.
     let sixth = Lanes::splat(1.0 / 6.0);
     let mean_accel = sum.v * sixth + (d.ground_accel[0] + Lanes::splat(4.0) * d.ground_accel[1] + d.ground_accel[2]) * sixth;
-    // k2.x, k3.x, k4.x are the stages' velocities.
-    let vs = [v_start, k2.x, k3.x, k4.x, s.v];
-    let near = std::array::from_fn(|i| {
-        let (mut lo, mut hi, mut slow) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY);
-        for v in vs {
-            lo = lo.min(v.0[i]);
-            hi = hi.max(v.0[i]);
-            slow = slow.min(v.0[i].abs());
-        }
-        (lo < 0.0 && hi > 0.0) | ((slow < m.notch_speed.0[i]) & (hi - lo > m.notch_span.0[i]))
-    });
+    // k2.x, k3.x, k4.x are the stages' velocities: their range and slowest speed, on whole registers.
+    let vs = [k2.x, k3.x, k4.x, s.v];
+    let (lo, hi, slow) = vs.iter().fold((v_start, v_start, v_start.abs()), |(lo, hi, slow), &v| (lo.min(v), hi.max(v), slow.min(v.abs())));
+    let zero = Lanes::splat(0.0);
+    let (neg, pos) = (zero.gt(lo), hi.gt(zero));
+    let (in_notch, spans) = (m.notch_speed.gt(slow), (hi - lo).gt(m.notch_span));
+    let near = std::array::from_fn(|i| (neg[i] & pos[i]) | (in_notch[i] & spans[i]));
     (out, mean_accel, near)
 }
 

@@ -194,9 +194,9 @@ impl DelayLine {
         }
     }
 
-    /// [`DelayLine::get_frac`] at `lag`, `lag - 0.5` and `lag - 1` (`lag >= 1`), the same bits, from
-    /// one index computation: the three lie within three neighbouring pushes (`lag - 1` and
-    /// `lag - 0.5` are exact for `lag >= 1`), so each is a blend of two of them.
+    /// [`DelayLine::get_frac`] at `lag`, `lag - 0.5` and `lag - 1` (`lag >= 1`), the same bits, each
+    /// push read once: the three lie within three neighbouring pushes (`lag - 1` and `lag - 0.5` are
+    /// exact for `lag >= 1`), so each is a blend of two of them.
     #[inline]
     pub fn get_frac_halves(&self, lag: f64) -> [f64; 3] {
         debug_assert!(lag >= 1.0);
@@ -204,9 +204,7 @@ impl DelayLine {
         let i2 = lags[2].floor();
         // The pushes i2, i2 + 1 and (where a blend needs it) i2 + 2 ago.
         let first = i2 as usize;
-        let start = if first <= self.head { self.head - first } else { self.head + self.buf.len() - first };
-        let at = |k: usize| self.buf[if start >= k { start - k } else { start + self.buf.len() - k }];
-        let (v0, v1) = (at(0), at(1));
+        let (v0, v1) = (self.get(first), self.get(first + 1));
         let mut v2 = None;
         lags.map(|l| {
             let i = l.floor();
@@ -216,7 +214,7 @@ impl DelayLine {
             if t == 0.0 {
                 a
             } else {
-                let b = if hi { *v2.get_or_insert_with(|| at(2)) } else { v1 };
+                let b = if hi { *v2.get_or_insert_with(|| self.get(first + 2)) } else { v1 };
                 a + t * (b - a)
             }
         })
@@ -255,7 +253,7 @@ mod tests {
         }
         assert_eq!(d.get_frac(1.0), 9.0);
         assert_eq!(d.get_frac(1.25), 8.75);
-        // The three half-step lags, from one index: the same bits as one by one, whole lags too.
+        // The three half-step lags, each push read once: the same bits as one by one, whole lags too.
         for lag in [1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 2.9] {
             assert_eq!(d.get_frac_halves(lag), [d.get_frac(lag), d.get_frac(lag - 0.5), d.get_frac(lag - 1.0)], "lag {lag}");
         }

@@ -42,13 +42,22 @@ pub const RETAKE_LANES: usize = LANES;
 pub const WIDE_RETAKE_LANES: usize = 1;
 
 /// Rows of one task (rayon's unit of work): two lock-step chunks, or, where the processor has
-/// AVX-512, one lock-step chunk of `TASK_ROWS / WIDE_LANES` groups of [`WIDE_LANES`]. With distinct
+/// AVX-512, one lane group of [`TASK_LANES`] (before, one lock-step chunk of `TASK_ROWS /
+/// WIDE_LANES` groups of [`WIDE_LANES`], which is what the next numbers compare). With distinct
 /// rows (the exact map at 2 ms, PGA 0.2-0.8 g) a 16-row chunk had 2.4 lanes to retake per physics
 /// step on average (none in 24 % of the steps, exactly one in 14 %), a 32-row chunk 4.7. Against
 /// 16-row tasks, alternately (the raw loop, N = 1024, distinct rows at 0.2-0.6 g, retakes then four
 /// at a time): +6 % bridge-s/s at 2 ms on one pinned thread (8 pairs, 7 wins, 0.97-1.10x), +3 % on
 /// two threads (6 pairs, 5 wins), none at 1 ms (6 pairs, 0.98-1.03x).
 pub const TASK_ROWS: usize = 2 * CHUNK_ROWS;
+
+/// Lanes of the one lane group a whole task runs as where the processor has AVX-512: `TASK_ROWS`,
+/// four 512-bit registers per quantity. Against four groups of [`WIDE_LANES`] in lock-step
+/// (alternately; the raw loop, N = 1024, distinct rows; issue 14's stop 27): on one pinned thread
+/// +11 % bridge-s/s at 1 ms (6 pairs, 5 wins, 0.90-1.18x) and +6 % at 2 ms (6 pairs, 6 wins,
+/// 1.03-1.09x; a first set of 6 read 0.96x, 2 wins, 0.94-1.34x); on two threads +14 % at 1 ms
+/// and +6 % at 2 ms (4 pairs each, all wins). Stop 26 had read +2.5 % and +3 % (7 pairs each).
+pub const TASK_LANES: usize = TASK_ROWS;
 
 /// Step LANES compatible episodes together, with AVX2 code where the processor has it. The
 /// arithmetic is the same IEEE operations either way (no FMA), so the results are too.
@@ -112,12 +121,12 @@ fn has_avx512() -> bool {
     }
 }
 
-/// Step `TASK_ROWS` compatible episodes in lock-step into `results` as `TASK_ROWS / WIDE_LANES`
-/// groups of [`WIDE_LANES`]. Only where the processor has AVX-512 F, DQ and VL ([`has_avx512`]).
+/// Step `TASK_ROWS` compatible episodes together into `results` as one group of [`TASK_LANES`].
+/// Only where the processor has AVX-512 F, DQ and VL ([`has_avx512`]).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
 unsafe fn step_task_avx512(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
-    results.copy_from_slice(step_groups::<WIDE_LANES, { TASK_ROWS / WIDE_LANES }, WIDE_RETAKE_LANES>(eps, actions).as_flattened());
+    results.copy_from_slice(step_groups::<TASK_LANES, 1, WIDE_RETAKE_LANES>(eps, actions).as_flattened());
 }
 
 /// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.
@@ -251,7 +260,7 @@ fn compatible(rows: &[Option<Episode>], sk: &[bool]) -> Result<bool, String> {
     Ok(!sk.iter().any(|s| *s) && rows.iter().all(|r| r.as_ref().is_some_and(|e| e.lanes_compatible(first))))
 }
 
-/// Step up to TASK_ROWS rows: in one lock-step chunk of TASK_ROWS where the processor has AVX-512
+/// Step up to TASK_ROWS rows: as one lane group of [`TASK_LANES`] where the processor has AVX-512
 /// and all are compatible and unskipped, else chunk by chunk ([`step_chunk`]); then their outputs.
 /// Either way each row computes the same bits.
 fn step_task(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk: &[bool], d: usize) -> Result<(), String> {

@@ -126,38 +126,44 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
 }
 
 #[test]
-fn both_lane_widths_compute_what_each_row_computes_alone() {
-    // The batch steps a lock-step chunk as four groups of four lanes (AVX2; retakes four at a time)
-    // or, where the processor has AVX-512, two groups of eight (retakes one at a time): both, called
-    // directly (portable code, whatever this processor has), must compute every row bit for bit as
-    // it computes alone.
+fn every_lane_width_computes_what_each_row_computes_alone() {
+    // The batch steps rows as four groups of four lanes in lock-step (AVX2; retakes four at a
+    // time), where the processor has AVX-512 as two groups of eight (a chunk, retakes one at a
+    // time) or a whole task as one group of 32: each, called directly (portable code, whatever
+    // this processor has), must compute every row bit for bit as it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
-    let n = batch::CHUNK_ROWS;
+    let n = batch::TASK_ROWS;
+    assert_eq!((batch::TASK_LANES, n % batch::CHUNK_ROWS), (n, 0));
     let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, EpisodeConfig::default(), i as u64).unwrap();
     let mut alone: Vec<Episode> = (0..n).map(make).collect();
-    let mut four: Vec<Episode> = (0..n).map(make).collect();
-    let mut eight: Vec<Episode> = (0..n).map(make).collect();
+    let (mut four, mut eight, mut whole): (Vec<Episode>, Vec<Episode>, Vec<Episode>) = ((0..n).map(make).collect(), (0..n).map(make).collect(), (0..n).map(make).collect());
+    let c = batch::CHUNK_ROWS;
     let mut k = 0u32;
     while !alone.iter().any(|e| e.is_done()) {
         let actions: Vec<f64> = (0..n).map(|i| 0.3 * (0.53 * f64::from(k) + i as f64).sin() + 0.2 * (3.1 * f64::from(k)).cos()).collect();
-        let r4 = episode::step_groups::<4, 4, { batch::RETAKE_LANES }>(&mut four.iter_mut().collect::<Vec<_>>(), &actions);
-        let r8 = episode::step_groups::<8, 2, { batch::WIDE_RETAKE_LANES }>(&mut eight.iter_mut().collect::<Vec<_>>(), &actions);
+        let (mut r4, mut r8) = (Vec::new(), Vec::new());
+        for q in 0..n / c {
+            let rows = q * c..(q + 1) * c;
+            r4.extend(episode::step_groups::<4, 4, { batch::RETAKE_LANES }>(&mut four[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows.clone()]).into_iter().flatten());
+            r8.extend(episode::step_groups::<8, 2, { batch::WIDE_RETAKE_LANES }>(&mut eight[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows]).into_iter().flatten());
+        }
+        let [r32] = episode::step_groups::<{ batch::TASK_LANES }, 1, { batch::WIDE_RETAKE_LANES }>(&mut whole.iter_mut().collect::<Vec<_>>(), &actions);
         for (i, e) in alone.iter_mut().enumerate() {
             let r = e.step(actions[i]).unwrap();
-            assert_eq!(r.reward.to_bits(), r4[i / 4][i % 4].reward.to_bits(), "four lanes: row {i} step {k}");
-            assert_eq!(r.reward.to_bits(), r8[i / 8][i % 8].reward.to_bits(), "eight lanes: row {i} step {k}");
-            assert_eq!(e.state(), four[i].state(), "four lanes: row {i} step {k}");
-            assert_eq!(e.state(), eight[i].state(), "eight lanes: row {i} step {k}");
-            assert_eq!(seen(e), seen(&four[i]), "four lanes: row {i} step {k}");
-            assert_eq!(seen(e), seen(&eight[i]), "eight lanes: row {i} step {k}");
+            for (what, got, ep) in [("four", &r4[i], &four[i]), ("eight", &r8[i], &eight[i]), ("32", &r32[i], &whole[i])] {
+                assert_eq!(r.reward.to_bits(), got.reward.to_bits(), "{what} lanes: row {i} step {k}");
+                assert_eq!(e.state(), ep.state(), "{what} lanes: row {i} step {k}");
+                assert_eq!(seen(e), seen(ep), "{what} lanes: row {i} step {k}");
+            }
         }
         k += 1;
     }
     assert!(k > 1000, "only {k} steps");
     for (i, e) in alone.iter().enumerate() {
-        assert_eq!(e.metrics(), four[i].metrics(), "four lanes: row {i}");
-        assert_eq!(e.metrics(), eight[i].metrics(), "eight lanes: row {i}");
+        for (what, ep) in [("four", &four[i]), ("eight", &eight[i]), ("32", &whole[i])] {
+            assert_eq!(e.metrics(), ep.metrics(), "{what} lanes: row {i}");
+        }
     }
 }
 

@@ -41,9 +41,9 @@ EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 
 
 def ensure_rust_bench() -> None:
-    """Build the raw Rust loop (``env/examples/bench_batch``) if it is not there."""
-    if not RUST_BENCH.exists():
-        subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+    """Build the raw Rust loop (``env/examples/bench_batch``) from the current sources: cargo does
+    nothing when it is up to date, and a binary left from older sources would time old code."""
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
 
 
 def once(run: Callable[[], int], seconds: float) -> float:

@@ -34,11 +34,13 @@ pub const CHUNK_ROWS: usize = LANES * GROUPS;
 /// retaking on all its lanes, measured in issue 14's third stop).
 pub const RETAKE_LANES: usize = LANES;
 
-/// Lanes the retakes of a chunk of [`WIDE_LANES`]-wide groups run on: one, each retaking lane alone.
-/// Retakes cost about the same per lane whatever their width. Against four at a time (the raw loop,
-/// N = 1024, distinct rows, one pinned thread, alternately): 2 ms 0.99x (23 pairs, 0.95-1.17x), 1 ms
-/// 1.01x (4 pairs, 4 wins); eight at a time (512-bit) 0.88x at 2 ms (4 pairs, 0.86-0.89x). One lane
-/// is also the least code to compile (the raw loop's release build 310 s against 631 s).
+/// Lanes the retakes of the AVX-512 groups (a chunk of [`WIDE_LANES`]-wide groups, or a task's one
+/// group of [`TASK_LANES`]) run on: one, each retaking lane alone. Retakes cost about the same per
+/// lane whatever their width. Against four at a time (the raw loop, N = 1024, distinct rows, one
+/// pinned thread, alternately; measured on the chunks of eight-lane groups): 2 ms 0.99x (23 pairs,
+/// 0.95-1.17x), 1 ms 1.01x (4 pairs, 4 wins); eight at a time (512-bit) 0.88x at 2 ms (4 pairs,
+/// 0.86-0.89x). One lane is also the least code to compile (the raw loop's release build 310 s
+/// against 631 s).
 pub const WIDE_RETAKE_LANES: usize = 1;
 
 /// Rows of one task (rayon's unit of work): two lock-step chunks, or, where the processor has

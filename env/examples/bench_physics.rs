@@ -22,9 +22,9 @@ fn run(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f64, usize) {
     let mut sink = 0.0;
     for j in 0..steps {
         d.ground_accel = [table[2 * j], table[2 * j + 1], table[2 * j + 2]];
-        let (o, m, near) = physics::substep_wen_lanes(model, &mut st, &d, dt);
+        let (o, m, near) = physics::substep_wen_lanes(model, &mut st, &d, dt, physics::reversal_substeps(dt));
         sink += o.abs_accel.0[0] + m.0[1];
-        near_count += near.iter().filter(|b| **b).count();
+        near_count += near.iter().filter(|n| **n > 0).count();
     }
     (sink + st.x.0[0], near_count)
 }

@@ -13,8 +13,8 @@ use crate::actuator::{equivalent_delay_s, DelayLine};
 use crate::controller::{self, Controller};
 use crate::ground::{GroundMotion, MotionView};
 use crate::params::BridgeParams;
-use crate::lanes::{Lanes, Mask};
-use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, State, StateLanes};
+use crate::lanes::Lanes;
+use crate::physics::{self, DriveLanes, Model, ModelLanes, Outputs, Retakes, State, StateLanes};
 use crate::metrics::{Accum, Windows};
 use crate::reward;
 use crate::observation;
@@ -466,8 +466,8 @@ struct Group<const L: usize> {
     /// The current physics step's z'' at its start, and its mean (the exact map's coarse steps).
     accel_start: Lanes<L>,
     mean_accel: Lanes<L>,
-    /// Lanes whose current physics step is to be retaken.
-    near: Mask<L>,
+    /// Per lane, the substeps the current physics step is to be retaken as (0: kept).
+    near: Retakes<L>,
 }
 
 #[allow(clippy::needless_range_loop)] // lane i of every per-lane array
@@ -519,7 +519,7 @@ impl<const L: usize> Group<L> {
             ag_start: std::array::from_fn(|i| eps[i].ground(eps[i].substep, 0.0)),
             accel_start: Lanes::splat(0.0),
             mean_accel: Lanes::splat(0.0),
-            near: [false; L],
+            near: [0; L],
         }
     }
 
@@ -630,13 +630,13 @@ impl<const L: usize> Group<L> {
         self.start = self.st;
         let start = &self.start;
         let (out, mean_accel, near) = if wen_map {
-            physics::substep_wen_lanes(&self.model, &mut self.st, &self.d, dt)
+            physics::substep_wen_lanes(&self.model, &mut self.st, &self.d, dt, eps[0].model.reversal_substeps)
         } else {
             let out = physics::substep_lanes(&self.model, &mut self.st, &self.d, dt);
-            (out, out.abs_accel, [false; L])
+            (out, out.abs_accel, [0; L])
         };
         for i in 0..L {
-            if !near[i] {
+            if near[i] == 0 {
                 let e = &mut *eps[i];
                 let j = e.substep;
                 self.cost[i] += e.sample(j, 1.0, start.x.0[i], start.v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i]);
@@ -672,47 +672,62 @@ impl<const L: usize> Group<L> {
     }
 }
 
-/// Retake the current physics step of every lane of `groups` that asked for it, `R` lanes at a time
-/// in the order of the rows (the last two to `R - 1` on `R` lanes, the rest idle; a last one alone).
-/// Each width is one call of [`retake_lanes`], so that its code is inlined once.
+/// Retake the current physics step of every lane of `groups` that asked for it, `R` lanes at a time:
+/// lanes to retake as the same number of substeps share a retake, the count of the first lane left
+/// first, each count's lanes in the order of the rows (the last two to `R - 1` on `R` lanes, the
+/// rest idle; a last one alone). Each width is one call of [`retake_lanes`], so that its code is
+/// inlined once.
 #[inline(always)]
 fn retake_near<const L: usize, const G: usize, const R: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], dt: f64) {
-    let near: [Mask<L>; G] = std::array::from_fn(|g| groups[g].near);
-    let mut lanes = (0..G).flat_map(|g| (0..L).map(move |i| (g, i))).filter(|&(g, i)| near[g][i]);
+    let mut left: [Retakes<L>; G] = std::array::from_fn(|g| groups[g].near);
+    // Lanes before `first` (row order, group by group) have nothing left to retake.
+    let mut first = 0;
     loop {
-        let mut picks = [(0usize, 0usize); R];
-        let mut n = 0;
-        while n < R {
-            match lanes.next() {
-                Some(p) => {
-                    picks[n] = p;
-                    n += 1;
+        while first < G * L && left[first / L][first % L] == 0 {
+            first += 1;
+        }
+        if first == G * L {
+            return;
+        }
+        let n = left[first / L][first % L];
+        let mut at = first;
+        loop {
+            let mut picks = [(0usize, 0usize); R];
+            let mut k = 0;
+            while k < R && at < G * L {
+                let (g, i) = (at / L, at % L);
+                if left[g][i] == n {
+                    picks[k] = (g, i);
+                    left[g][i] = 0;
+                    k += 1;
                 }
-                None => break,
+                at += 1;
             }
-        }
-        if n == 0 {
-            return;
-        }
-        if n == 1 && R > 1 {
-            return retake_lanes::<L, G, 1>(eps, groups, [picks[0]], [true], dt);
-        }
-        // The idle lanes repeat the first pick and are not taken (nothing of theirs is kept).
-        let take: [bool; R] = std::array::from_fn(|k| k < n);
-        for k in n..R {
-            picks[k] = picks[0];
-        }
-        retake_lanes::<L, G, R>(eps, groups, picks, take, dt);
-        if n < R {
-            return;
+            if k == 0 {
+                break;
+            }
+            if k == 1 && R > 1 {
+                retake_lanes::<L, G, 1>(eps, groups, [picks[0]], [true], n, dt);
+                break;
+            }
+            // The idle lanes repeat the first pick and are not taken (nothing of theirs is kept).
+            let take: [bool; R] = std::array::from_fn(|q| q < k);
+            for q in k..R {
+                picks[q] = picks[0];
+            }
+            retake_lanes::<L, G, R>(eps, groups, picks, take, n, dt);
+            if k < R {
+                break;
+            }
         }
     }
 }
 
-/// [`retake`] of lanes `picks` (group, lane) of `groups` on K lanes, and the results put back.
+/// [`retake`] of lanes `picks` (group, lane) of `groups` on K lanes as `n` substeps, and the results
+/// put back.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane k of every per-lane array
-fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], picks: [(usize, usize); K], take: [bool; K], dt: f64) {
+fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut Episode], groups: &mut [Group<L>; G], picks: [(usize, usize); K], take: [bool; K], n: usize, dt: f64) {
     let rows = picks.map(|(g, i)| g * L + i);
     let model = ModelLanes::gather(rows.map(|r| &eps[r].model));
     let starts = picks.map(|(g, i)| groups[g].start.lane(i));
@@ -720,7 +735,7 @@ fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut 
     let d = DriveLanes::gather(picks.map(|(g, i)| groups[g].d.lane(i)));
     let mut cost = picks.map(|(g, i)| groups[g].cost[i]);
     let mut mean = picks.map(|(g, i)| groups[g].mean_accel.0[i]);
-    let fine = retake(eps, rows, take, &model, &start, &d, dt, &mut cost, &mut mean);
+    let fine = retake(eps, rows, take, &model, &start, &d, n, dt, &mut cost, &mut mean);
     for k in 0..K {
         if take[k] {
             let (g, i) = picks[k];
@@ -732,8 +747,8 @@ fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut 
     }
 }
 
-/// Retake one physics step of the lanes of `take` as [`Model::reversal_substeps`] substeps (the exact Wen
-/// map's steps that reversed or crossed the notch): the drive at their fractions of the step (the
+/// Retake one physics step of the lanes of `take` as `n` substeps (the exact Wen map's steps that
+/// reversed or crossed the notch; see [`physics::substep_wen_lanes`]): the drive at their fractions of the step (the
 /// record; the command, linear over the step), each substep sampled with its share of the step
 /// (which also catches the peaks at the cusps). Lane `k` is episode `rows[k]` of `eps`; its cost
 /// and its step's mean acceleration accumulate into `cost[k]` and `mean[k]`. Returns the lanes'
@@ -741,9 +756,7 @@ fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)] // one step's inputs and outputs, lane-wise
 #[allow(clippy::needless_range_loop)] // lane k of every per-lane array
-fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [bool; K], model: &ModelLanes<K>, start: &StateLanes<K>, d: &DriveLanes<K>, dt: f64, cost: &mut [f64], mean: &mut [f64]) -> StateLanes<K> {
-    // The same for every lane (lanes share their step).
-    let n = eps[rows[0]].model.reversal_substeps;
+fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [bool; K], model: &ModelLanes<K>, start: &StateLanes<K>, d: &DriveLanes<K>, n: usize, dt: f64, cost: &mut [f64], mean: &mut [f64]) -> StateLanes<K> {
     let w = 1.0 / n as f64;
     let mut fine = *start;
     let mut di = *d;
@@ -764,7 +777,7 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
             }
         }
         let (x, v) = (fine.x, fine.v);
-        let (o, m, _) = physics::substep_wen_lanes(model, &mut fine, &di, dt * w);
+        let (o, m, _) = physics::substep_wen_lanes(model, &mut fine, &di, dt * w, 1);
         for k in 0..K {
             if take[k] {
                 mean[k] = if q == 0 { w * m.0[k] } else { mean[k] + w * m.0[k] };

@@ -71,9 +71,10 @@ pub struct BridgeParams {
     /// How the Wen variable `y` is advanced. 0: eq. (3) is integrated by RK4 with the rest, which its
     /// stiffness holds to steps of about `1.4 Y / |v|` (0.1 ms). 1: `y` comes from its exact map along
     /// the displacement ([`crate::wen`]) at every RK4 stage, RK4 integrates the rest, and a step whose
-    /// velocity changes sign or nears zero is retaken in substeps of at most [`crate::physics::REVERSAL_SUBSTEP_S`]
-    /// (the path of `x` must be monotone within a substep, and friction's `mu(v)` has its notch
-    /// there); steps of 1-2 ms then hold the metrics within 0.1 % (default: 0).
+    /// velocity changes sign is retaken in substeps of at most [`crate::physics::REVERSAL_SUBSTEP_S`]
+    /// (the path of `x` must be monotone within a substep), one that crosses the steep part of
+    /// friction's notch near `v = 0` in 2 or more ([`crate::physics::retake_substeps`]); steps of
+    /// 1-2 ms then hold the metrics within 0.1 % (default: 0).
     pub wen_map: f64,
     /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).
     /// Must be an integer multiple of `physics_dt_s`.

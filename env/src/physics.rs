@@ -19,9 +19,10 @@ use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
 use crate::wen;
 
-/// The longest substep a physics step is retaken in where its velocity changes sign or crosses the
-/// friction notch (`wen_map = 1`; see [`substep_wen_lanes`]), s: a 2 ms step is retaken as 4
-/// substeps, a 1 ms step as 2 (at least 2). Chosen by the accuracy benchmark's 36 cases: 8 substeps
+/// The longest substep a physics step is retaken in where its velocity changes sign (`wen_map = 1`;
+/// see [`substep_wen_lanes`]), s: a 2 ms step is retaken as 4 substeps, a 1 ms step as 2 (at least
+/// 2); also the most substeps a step that crosses the notch is ([`retake_substeps`]). Chosen by the
+/// accuracy benchmark's 36 cases, when both kinds of retake took as many: 8 substeps
 /// at either step size held the same worst errors (0.077 % at 2 ms, 0.019 % at 1 ms) as 0.5 ms
 /// substeps (0.072 %, 0.016 %), at up to 1.5x the cost under a policy's jittery commands (every
 /// reversal is retaken); 1 ms substeps left 2 ms steps 0.72 % off (a peak displacement at 0.2 g).
@@ -42,7 +43,8 @@ pub const NOTCH_WIDTHS: f64 = 4.0;
 /// stuck deck creeps through the notch for seconds with tiny changes of `v`, and retaking all of it
 /// multiplied the cost by ten at 0.4 g. In the creep, `mu`'s slope `df a` acts as a damping of rate
 /// `N df a / m` (370 1/s): at 2 ms steps 0.5 left a 2.75 mm peak displacement at 0.2 g 1.7 % off,
-/// 0.25 holds 0.1 % (at 1 ms both hold 0.02 %).
+/// 0.25 holds 0.1 % (at 1 ms both hold 0.02 %). A step that spans more is retaken in substeps that
+/// each span about this much ([`retake_substeps`]).
 pub const NOTCH_SPAN: f64 = 0.25;
 
 /// Constants derived from [`BridgeParams`] for the hot loop. Plain `Copy` data.
@@ -77,7 +79,8 @@ pub struct Model {
     /// `sqrt(beta + gamma)` and `sqrt(gamma - beta)` (see [`wen::advance_lanes`]).
     pub wen_k_load: f64,
     pub wen_k_unload: f64,
-    /// Substeps a step that reversed or crossed the notch is retaken as ([`reversal_substeps`]).
+    /// Substeps a step that reversed is retaken as ([`reversal_substeps`]); the most a step that
+    /// crossed the notch is ([`retake_substeps`]).
     pub reversal_substeps: usize,
     /// Velocities below this are in friction's notch ([`NOTCH_WIDTHS`] `/ a`, m/s; 0 without one).
     pub notch_speed: f64,
@@ -576,11 +579,13 @@ fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLane
 /// the step also says, per lane, whether its velocity (at the start, the stages or the end) changed
 /// sign, or crossed the notch's steep part (speeds below [`Model::notch_speed`] spanning more than
 /// [`Model::notch_span`]: sliding into or out of a reversal, not the slow creep of a stuck deck):
-/// such a step is to be retaken as [`Model::reversal_substeps`] substeps. Returns the outputs at the
-/// start of the step, the step's mean absolute acceleration (its impulse over `dt`) and that mask.
+/// such a step is to be retaken in substeps ([`retake_substeps`]; at most `max_substeps`, the
+/// step's [`Model::reversal_substeps`]). Returns the outputs at the start of the step, the step's
+/// mean absolute acceleration (its impulse over `dt`) and, per lane, the substeps to retake the step
+/// as (0: it is kept).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise
-pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> (OutputsLanes<L>, Lanes<L>, Mask<L>) {
+pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64, max_substeps: usize) -> (OutputsLanes<L>, Lanes<L>, Retakes<L>) {
     let half = Lanes::splat(0.5 * dt);
     let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d);
     let (k2, _) = rates(m, &wen_stage(m, s, &k1, half), d.ground_accel[1], d.command[1], d);
@@ -601,8 +606,37 @@ pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L
     let zero = Lanes::splat(0.0);
     let (neg, pos) = (zero.gt(lo), hi.gt(zero));
     let (in_notch, spans) = (m.notch_speed.gt(slow), (hi - lo).gt(m.notch_span));
-    let near = std::array::from_fn(|i| (neg[i] & pos[i]) | (in_notch[i] & spans[i]));
-    (out, mean_accel, near)
+    let retakes = std::array::from_fn(|i| {
+        if neg[i] & pos[i] {
+            max_substeps
+        } else if in_notch[i] & spans[i] {
+            retake_substeps(hi.0[i] - lo.0[i], m.notch_span.0[i], max_substeps)
+        } else {
+            0
+        }
+    });
+    (out, mean_accel, retakes)
+}
+
+/// Per lane, the substeps a physics step is to be retaken as; 0: the step is kept.
+pub type Retakes<const L: usize> = [usize; L];
+
+/// The substeps a step that crossed the notch's steep part (its speeds spanning `span` > `notch_span`,
+/// without a reversal) is retaken as: enough that each spans about `notch_span`, as a kept step may
+/// (and is shorter, so no less accurate), at least 2 and at most `max_substeps` (a reversal's).
+/// Most such steps span less than twice `notch_span` (the creep of a stuck deck: counted at 2 ms,
+/// 0.4 g, passive, 75-96 % of them over 11 records; docs/MODEL.md), so they take half a reversal's
+/// 4 substeps.
+#[inline(always)]
+pub fn retake_substeps(span: f64, notch_span: f64, max_substeps: usize) -> usize {
+    let n = (span / notch_span).ceil();
+    if n <= 2.0 {
+        max_substeps.min(2)
+    } else if n < max_substeps as f64 {
+        n as usize
+    } else {
+        max_substeps
+    }
 }
 
 // ---- One environment ------------------------------------------------------------------------------
@@ -624,4 +658,29 @@ pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64, spring: f64) 
     let mut d = DriveLanes::default();
     d.set_instant(&ml, Lanes([gain]), Lanes([spring]));
     one(&outputs_lanes(&ml, &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), &d))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn notch_retakes_split_the_span_into_kept_steps_spans() {
+        let w = 1.0e-3;
+        // At least 2; as many as bring each substep's span to the kept steps' at most; then a
+        // reversal's.
+        assert_eq!(retake_substeps(1.0001 * w, w, 4), 2);
+        assert_eq!(retake_substeps(2.0 * w, w, 4), 2);
+        assert_eq!(retake_substeps(2.0001 * w, w, 4), 3);
+        assert_eq!(retake_substeps(3.0 * w, w, 4), 3);
+        assert_eq!(retake_substeps(3.5 * w, w, 4), 4);
+        assert_eq!(retake_substeps(1.0e9 * w, w, 4), 4);
+        assert_eq!(retake_substeps(f64::INFINITY, w, 20), 20);
+        assert_eq!(retake_substeps(f64::NAN, w, 4), 4);
+        // 1 ms steps: a reversal's 2.
+        assert_eq!(retake_substeps(1.5 * w, w, 2), 2);
+        assert_eq!(retake_substeps(7.0 * w, w, 2), 2);
+        assert_eq!(reversal_substeps(2e-3), 4);
+        assert_eq!(reversal_substeps(1e-3), 2);
+    }
 }

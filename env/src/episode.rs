@@ -777,6 +777,7 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
             }
         }
         let (x, v) = (fine.x, fine.v);
+        // A substep is not retaken again: its retake counts (capped at 1) are not read.
         let (o, m, _) = physics::substep_wen_lanes(model, &mut fine, &di, dt * w, 1);
         for k in 0..K {
             if take[k] {

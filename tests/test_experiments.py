@@ -53,6 +53,22 @@ def test_vector_benchmark_script_runs(tmp_path):
     assert (tmp_path / "bench_vector.md").read_text().startswith("# Vectorized rollouts")
 
 
+def test_ppo_benchmark_times_the_env_inside_each_run():
+    # The quick benchmark run skips PPO; here its two readings on a short run: the share of PPO's
+    # wall time spent inside the env (timed within the run) and the cost against a zero-cost VecEnv.
+    sys.path[:0] = [str(ROOT / "experiments"), str(ROOT / "experiments/benchmarks")]
+    try:
+        from bench_vector import bench_ppo
+    finally:
+        del sys.path[:2]
+    r = bench_ppo(timesteps=4 * 256, n_envs=4, repeats=2, params={"wen_map": 1.0, "physics_dt_s": 2e-3})
+    share = r["env_time_fraction"]
+    assert 0.0 < share < 1.0, r
+    assert r["env_time_range"]["min"] <= share <= r["env_time_range"]["max"], r
+    assert r["env_cost_range"]["min"] <= r["env_cost_fraction"] <= r["env_cost_range"]["max"], r
+    assert r["isobridge_fps"] > 0 and r["zero_cost_fps"] > 0, r
+
+
 def test_paper_reproduction_quick(tmp_path):
     run_script("experiments/paper/reproduce.py", tmp_path)
     t2 = read_rows(tmp_path / "table2.csv")

@@ -79,6 +79,11 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._flags = np.zeros((4, n), dtype=bool)
         self._terminated, self._truncated, self._diverged, self._stroke = self._flags
         self._skip = np.zeros(n, dtype=bool)
+        # Scratch for the per-step checks: an array's bytes compared with these is a whole-array test
+        # without a NumPy reduction (about 1.5 us each at 16 envs; see _step_core).
+        self._finite = np.zeros(n, dtype=bool)
+        self._all_true = np.ones(n, dtype=bool).tobytes()
+        self._none_true = bytes(n)
         self._signals = np.zeros((n, _core.N_SIGNALS))
         self._autoreset = np.zeros(n, dtype=bool)
         self._steps = np.zeros(n, dtype=np.int64)  # env steps of each row's episode (for max_episode_steps)
@@ -139,7 +144,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         if a.size != self.num_envs:
             raise ValueError(f"actions must hold one value per environment ({self.num_envs}), got shape {a.shape}")
         a = np.ascontiguousarray(a.reshape(self.num_envs))
-        if not np.isfinite(a).all():
+        if np.isfinite(a, out=self._finite).tobytes() != self._all_true:
             i = int(np.flatnonzero(~np.isfinite(a))[0])
             raise ValueError(f"action of environment {i} ({a[i]}) is not a finite number")
         pending = self._any_autoreset
@@ -162,7 +167,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._step_core(actions)
         ended = self._terminated | self._truncated
-        any_ended = bool(ended.any())
+        any_ended = ended.tobytes() != self._none_true
         info = self._info()
         if any_ended:
             info.update(self._ended_info(ended))
@@ -218,8 +223,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
             raise RuntimeError("step_same_step_lean needs autoreset_mode SAME_STEP")
         self._step_core(actions)
         ended = self._terminated | self._truncated
-        finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i))) for i in np.flatnonzero(ended)}
-        if finals:
+        finals: dict[int, tuple[np.ndarray, dict[str, Any]]] = {}
+        if ended.tobytes() != self._none_true:
+            finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i))) for i in np.flatnonzero(ended)}
             self._reset_ended(ended)
         return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), ended, finals
 

@@ -9,7 +9,9 @@
 - scaling of the raw loop from 1 to 2 threads; memory per environment;
   (ratios between two timings come from runs made alternately, pair by pair, so that the load of this
   shared machine drifting between runs hits both sides)
-- stable-baselines3 PPO training frames/s on our VecEnv vs a zero-cost VecEnv with the same spaces.
+- stable-baselines3 PPO at 16 envs (default, and the exact Wen map at 1 and 2 ms): the share of its
+  wall time spent inside the env's reset and step, timed within each run (judged against the 5 %
+  target), and its frames/s on our VecEnv against a zero-cost VecEnv with the same spaces.
 
 Each rate is the median of ``--repeats`` timed runs (min and max reported too). Writes
 ``experiments/results/benchmarks/bench_vector.{json,md}``; ``--update-readme`` also rewrites the
@@ -38,6 +40,7 @@ RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G
 RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
 #: The exact Wen map at 1 ms (issue 14; see bench_accuracy.py).
 EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
+EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 
 
 def ensure_rust_bench() -> None:
@@ -331,13 +334,14 @@ def table(res: dict[str, Any]) -> str:
                      f"{p['env_cost_fraction']:.1%} of its frames/s (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}); "
                      f"timed inside each run, the env's reset and step take **{p['env_time_fraction']:.1%}** of PPO's wall time "
                      f"[{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}].")
-    if res.get("ppo_exact_map"):
-        p = res["ppo_exact_map"]
-        lines.append(f"With the exact Wen map at 1 ms (`params={EXACT_MAP}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
-                     f"the env's cost {p['env_cost_fraction']:.1%} (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}), "
-                     f"its time inside the runs **{p['env_time_fraction']:.1%}** [{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}].")
+    for key, over in (("ppo_exact_map", EXACT_MAP), ("ppo_exact_map_2ms", EXACT_MAP_2MS)):
+        if res.get(key):
+            p = res[key]
+            lines.append(f"With the exact Wen map at {over['physics_dt_s'] * 1e3:g} ms (`params={over}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
+                         f"the env's cost {p['env_cost_fraction']:.1%} (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}), "
+                         f"its time inside the runs **{p['env_time_fraction']:.1%}** [{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}].")
     lines.append("\nTargets (issue 3): >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
-                 ">= 1.8x from 1 to 2 threads; env cost <= 5 % of PPO's frames/s. Issue 14: <= 8 KiB per environment.")
+                 ">= 1.8x from 1 to 2 threads; env <= 5 % of PPO's frame time (judged on its time inside the runs). Issue 14: <= 8 KiB per environment; the env <= 5 % of PPO's frame time at 16 envs.")
     t = res["targets"]
     lines.append("Met: " + ", ".join(f"{k} {'yes' if v['met'] else 'NO'} ({v['value']})" for k, v in t.items()) + ".")
     return "\n".join(lines) + "\n"
@@ -357,7 +361,7 @@ def targets(res: dict[str, Any]) -> dict[str, Any]:
     kib = res["memory"]["kib_per_env"]
     t["memory_per_env"] = {"value": f"{kib:.1f} KiB", "met": kib <= 8.0}
     # Judged on the env's time inside PPO's runs (both readings are in the table; see bench_ppo).
-    for key, name in (("ppo", "ppo_env_share"), ("ppo_exact_map", "ppo_env_share_exact_map")):
+    for key, name in (("ppo", "ppo_env_share"), ("ppo_exact_map", "ppo_env_share_exact_map"), ("ppo_exact_map_2ms", "ppo_env_share_exact_map_2ms")):
         if res.get(key):
             c = res[key]["env_time_fraction"]
             t[name] = {"value": f"{c:.1%} (against a zero-cost VecEnv {res[key]['env_cost_fraction']:.1%})", "met": c <= 0.05}
@@ -393,6 +397,7 @@ def main() -> None:
     res["memory"] = memory_per_env(motions, large=None if args.quick else 100_000)
     res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats)
     res["ppo_exact_map"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP)
+    res["ppo_exact_map_2ms"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP_2MS)
     res["targets"] = targets(res)
     write_benchmark(args.out, "bench_vector", "Vectorized rollouts: benchmark", res, table(res), "bench" if args.update_readme else None)
 

@@ -36,6 +36,26 @@ def test_same_step_reset_terminal_observation_and_truncation():
     assert not np.array_equal(first, 99)
 
 
+def test_non_finite_action_is_refused_and_nothing_moves():
+    venv = make_vec_env(2, seed=0, **KW)
+    venv.reset()
+    venv.step_async(np.zeros((2, 1), np.float32))
+    before = venv.step_wait()[0]
+    for bad in (np.nan, np.inf):
+        venv.step_async(np.array([[0.0], [bad]], np.float32))
+        with pytest.raises(ValueError, match="environment 1"):
+            venv.step_wait()
+    venv.step_async(np.zeros((2, 1), np.float32))
+    after = venv.step_wait()[0]
+    twin = make_vec_env(2, seed=0, **KW)
+    twin.reset()
+    for _ in range(2):
+        twin.step_async(np.zeros((2, 1), np.float32))
+        expected = twin.step_wait()[0]
+    assert not np.array_equal(before, after)
+    np.testing.assert_array_equal(after, expected)
+
+
 def test_seed_gives_reproducible_resets():
     a = make_vec_env(3, **KW)
     a.seed(42)

@@ -118,6 +118,9 @@ def test_bad_actions_and_calls():
     v.reset(seed=0)
     with pytest.raises(ValueError, match="environment 1"):
         v.step(np.array([[0.0], [np.nan], [0.0]]))
+    for bad in (np.inf, -np.inf):  # the check compares the finite mask's bytes (no reduction)
+        with pytest.raises(ValueError, match="environment 2"):
+            v.step(np.array([[0.0], [0.0], [bad]]))
     with pytest.raises(ValueError, match="one value per environment"):
         v.step(np.zeros((2, 1)))
     with pytest.raises(ValueError, match="num_envs"):

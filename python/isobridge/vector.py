@@ -80,7 +80,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._terminated, self._truncated, self._diverged, self._stroke = self._flags
         self._skip = np.zeros(n, dtype=bool)
         # Scratch for the per-step checks: an array's bytes compared with these is a whole-array test
-        # without a NumPy reduction (about 1.5 us each at 16 envs; see _step_core).
+        # without a NumPy reduction (1.3-4 us each at 16 envs, measured; see _step_core).
         self._finite = np.zeros(n, dtype=bool)
         self._all_true = np.ones(n, dtype=bool).tobytes()
         self._none_true = bytes(n)

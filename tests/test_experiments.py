@@ -58,10 +58,10 @@ def test_ppo_benchmark_times_the_env_inside_each_run():
     # wall time spent inside the env (timed within the run) and the cost against a zero-cost VecEnv.
     sys.path[:0] = [str(ROOT / "experiments"), str(ROOT / "experiments/benchmarks")]
     try:
-        from bench_vector import bench_ppo
+        from bench_vector import EXACT_MAP_2MS, bench_ppo
     finally:
         del sys.path[:2]
-    r = bench_ppo(timesteps=4 * 256, n_envs=4, repeats=2, params={"wen_map": 1.0, "physics_dt_s": 2e-3})
+    r = bench_ppo(timesteps=4 * 256, n_envs=4, repeats=2, params=EXACT_MAP_2MS)
     share = r["env_time_fraction"]
     assert 0.0 < share < 1.0, r
     assert r["env_time_range"]["min"] <= share <= r["env_time_range"]["max"], r

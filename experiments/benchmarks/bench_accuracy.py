@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import GM, ROOT, write_benchmark  # noqa: E402
 
 import plain_numpy  # noqa: E402
-from bench_vector import EXACT_MAP, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, once, spread  # noqa: E402
+from bench_vector import EXACT_MAP, EXACT_MAP_2MS, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, once, spread  # noqa: E402
 
 # Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
 RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
@@ -47,7 +47,6 @@ Q22 = 100.62
 IDEAL = {"delay_s": 0.0, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
 LOOPS = {"passive": ({}, 0.0), "law, delay 0": (IDEAL, Q22), "law, delayed actuator": ({}, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
-EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 CONTENDERS = {
     "isobridge RK4 0.1 ms (default)": {"physics_dt_s": 1e-4},
     "isobridge exact map 1 ms": EXACT_MAP,  # as fast as 2 ms here (fewer steps retaken) and about 4x more accurate

@@ -38,7 +38,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: th
 from common import GM, ROOT, write_benchmark  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
 RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
-#: The exact Wen map at 1 ms (issue 14; see bench_accuracy.py).
+#: The exact Wen map at 1 ms and 2 ms (issue 14; see bench_accuracy.py).
 EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 

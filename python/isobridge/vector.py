@@ -136,6 +136,10 @@ class SlidingBridgeVectorEnv(VectorEnv):
         return self._obs.copy(), self._info()
 
     # -- stepping -------------------------------------------------------------------------------
+    def _any(self, mask: np.ndarray) -> bool:
+        """Whether a boolean row mask has a True entry (its bytes against all-False: no reduction)."""
+        return mask.tobytes() != self._none_true
+
     def _step_core(self, actions: np.ndarray) -> None:
         """Check the actions, do NEXT_STEP resets, step the batch into the internal buffers."""
         if not self._ready:
@@ -145,7 +149,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
             raise ValueError(f"actions must hold one value per environment ({self.num_envs}), got shape {a.shape}")
         a = np.ascontiguousarray(a.reshape(self.num_envs))
         if np.isfinite(a, out=self._finite).tobytes() != self._all_true:
-            i = int(np.flatnonzero(~np.isfinite(a))[0])
+            i = int(np.flatnonzero(~self._finite)[0])
             raise ValueError(f"action of environment {i} ({a[i]}) is not a finite number")
         pending = self._any_autoreset
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
@@ -167,7 +171,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._step_core(actions)
         ended = self._terminated | self._truncated
-        any_ended = ended.tobytes() != self._none_true
+        any_ended = self._any(ended)
         info = self._info()
         if any_ended:
             info.update(self._ended_info(ended))
@@ -224,7 +228,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._step_core(actions)
         ended = self._terminated | self._truncated
         finals: dict[int, tuple[np.ndarray, dict[str, Any]]] = {}
-        if ended.tobytes() != self._none_true:
+        if self._any(ended):
             finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i))) for i in np.flatnonzero(ended)}
             self._reset_ended(ended)
         return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), ended, finals

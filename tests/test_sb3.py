@@ -56,6 +56,74 @@ def test_non_finite_action_is_refused_and_nothing_moves():
     np.testing.assert_array_equal(after, expected)
 
 
+@pytest.mark.parametrize("limit", [None, 50])
+def test_the_fused_step_equals_the_gymnasium_vector_step(limit):
+    # The SB3 step checks, steps and counts toward max_episode_steps in one Rust call; it must give
+    # what the vector env's SAME_STEP step() gives, bit for bit, through episode ends (the record's
+    # end, or the limit's), for every form of action SB3 or a user may pass.
+    from gymnasium.vector import AutoresetMode
+
+    from isobridge.vector import SlidingBridgeVectorEnv
+
+    n = 5
+    kw = dict(KW, max_episode_steps=limit)
+    sb = make_vec_env(n, seed=3, **kw)
+    gv = SlidingBridgeVectorEnv(num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, **kw)
+    obs = sb.reset()
+    gobs, _ = gv.reset(seed=3)
+    np.testing.assert_array_equal(obs, gobs)
+    rng = np.random.default_rng(0)
+    forms = [
+        lambda a: a.astype(np.float32).reshape(n, 1),  # what SB3 passes
+        lambda a: a,  # float64, flat
+        lambda a: [float(x) for x in a],  # a list
+        lambda a: np.repeat(a, 2).reshape(n, 2)[:, 0],  # not contiguous
+    ]
+    ends = 0
+    for t in range(260):
+        a = rng.uniform(-1, 1, n)
+        given = forms[t % len(forms)](a)
+        exact = np.asarray(given, dtype=np.float64).reshape(n)  # float32's values, as float64
+        sb.step_async(given)
+        obs, rew, dones, infos = sb.step_wait()
+        gobs, grew, gterm, gtrunc, ginfo = gv.step(exact)
+        np.testing.assert_array_equal(obs, gobs)
+        assert rew.dtype == np.float32 and dones.dtype == bool
+        np.testing.assert_array_equal(rew, grew.astype(np.float32))
+        np.testing.assert_array_equal(dones, gterm | gtrunc)
+        for i in range(n):
+            if not dones[i]:
+                assert infos[i] == {}
+                continue
+            ends += 1
+            np.testing.assert_array_equal(infos[i]["terminal_observation"], ginfo["final_obs"][i])
+            assert infos[i]["TimeLimit.truncated"] is bool(gtrunc[i] and not gterm[i])
+            got, want = infos[i]["episode_metrics"], ginfo["final_info"]["episode_metrics"]
+            assert got["steps"] == want["steps"][i] == (limit or got["steps"])
+            assert got["peak_abs_accel_g"] == want["peak_abs_accel_g"][i]
+    assert ends >= 2 * n
+
+
+def test_the_step_names_a_wrong_action_count_and_a_non_finite_action():
+    venv = make_vec_env(2, seed=0, **KW)
+    venv.reset()
+    venv.step_async(np.zeros(3, np.float32))
+    with pytest.raises(ValueError, match=r"one value per environment \(2\), got shape \(3,\)"):
+        venv.step_wait()
+    venv.step_async(np.zeros((2, 2)))
+    with pytest.raises(ValueError, match=r"got shape \(2, 2\)"):
+        venv.step_wait()
+    venv.step_async(np.array([[1.0], [np.nan]]))
+    with pytest.raises(ValueError, match=r"action of environment 1 \(nan\) is not a finite number"):
+        venv.step_wait()
+    venv.step_async(np.array([-np.inf, 0.0], np.float32))
+    with pytest.raises(ValueError, match=r"action of environment 0 \(-inf\) is not a finite number"):
+        venv.step_wait()
+    venv.step_async(["a", "b"])
+    with pytest.raises(ValueError, match="could not convert"):
+        venv.step_wait()
+
+
 def test_seed_gives_reproducible_resets():
     a = make_vec_env(3, **KW)
     a.seed(42)

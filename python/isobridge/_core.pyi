@@ -1,6 +1,6 @@
 """Type stubs for the Rust extension (checked with mypy.stubtest)."""
 
-from typing import final
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
@@ -136,6 +136,17 @@ class Batch:
         flags: npt.NDArray[np.bool_],
         signals: npt.NDArray[np.float64],
     ) -> None: ...
+    def step_sb3(
+        self,
+        actions: Any,
+        skip: npt.NDArray[np.bool_],
+        steps: npt.NDArray[np.int64],
+        max_steps: int | None,
+        obs: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+        flags: npt.NDArray[np.bool_],
+        signals: npt.NDArray[np.float64],
+    ) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32], npt.NDArray[np.bool_], bool]: ...
     def signals(self, out: npt.NDArray[np.float64]) -> None: ...
     def metrics_json(self, i: int) -> str: ...
     def history(self, i: int) -> dict[str, npt.NDArray[np.float64]] | None: ...

@@ -64,7 +64,7 @@ class IsobridgeVecEnv(VecEnv):
         set_torch_threads(torch_threads)
         self.venv = SlidingBridgeVectorEnv(num_envs=n_envs, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs)
         super().__init__(n_envs, self.venv.single_observation_space, self.venv.single_action_space)
-        self._actions: np.ndarray | None = None
+        self._actions: Any = None
 
     def reset(self) -> np.ndarray:
         obs, info = self.venv.reset_rows(list(range(self.num_envs)), list(self._seeds), list(self._options))
@@ -74,21 +74,21 @@ class IsobridgeVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
-        self._actions = np.asarray(actions)
+        self._actions = actions  # read and checked by the step (float32 or float64 without a conversion)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
-        obs, rewards, terminated, truncated, dones, finals = self.venv.step_same_step_lean(self._actions)
+        obs, rewards, dones, finals = self.venv.step_sb3(self._actions)
         self._actions = None
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        for i, (final_obs, metrics) in finals.items():
+        for i, (final_obs, metrics, time_limit) in finals.items():
             infos[i] = {
                 "terminal_observation": final_obs,
-                "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
+                "TimeLimit.truncated": time_limit,
                 "episode_metrics": {k: v for k, v in metrics.items() if k != "params"},
             }
-        return obs, rewards.astype(np.float32), dones, infos
+        return obs, rewards, dones, infos
 
     def close(self) -> None:
         pass

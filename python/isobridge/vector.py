@@ -219,19 +219,24 @@ class SlidingBridgeVectorEnv(VectorEnv):
         """The metrics of row ``i``'s episode so far (as ``isobridge.simulate`` reports them)."""
         return summarize(json.loads(self._batch.metrics_json(int(i))))
 
-    def step_same_step_lean(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[np.ndarray, dict[str, Any]]]]:
-        """SAME_STEP stepping without the info arrays (for the SB3 wrapper): returns fresh copies of
-        (obs, rewards, terminated, truncated, ended) and, per ended row, (final obs, episode metrics);
-        ended rows are already reset and ``obs`` holds their first observation."""
+    def step_sb3(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[np.ndarray, dict[str, Any], bool]]]:
+        """SAME_STEP stepping as stable-baselines3 wants it, checked and stepped in one Rust call,
+        without the info arrays: returns fresh (obs float32, rewards float32, dones) and, per ended
+        row, (final obs, episode metrics, whether the time limit cut it rather than the episode
+        ending); ended rows are already reset and ``obs`` holds their first observation."""
         if self.autoreset_mode != AutoresetMode.SAME_STEP:
-            raise RuntimeError("step_same_step_lean needs autoreset_mode SAME_STEP")
-        self._step_core(actions)
-        ended = self._terminated | self._truncated
-        finals: dict[int, tuple[np.ndarray, dict[str, Any]]] = {}
-        if self._any(ended):
-            finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i))) for i in np.flatnonzero(ended)}
-            self._reset_ended(ended)
-        return self._obs.copy(), self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), ended, finals
+            raise RuntimeError("step_sb3 needs autoreset_mode SAME_STEP")
+        if not self._ready:
+            raise RuntimeError("call reset() before step()")
+        obs, rewards, dones, any_ended = self._batch.step_sb3(actions, self._skip, self._steps, self.max_episode_steps,
+                                                              self._obs, self._rewards, self._flags, self._signals)
+        finals: dict[int, tuple[np.ndarray, dict[str, Any], bool]] = {}
+        if any_ended:
+            finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i)), bool(self._truncated[i] and not self._terminated[i]))
+                      for i in np.flatnonzero(dones)}
+            self._reset_ended(dones)
+            np.copyto(obs, self._obs)
+        return obs, rewards, dones, finals
 
     def _ended_info(self, ended: np.ndarray) -> dict[str, Any]:
         rows = {int(i): self.episode_metrics(int(i)) for i in np.flatnonzero(ended)}

@@ -2,7 +2,7 @@
 //! readers and episode logic live in the Rust core. Parameters and configs cross as JSON (serde on the
 //! Rust side, so unknown or bad fields are named in the error).
 
-use numpy::{PyArray1, PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2};
+use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -340,6 +340,84 @@ impl Episode {
 #[pyclass(module = "isobridge._core")]
 struct Batch {
     inner: core::Batch,
+    /// `step_sb3`'s actions as float64 (scratch, reused).
+    actions: Vec<f64>,
+}
+
+/// A NumPy shape as Python prints it: `(3,)`, `(16, 2)`.
+fn shape_text(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!("({})", shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+    }
+}
+
+/// `actions` (a float32 or float64 array of any shape, or anything `numpy.ascontiguousarray` takes)
+/// as `n` float64 values into `out`, refused with the vector env's texts when their count is not
+/// `n` or one is not finite.
+fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
+    out.clear();
+    let shape: Vec<usize>;
+    if let Ok(a) = actions.cast::<PyArrayDyn<f32>>().map(|a| a.try_readonly()) {
+        let a = a.map_err(value_err)?;
+        shape = a.shape().to_vec();
+        if let Ok(s) = a.as_slice() {
+            out.extend(s.iter().map(|&x| f64::from(x)));
+        } else {
+            out.extend(a.as_array().iter().map(|&x| f64::from(x)));
+        }
+    } else if let Ok(a) = actions.cast::<PyArrayDyn<f64>>().map(|a| a.try_readonly()) {
+        let a = a.map_err(value_err)?;
+        shape = a.shape().to_vec();
+        match a.as_slice() {
+            Ok(s) => out.extend_from_slice(s),
+            Err(_) => out.extend(a.as_array().iter().copied()),
+        }
+    } else {
+        let a = py.import("numpy")?.call_method1("ascontiguousarray", (actions, "float64"))?;
+        return read_actions(py, &a, n, out);
+    }
+    if out.len() != n {
+        return Err(value_err(format!("actions must hold one value per environment ({n}), got shape {}", shape_text(&shape))));
+    }
+    if let Some(i) = out.iter().position(|a| !a.is_finite()) {
+        let a = out[i];
+        let text = if a.is_nan() { "nan".to_string() } else { a.to_string() };
+        return Err(value_err(format!("action of environment {i} ({text}) is not a finite number")));
+    }
+    Ok(())
+}
+
+/// Step `batch`'s rows not in `sk` with `a` into the caller's buffers, with the GIL released; `f`
+/// is the (4, rows) flags as one slice.
+#[allow(clippy::too_many_arguments)] // the caller-owned output arrays
+fn step_rows(
+    py: Python<'_>,
+    batch: &mut core::Batch,
+    a: &[f64],
+    sk: &[bool],
+    obs: &mut PyReadwriteArray2<'_, f32>,
+    rewards: &mut PyReadwriteArray1<'_, f64>,
+    f: &mut [bool],
+    signals: &mut PyReadwriteArray2<'_, f64>,
+) -> PyResult<()> {
+    let n = batch.len();
+    if f.len() != 4 * n {
+        return Err(value_err(format!("flags has {} entries, expected 4 x {n}", f.len())));
+    }
+    let (terminated, rest) = f.split_at_mut(n);
+    let (truncated, rest) = rest.split_at_mut(n);
+    let (diverged, stroke_exceeded) = rest.split_at_mut(n);
+    let bufs = core::StepBuffers {
+        obs: obs.as_slice_mut().map_err(|e| value_err(format!("obs: {e}")))?,
+        signals: signals.as_slice_mut().map_err(|e| value_err(format!("signals: {e}")))?,
+        rewards: slice_mut(rewards, "rewards")?,
+        terminated,
+        truncated,
+        diverged,
+        stroke_exceeded,
+    };
+    py.detach(|| batch.step(a, sk, bufs)).map_err(value_err)
 }
 
 fn slice_mut<'a, T: numpy::Element>(a: &'a mut PyReadwriteArray1<'_, T>, what: &str) -> PyResult<&'a mut [T]> {
@@ -350,7 +428,7 @@ fn slice_mut<'a, T: numpy::Element>(a: &'a mut PyReadwriteArray1<'_, T>, what: &
 impl Batch {
     #[new]
     fn new(n: usize, obs_size: usize) -> Self {
-        Batch { inner: core::Batch::new(n, obs_size) }
+        Batch { inner: core::Batch::new(n, obs_size), actions: Vec::with_capacity(n) }
     }
 
     #[getter]
@@ -388,25 +466,66 @@ impl Batch {
     ) -> PyResult<()> {
         let a = actions.as_slice().map_err(|e| value_err(format!("actions: {e}")))?;
         let sk = skip.as_slice().map_err(|e| value_err(format!("skip: {e}")))?;
-        let n = self.inner.len();
         let f = flags.as_slice_mut().map_err(|e| value_err(format!("flags: {e}")))?;
-        if f.len() != 4 * n {
-            return Err(value_err(format!("flags has {} entries, expected 4 x {n}", f.len())));
+        step_rows(py, &mut self.inner, a, sk, &mut obs, &mut rewards, f, &mut signals)
+    }
+
+    /// The vector env's SAME_STEP step for stable-baselines3 in one call: read and check `actions`
+    /// (float32 or float64, one per row, any shape), step the rows not in `skip` into the given
+    /// buffers (as `step`), count each stepped row's episode steps in `steps` and truncate a row at
+    /// `max_steps` (None: no limit), as gymnasium's TimeLimit does. Returns fresh arrays
+    /// (observations float32, rewards float32, dones: terminated or truncated) and whether any row
+    /// ended. On error nothing has moved.
+    #[pyo3(signature = (actions, skip, steps, max_steps, obs, rewards, flags, signals))]
+    #[allow(clippy::too_many_arguments, clippy::type_complexity)] // the caller-owned buffers; the returned tuple
+    fn step_sb3<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: &Bound<'py, PyAny>,
+        skip: PyReadonlyArray1<'py, bool>,
+        mut steps: PyReadwriteArray1<'py, i64>,
+        max_steps: Option<i64>,
+        mut obs: PyReadwriteArray2<'py, f32>,
+        mut rewards: PyReadwriteArray1<'py, f64>,
+        mut flags: PyReadwriteArray2<'py, bool>,
+        mut signals: PyReadwriteArray2<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<bool>>, bool)> {
+        let n = self.inner.len();
+        let sk = skip.as_slice().map_err(|e| value_err(format!("skip: {e}")))?;
+        let st = slice_mut(&mut steps, "steps")?;
+        if st.len() != n {
+            return Err(value_err(format!("steps has {} entries, expected {n}", st.len())));
         }
+        read_actions(py, actions, n, &mut self.actions)?;
+        let f = flags.as_slice_mut().map_err(|e| value_err(format!("flags: {e}")))?;
+        step_rows(py, &mut self.inner, &self.actions, sk, &mut obs, &mut rewards, f, &mut signals)?;
         let (terminated, rest) = f.split_at_mut(n);
-        let (truncated, rest) = rest.split_at_mut(n);
-        let (diverged, stroke_exceeded) = rest.split_at_mut(n);
-        let bufs = core::StepBuffers {
-            obs: obs.as_slice_mut().map_err(|e| value_err(format!("obs: {e}")))?,
-            signals: signals.as_slice_mut().map_err(|e| value_err(format!("signals: {e}")))?,
-            rewards: slice_mut(&mut rewards, "rewards")?,
-            terminated,
-            truncated,
-            diverged,
-            stroke_exceeded,
-        };
-        let inner = &mut self.inner;
-        py.detach(|| inner.step(a, sk, bufs)).map_err(value_err)
+        let truncated = &mut rest[..n];
+        for i in 0..n {
+            if !sk[i] {
+                st[i] += 1;
+                if max_steps.is_some_and(|m| st[i] >= m) {
+                    truncated[i] = true;
+                }
+            }
+        }
+        let o = obs.as_slice().map_err(value_err)?;
+        let r = rewards.as_slice().map_err(value_err)?;
+        // SAFETY: the three arrays are new (no other reference to them exists) and are filled whole
+        // before they are returned.
+        let (obs_out, rew_out, done_out) = unsafe { (PyArray2::<f32>::new(py, [n, self.inner.obs_size()], false), PyArray1::<f32>::new(py, [n], false), PyArray1::<bool>::new(py, [n], false)) };
+        let mut any_ended = false;
+        unsafe {
+            obs_out.as_slice_mut().map_err(value_err)?.copy_from_slice(o);
+            for (out, r) in rew_out.as_slice_mut().map_err(value_err)?.iter_mut().zip(r) {
+                *out = *r as f32;
+            }
+            for ((out, t), u) in done_out.as_slice_mut().map_err(value_err)?.iter_mut().zip(terminated.iter()).zip(truncated.iter()) {
+                *out = *t || *u;
+                any_ended |= *out;
+            }
+        }
+        Ok((obs_out, rew_out, done_out, any_ended))
     }
 
     /// Physical signals of every row into `out` (rows x N_SIGNALS, float64, SI; see SIGNALS).

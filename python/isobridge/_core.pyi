@@ -136,6 +136,7 @@ class Batch:
         flags: npt.NDArray[np.bool_],
         signals: npt.NDArray[np.float64],
     ) -> None: ...
+    def check_actions(self, actions: Any) -> npt.NDArray[np.float64]: ...
     def step_sb3(
         self,
         actions: Any,

@@ -79,10 +79,8 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._flags = np.zeros((4, n), dtype=bool)
         self._terminated, self._truncated, self._diverged, self._stroke = self._flags
         self._skip = np.zeros(n, dtype=bool)
-        # Scratch for the per-step checks: an array's bytes compared with these is a whole-array test
-        # without a NumPy reduction (1.3-4 us each at 16 envs, measured; see _step_core).
-        self._finite = np.zeros(n, dtype=bool)
-        self._all_true = np.ones(n, dtype=bool).tobytes()
+        # A boolean row mask's bytes compared with this is a test for any True entry without a NumPy
+        # reduction (1.3-4 us each at 16 envs, measured in issue 14's stop 29; see _any).
         self._none_true = bytes(n)
         self._signals = np.zeros((n, _core.N_SIGNALS))
         self._autoreset = np.zeros(n, dtype=bool)
@@ -144,13 +142,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         """Check the actions, do NEXT_STEP resets, step the batch into the internal buffers."""
         if not self._ready:
             raise RuntimeError("call reset() before step()")
-        a = np.asarray(actions, dtype=np.float64)
-        if a.size != self.num_envs:
-            raise ValueError(f"actions must hold one value per environment ({self.num_envs}), got shape {a.shape}")
-        a = np.ascontiguousarray(a.reshape(self.num_envs))
-        if np.isfinite(a, out=self._finite).tobytes() != self._all_true:
-            i = int(np.flatnonzero(~self._finite)[0])
-            raise ValueError(f"action of environment {i} ({a[i]}) is not a finite number")
+        a = self._batch.check_actions(actions)  # one float64 per row, each finite, or refused naming the row
         pending = self._any_autoreset
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             if pending:

@@ -470,6 +470,14 @@ impl Batch {
         step_rows(py, &mut self.inner, a, sk, &mut obs, &mut rewards, f, &mut signals)
     }
 
+    /// `actions` (float32 or float64, one per row, any shape, or anything NumPy converts) as a new
+    /// float64 array of one value per row, checked as `step_sb3` checks them: a wrong count, or an
+    /// action that is not finite, is refused with the row named.
+    fn check_actions<'py>(&mut self, py: Python<'py>, actions: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        read_actions(py, actions, self.inner.len(), &mut self.actions)?;
+        Ok(PyArray1::from_slice(py, &self.actions))
+    }
+
     /// The vector env's SAME_STEP step for stable-baselines3 in one call: read and check `actions`
     /// (float32 or float64, one per row, any shape), step the rows not in `skip` into the given
     /// buffers (as `step`), count each stepped row's episode steps in `steps` and truncate a row at

@@ -187,23 +187,6 @@ pub struct State {
 }
 
 impl State {
-    pub fn is_finite(&self) -> bool {
-        self.rel_disp.is_finite()
-            && self.rel_vel.is_finite()
-            && self.wen_y.is_finite()
-            && self.actuator_force.is_finite()
-            && self.servo_force.is_finite()
-            && self.servo_rate.is_finite()
-            && self.accel_measured.is_finite()
-            && self.accel_measured_rate.is_finite()
-            && self.ground_measured.is_finite()
-            && self.ground_measured_rate.is_finite()
-            && self.energy.input.is_finite()
-            && self.energy.friction.is_finite()
-            && self.energy.damping.is_finite()
-            && self.energy.control.is_finite()
-    }
-
     /// Kinetic + (physical) spring + gravity potential energy (relative frame), J. A virtual spring's
     /// work is the actuator's, in `energy.control`.
     pub fn stored_energy(&self, m: &Model) -> f64 {
@@ -298,103 +281,74 @@ impl<const L: usize> ModelLanes<L> {
     }
 }
 
-/// [`State`] for L environments.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct StateLanes<const L: usize> {
-    pub x: Lanes<L>,
-    pub v: Lanes<L>,
-    pub y: Lanes<L>,
-    pub f: Lanes<L>,
-    pub sf: Lanes<L>,
-    pub sr: Lanes<L>,
-    pub af: Lanes<L>,
-    pub ar: Lanes<L>,
-    pub gf: Lanes<L>,
-    pub gr: Lanes<L>,
-    pub e_in: Lanes<L>,
-    pub e_fric: Lanes<L>,
-    pub e_damp: Lanes<L>,
-    pub e_ctrl: Lanes<L>,
-}
-
-/// Apply `$e` to every field of [`StateLanes`] (the motion, the actuator and sensor states, the work).
-macro_rules! each_state {
-    (|$f:ident| $e:expr) => {
-        StateLanes {
-            x: { let $f = |s: &StateLanes<L>| s.x; $e },
-            v: { let $f = |s: &StateLanes<L>| s.v; $e },
-            y: { let $f = |s: &StateLanes<L>| s.y; $e },
-            f: { let $f = |s: &StateLanes<L>| s.f; $e },
-            sf: { let $f = |s: &StateLanes<L>| s.sf; $e },
-            sr: { let $f = |s: &StateLanes<L>| s.sr; $e },
-            af: { let $f = |s: &StateLanes<L>| s.af; $e },
-            ar: { let $f = |s: &StateLanes<L>| s.ar; $e },
-            gf: { let $f = |s: &StateLanes<L>| s.gf; $e },
-            gr: { let $f = |s: &StateLanes<L>| s.gr; $e },
-            e_in: { let $f = |s: &StateLanes<L>| s.e_in; $e },
-            e_fric: { let $f = |s: &StateLanes<L>| s.e_fric; $e },
-            e_damp: { let $f = |s: &StateLanes<L>| s.e_damp; $e },
-            e_ctrl: { let $f = |s: &StateLanes<L>| s.e_ctrl; $e },
+/// The one table of [`State`]'s numbers and their [`StateLanes`] fields (lane field: state path):
+/// `StateLanes`, its `gather`, `lane` and `set_lane`, the `each_state!` map and `State::is_finite`
+/// are all made from it, so a state added here is carried everywhere.
+macro_rules! state_fields {
+    ($then:ident $($extra:tt)*) => {
+        $then! {
+            [$($extra)*]
+            x: rel_disp, v: rel_vel, y: wen_y, f: actuator_force, sf: servo_force, sr: servo_rate,
+            af: accel_measured, ar: accel_measured_rate, gf: ground_measured, gr: ground_measured_rate,
+            e_in: energy.input, e_fric: energy.friction, e_damp: energy.damping, e_ctrl: energy.control,
         }
     };
 }
 
+/// [`StateLanes`] and its mapping to and from [`State`], from the table in `state_fields!`.
+macro_rules! state_lanes {
+    ([] $($lane:ident: $($path:ident).+,)*) => {
+        /// [`State`] for L environments.
+        #[derive(Clone, Copy, Debug, Default)]
+        pub struct StateLanes<const L: usize> {
+            $(pub $lane: Lanes<L>,)*
+        }
+
+        impl State {
+            /// Whether every number of the state is finite.
+            pub fn is_finite(&self) -> bool {
+                true $(&& self.$($path).+.is_finite())*
+            }
+        }
+
+        impl<const L: usize> StateLanes<L> {
+            pub fn gather(states: [&State; L]) -> Self {
+                StateLanes { $($lane: Lanes(states.map(|s| s.$($path).+)),)* }
+            }
+
+            pub fn lane(&self, i: usize) -> State {
+                let mut s = State::default();
+                $(s.$($path).+ = self.$lane.0[i];)*
+                s
+            }
+
+            /// Lane `i` set to `one`'s only lane.
+            #[inline(always)]
+            pub fn set_lane(&mut self, i: usize, one: &State) {
+                $(self.$lane.0[i] = one.$($path).+;)*
+            }
+        }
+    };
+}
+state_fields!(state_lanes);
+
+/// A [`StateLanes`] with every field `$e`, `$f` being the field's getter (`|s| s.x`, ...), from
+/// `state_fields!`'s table.
+macro_rules! each_state_of {
+    ([|$f:ident| $e:expr] $($lane:ident: $($path:ident).+,)*) => {
+        StateLanes { $($lane: { let $f = |s: &StateLanes<L>| s.$lane; $e },)* }
+    };
+}
+
+/// Apply `$e` to every field of [`StateLanes`] (the motion, the actuator and sensor states, the
+/// work): `each_state!(|get| get(a) + get(b))`.
+macro_rules! each_state {
+    (|$f:ident| $e:expr) => {
+        state_fields!(each_state_of |$f| $e)
+    };
+}
+
 impl<const L: usize> StateLanes<L> {
-    pub fn gather(states: [&State; L]) -> Self {
-        let f = |get: fn(&State) -> f64| Lanes(states.map(get));
-        StateLanes {
-            x: f(|s| s.rel_disp),
-            v: f(|s| s.rel_vel),
-            y: f(|s| s.wen_y),
-            f: f(|s| s.actuator_force),
-            sf: f(|s| s.servo_force),
-            sr: f(|s| s.servo_rate),
-            af: f(|s| s.accel_measured),
-            ar: f(|s| s.accel_measured_rate),
-            gf: f(|s| s.ground_measured),
-            gr: f(|s| s.ground_measured_rate),
-            e_in: f(|s| s.energy.input),
-            e_fric: f(|s| s.energy.friction),
-            e_damp: f(|s| s.energy.damping),
-            e_ctrl: f(|s| s.energy.control),
-        }
-    }
-
-    pub fn lane(&self, i: usize) -> State {
-        State {
-            rel_disp: self.x.0[i],
-            rel_vel: self.v.0[i],
-            wen_y: self.y.0[i],
-            actuator_force: self.f.0[i],
-            servo_force: self.sf.0[i],
-            servo_rate: self.sr.0[i],
-            accel_measured: self.af.0[i],
-            accel_measured_rate: self.ar.0[i],
-            ground_measured: self.gf.0[i],
-            ground_measured_rate: self.gr.0[i],
-            energy: Energy { input: self.e_in.0[i], friction: self.e_fric.0[i], damping: self.e_damp.0[i], control: self.e_ctrl.0[i] },
-        }
-    }
-
-    /// Lane `i` set to `one`'s only lane.
-    #[inline(always)]
-    pub fn set_lane(&mut self, i: usize, one: &State) {
-        self.x.0[i] = one.rel_disp;
-        self.v.0[i] = one.rel_vel;
-        self.y.0[i] = one.wen_y;
-        self.f.0[i] = one.actuator_force;
-        self.sf.0[i] = one.servo_force;
-        self.sr.0[i] = one.servo_rate;
-        self.af.0[i] = one.accel_measured;
-        self.ar.0[i] = one.accel_measured_rate;
-        self.gf.0[i] = one.ground_measured;
-        self.gr.0[i] = one.ground_measured_rate;
-        self.e_in.0[i] = one.energy.input;
-        self.e_fric.0[i] = one.energy.friction;
-        self.e_damp.0[i] = one.energy.damping;
-        self.e_ctrl.0[i] = one.energy.control;
-    }
-
     /// `a` in the lanes of `mask`, `b` elsewhere.
     #[inline(always)]
     pub fn select(mask: Mask<L>, a: &StateLanes<L>, b: &StateLanes<L>) -> StateLanes<L> {

@@ -53,6 +53,16 @@ def test_vector_benchmark_script_runs(tmp_path):
     assert (tmp_path / "bench_vector.md").read_text().startswith("# Vectorized rollouts")
 
 
+def test_cold_step_benchmark_times_each_kind_of_work(tmp_path):
+    import json
+
+    run_script("experiments/benchmarks/bench_cold_step.py", tmp_path)
+    res = json.loads((tmp_path / "bench_cold_step.json").read_text())["steps"]
+    assert {"back to back", "policy forward pass", "reading 1 MiB", "one read per 4 KiB page"} <= set(res)
+    for k, r in res.items():
+        assert 0 < r["min_us"] <= r["median_us"] <= r["max_us"], k
+
+
 def test_ppo_benchmark_times_the_env_inside_each_run():
     # The quick benchmark run skips PPO; here its two readings on a short run: the share of PPO's
     # wall time spent inside the env (timed within the run) and the cost against a zero-cost VecEnv.

@@ -19,12 +19,13 @@ KW = dict(suite=SHORT, params={"tail_s": 0.2})
 def test_same_step_reset_terminal_observation_and_truncation():
     venv = make_vec_env(2, seed=0, **KW)
     obs = venv.reset()
-    first = obs.copy()
-    obs[:] = 99  # our buffers must not alias what SB3 holds
+    assert not np.shares_memory(obs, venv.venv._obs)  # what SB3 holds must not alias our buffers
     seen = False
     for _ in range(130):
         venv.step_async(np.zeros((2, 1), np.float32))
         obs, rew, dones, infos = venv.step_wait()
+        for out in (obs, rew, dones):
+            assert not any(np.shares_memory(out, b) for b in (venv.venv._obs, venv.venv._rewards, venv.venv._flags))
         assert rew.dtype == np.float32 and dones.dtype == bool
         for i in np.flatnonzero(dones):
             seen = True
@@ -33,7 +34,6 @@ def test_same_step_reset_terminal_observation_and_truncation():
             assert not np.array_equal(infos[i]["terminal_observation"], obs[i])
             assert infos[i]["episode_metrics"]["peak_abs_accel_g"] > 0
     assert seen
-    assert not np.array_equal(first, 99)
 
 
 def test_non_finite_action_is_refused_and_nothing_moves():
@@ -56,17 +56,19 @@ def test_non_finite_action_is_refused_and_nothing_moves():
     np.testing.assert_array_equal(after, expected)
 
 
-@pytest.mark.parametrize("limit", [None, 50])
+@pytest.mark.parametrize("limit", [None, 70])
 def test_the_fused_step_equals_the_gymnasium_vector_step(limit):
     # The SB3 step checks, steps and counts toward max_episode_steps in one Rust call; it must give
     # what the vector env's SAME_STEP step() gives, bit for bit, through episode ends (the record's
-    # end, or the limit's), for every form of action SB3 or a user may pass.
+    # end, the limit's, or the stroke's: records of two lengths and a short stroke, so rows end on
+    # different steps and some terminate), for every form of action SB3 or a user may pass.
     from gymnasium.vector import AutoresetMode
 
     from isobridge.vector import SlidingBridgeVectorEnv
 
-    n = 5
-    kw = dict(KW, max_episode_steps=limit)
+    n = 6
+    suite = [isobridge.synthetic(s, duration_s=d, rise_s=0.2, strong_end_s=0.6) for s, d in enumerate((0.8, 1.3))]
+    kw = dict(suite=suite, params={"tail_s": 0.2, "stroke_limit_m": 0.02}, max_episode_steps=limit)
     sb = make_vec_env(n, seed=3, **kw)
     gv = SlidingBridgeVectorEnv(num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, **kw)
     obs = sb.reset()
@@ -78,30 +80,39 @@ def test_the_fused_step_equals_the_gymnasium_vector_step(limit):
         lambda a: a,  # float64, flat
         lambda a: [float(x) for x in a],  # a list
         lambda a: np.repeat(a, 2).reshape(n, 2)[:, 0],  # not contiguous
+        lambda a: np.asfortranarray(a.reshape(2, 3)),  # Fortran order: read in C order, as reshape(n) reads it
+        lambda a: np.asfortranarray(a.astype(np.float32).reshape(3, 2)),
     ]
-    ends = 0
-    for t in range(260):
-        a = rng.uniform(-1, 1, n)
+    ends = {"terminated": 0, "truncated": 0}
+    partial = 0  # steps where some rows ended and others did not
+    before = None
+    for t in range(300):
+        a = 0.3 * rng.uniform(-1, 1, n)  # with the 2 cm stroke: about half the episodes terminate
         given = forms[t % len(forms)](a)
         exact = np.asarray(given, dtype=np.float64).reshape(n)  # float32's values, as float64
         sb.step_async(given)
         obs, rew, dones, infos = sb.step_wait()
         gobs, grew, gterm, gtrunc, ginfo = gv.step(exact)
+        if before is not None:  # the last step's arrays are SB3's: the step must not write into them
+            for x, y in zip(before, kept):
+                np.testing.assert_array_equal(x, y)
+        before, kept = (obs, rew, dones), (obs.copy(), rew.copy(), dones.copy())
         np.testing.assert_array_equal(obs, gobs)
         assert rew.dtype == np.float32 and dones.dtype == bool
         np.testing.assert_array_equal(rew, grew.astype(np.float32))
         np.testing.assert_array_equal(dones, gterm | gtrunc)
+        partial += 0 < dones.sum() < n
         for i in range(n):
             if not dones[i]:
                 assert infos[i] == {}
                 continue
-            ends += 1
+            ends["terminated" if gterm[i] else "truncated"] += 1
             np.testing.assert_array_equal(infos[i]["terminal_observation"], ginfo["final_obs"][i])
             assert infos[i]["TimeLimit.truncated"] is bool(gtrunc[i] and not gterm[i])
             got, want = infos[i]["episode_metrics"], ginfo["final_info"]["episode_metrics"]
-            assert got["steps"] == want["steps"][i] == (limit or got["steps"])
+            assert got["steps"] == want["steps"][i] <= (limit or got["steps"])
             assert got["peak_abs_accel_g"] == want["peak_abs_accel_g"][i]
-    assert ends >= 2 * n
+    assert ends["terminated"] >= 2 and ends["truncated"] >= 2 and partial >= 2, (ends, partial)
 
 
 def test_the_step_names_a_wrong_action_count_and_a_non_finite_action():

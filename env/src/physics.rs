@@ -332,6 +332,15 @@ macro_rules! state_lanes {
 }
 state_fields!(state_lanes);
 
+/// Every number of [`State`] is in `state_fields!`'s table: a field added to `State` but not to the
+/// table fails to compile here (it would otherwise be zeroed by `lane` and skipped by `is_finite`).
+macro_rules! state_size_check {
+    ([] $($lane:ident: $($path:ident).+,)*) => {
+        const _: () = assert!(std::mem::size_of::<State>() == std::mem::size_of::<f64>() * [$(stringify!($lane)),*].len(), "a State field is missing from state_fields!");
+    };
+}
+state_fields!(state_size_check);
+
 /// A [`StateLanes`] with every field `$e`, `$f` being the field's getter (`|s| s.x`, ...), from
 /// `state_fields!`'s table.
 macro_rules! each_state_of {

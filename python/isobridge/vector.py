@@ -214,8 +214,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
     def step_sb3(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[np.ndarray, dict[str, Any], bool]]]:
         """SAME_STEP stepping as stable-baselines3 wants it, checked and stepped in one Rust call,
         without the info arrays: returns fresh (obs float32, rewards float32, dones) and, per ended
-        row, (final obs, episode metrics, whether the time limit cut it rather than the episode
-        ending); ended rows are already reset and ``obs`` holds their first observation."""
+        row, (final obs, episode metrics, truncated and not terminated: SB3's
+        ``TimeLimit.truncated``, true at the record's end or at ``max_episode_steps``); ended rows
+        are already reset and ``obs`` holds their first observation."""
         if self.autoreset_mode != AutoresetMode.SAME_STEP:
             raise RuntimeError("step_sb3 needs autoreset_mode SAME_STEP")
         if not self._ready:

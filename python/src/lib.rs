@@ -352,29 +352,30 @@ fn shape_text(shape: &[usize]) -> String {
     }
 }
 
-/// `actions` (a float32 or float64 array of any shape, or anything `numpy.ascontiguousarray` takes)
-/// as `n` float64 values into `out`, refused with the vector env's texts when their count is not
-/// `n` or one is not finite.
+/// `actions` (a float32 or float64 array of any shape and memory order, or anything `numpy.asarray`
+/// takes) as `n` float64 values into `out`, in row-major (C) order as `reshape(n)` reads them;
+/// refused with the vector env's texts when their count is not `n` or one is not finite.
 fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
     out.clear();
     let shape: Vec<usize>;
     if let Ok(a) = actions.cast::<PyArrayDyn<f32>>().map(|a| a.try_readonly()) {
         let a = a.map_err(value_err)?;
         shape = a.shape().to_vec();
-        if let Ok(s) = a.as_slice() {
-            out.extend(s.iter().map(|&x| f64::from(x)));
-        } else {
-            out.extend(a.as_array().iter().map(|&x| f64::from(x)));
+        // A slice is memory order, which is C order only for a C-contiguous array (as_slice also
+        // takes a Fortran-ordered one); any other layout is read element by element, in C order.
+        match a.as_slice() {
+            Ok(s) if a.is_c_contiguous() => out.extend(s.iter().map(|&x| f64::from(x))),
+            _ => out.extend(a.as_array().iter().map(|&x| f64::from(x))),
         }
     } else if let Ok(a) = actions.cast::<PyArrayDyn<f64>>().map(|a| a.try_readonly()) {
         let a = a.map_err(value_err)?;
         shape = a.shape().to_vec();
         match a.as_slice() {
-            Ok(s) => out.extend_from_slice(s),
-            Err(_) => out.extend(a.as_array().iter().copied()),
+            Ok(s) if a.is_c_contiguous() => out.extend_from_slice(s),
+            _ => out.extend(a.as_array().iter().copied()),
         }
     } else {
-        let a = py.import("numpy")?.call_method1("ascontiguousarray", (actions, "float64"))?;
+        let a = py.import("numpy")?.call_method1("asarray", (actions, "float64"))?;
         return read_actions(py, &a, n, out);
     }
     if out.len() != n {
@@ -519,10 +520,10 @@ impl Batch {
         }
         let o = obs.as_slice().map_err(value_err)?;
         let r = rewards.as_slice().map_err(value_err)?;
-        // SAFETY: the three arrays are new (no other reference to them exists) and are filled whole
-        // before they are returned.
-        let (obs_out, rew_out, done_out) = unsafe { (PyArray2::<f32>::new(py, [n, self.inner.obs_size()], false), PyArray1::<f32>::new(py, [n], false), PyArray1::<bool>::new(py, [n], false)) };
+        let (obs_out, rew_out, done_out) = (PyArray2::<f32>::zeros(py, [n, self.inner.obs_size()], false), PyArray1::<f32>::zeros(py, [n], false), PyArray1::<bool>::zeros(py, [n], false));
         let mut any_ended = false;
+        // SAFETY: the three arrays were just made (initialized to zeros) and nothing else refers to
+        // them yet, so these are their only references.
         unsafe {
             obs_out.as_slice_mut().map_err(value_err)?.copy_from_slice(o);
             for (out, r) in rew_out.as_slice_mut().map_err(value_err)?.iter_mut().zip(r) {

@@ -130,6 +130,16 @@ def test_the_step_names_a_wrong_action_count_and_a_non_finite_action():
     venv.step_async(np.array([-np.inf, 0.0], np.float32))
     with pytest.raises(ValueError, match=r"action of environment 0 \(-inf\) is not a finite number"):
         venv.step_wait()
+    # Data not aligned to its type (frombuffer at an odd offset) is read from an aligned copy.
+    raw = np.zeros(2 * 8 + 1, np.uint8)
+    raw[1:] = np.frombuffer(np.array([0.25, -0.5]).tobytes(), np.uint8)
+    odd = np.frombuffer(raw.tobytes(), np.float64, count=2, offset=1)
+    assert not odd.flags.aligned
+    np.testing.assert_array_equal(venv.venv._batch.check_actions(odd), [0.25, -0.5])
+    odd32 = np.frombuffer(b"\0" + np.array([0.25, -0.5], np.float32).tobytes(), np.float32, count=2, offset=1)
+    np.testing.assert_array_equal(venv.venv._batch.check_actions(odd32), [0.25, -0.5])
+    big_endian = np.array([0.25, -0.5], dtype=">f8")
+    np.testing.assert_array_equal(venv.venv._batch.check_actions(big_endian), [0.25, -0.5])
     venv.step_async(["a", "b"])
     with pytest.raises(ValueError, match="could not convert"):
         venv.step_wait()

@@ -358,6 +358,17 @@ fn shape_text(shape: &[usize]) -> String {
 fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
     out.clear();
     let shape: Vec<usize>;
+    let misaligned = |p: usize, align: usize| !p.is_multiple_of(align);
+    if let Ok(a) = actions.cast::<PyArrayDyn<f32>>() {
+        if misaligned(a.data() as usize, std::mem::align_of::<f32>()) {
+            return read_aligned_copy(py, actions, n, out);
+        }
+    }
+    if let Ok(a) = actions.cast::<PyArrayDyn<f64>>() {
+        if misaligned(a.data() as usize, std::mem::align_of::<f64>()) {
+            return read_aligned_copy(py, actions, n, out);
+        }
+    }
     if let Ok(a) = actions.cast::<PyArrayDyn<f32>>().map(|a| a.try_readonly()) {
         let a = a.map_err(value_err)?;
         shape = a.shape().to_vec();
@@ -387,6 +398,13 @@ fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut 
         return Err(value_err(format!("action of environment {i} ({text}) is not a finite number")));
     }
     Ok(())
+}
+
+/// [`read_actions`] of a float64 copy of `actions` (an array whose data is not aligned to its type,
+/// e.g. `numpy.frombuffer` at an odd offset: a Rust slice of it would be undefined behaviour).
+fn read_aligned_copy(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
+    let a = py.import("numpy")?.call_method1("array", (actions, "float64"))?;
+    read_actions(py, &a, n, out)
 }
 
 /// Step `batch`'s rows not in `sk` with `a` into the caller's buffers, with the GIL released; `f`

@@ -357,38 +357,17 @@ fn shape_text(shape: &[usize]) -> String {
 /// refused with the vector env's texts when their count is not `n` or one is not finite.
 fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
     out.clear();
-    let shape: Vec<usize>;
-    let misaligned = |p: usize, align: usize| !p.is_multiple_of(align);
-    if let Ok(a) = actions.cast::<PyArrayDyn<f32>>() {
-        if misaligned(a.data() as usize, std::mem::align_of::<f32>()) {
-            return read_aligned_copy(py, actions, n, out);
-        }
-    }
-    if let Ok(a) = actions.cast::<PyArrayDyn<f64>>() {
-        if misaligned(a.data() as usize, std::mem::align_of::<f64>()) {
-            return read_aligned_copy(py, actions, n, out);
-        }
-    }
-    if let Ok(a) = actions.cast::<PyArrayDyn<f32>>().map(|a| a.try_readonly()) {
-        let a = a.map_err(value_err)?;
-        shape = a.shape().to_vec();
-        // A slice is memory order, which is C order only for a C-contiguous array (as_slice also
-        // takes a Fortran-ordered one); any other layout is read element by element, in C order.
-        match a.as_slice() {
-            Ok(s) if a.is_c_contiguous() => out.extend(s.iter().map(|&x| f64::from(x))),
-            _ => out.extend(a.as_array().iter().map(|&x| f64::from(x))),
-        }
-    } else if let Ok(a) = actions.cast::<PyArrayDyn<f64>>().map(|a| a.try_readonly()) {
-        let a = a.map_err(value_err)?;
-        shape = a.shape().to_vec();
-        match a.as_slice() {
-            Ok(s) if a.is_c_contiguous() => out.extend_from_slice(s),
-            _ => out.extend(a.as_array().iter().copied()),
-        }
+    let read = if let Ok(a) = actions.cast::<PyArrayDyn<f32>>() {
+        read_typed(a, out)?
+    } else if let Ok(a) = actions.cast::<PyArrayDyn<f64>>() {
+        read_typed(a, out)?
     } else {
-        let a = py.import("numpy")?.call_method1("asarray", (actions, "float64"))?;
-        return read_actions(py, &a, n, out);
-    }
+        return read_converted(py, "asarray", actions, n, out);
+    };
+    let Some(shape) = read else {
+        // Data not aligned to its type (e.g. `numpy.frombuffer` at an odd offset): an aligned copy.
+        return read_converted(py, "array", actions, n, out);
+    };
     if out.len() != n {
         return Err(value_err(format!("actions must hold one value per environment ({n}), got shape {}", shape_text(&shape))));
     }
@@ -400,10 +379,26 @@ fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut 
     Ok(())
 }
 
-/// [`read_actions`] of a float64 copy of `actions` (an array whose data is not aligned to its type,
-/// e.g. `numpy.frombuffer` at an odd offset: a Rust slice of it would be undefined behaviour).
-fn read_aligned_copy(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
-    let a = py.import("numpy")?.call_method1("array", (actions, "float64"))?;
+/// `a`'s values as float64 into `out` in C order, and its shape; None (nothing read) when its data
+/// is not aligned to its type, where a Rust slice of it would be undefined behaviour.
+fn read_typed<T: numpy::Element + Copy + Into<f64>>(a: &Bound<'_, PyArrayDyn<T>>, out: &mut Vec<f64>) -> PyResult<Option<Vec<usize>>> {
+    if !(a.data() as usize).is_multiple_of(std::mem::align_of::<T>()) {
+        return Ok(None);
+    }
+    let a = a.try_readonly().map_err(value_err)?;
+    // A slice is memory order, which is C order only for a C-contiguous array (as_slice also takes
+    // a Fortran-ordered one); any other layout is read element by element, in C order.
+    match a.as_slice() {
+        Ok(s) if a.is_c_contiguous() => out.extend(s.iter().map(|&x| x.into())),
+        _ => out.extend(a.as_array().iter().map(|&x| x.into())),
+    }
+    Ok(Some(a.shape().to_vec()))
+}
+
+/// [`read_actions`] of `numpy.<function>(actions, "float64")`: `asarray` for what is not a float32
+/// or float64 array, `array` (a new, aligned copy) for one whose data is not aligned.
+fn read_converted(py: Python<'_>, function: &str, actions: &Bound<'_, PyAny>, n: usize, out: &mut Vec<f64>) -> PyResult<()> {
+    let a = py.import("numpy")?.call_method1(function, (actions, "float64"))?;
     read_actions(py, &a, n, out)
 }
 

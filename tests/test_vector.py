@@ -127,6 +127,13 @@ def test_bad_actions_and_calls():
         SlidingBridgeVectorEnv(num_envs=0, **KW)
     with pytest.raises(ValueError, match="reset_mask"):
         v.reset(options={"reset_mask": np.ones(2, bool)})
+    # The batch counts each row's episode steps for max_episode_steps; its limit is checked too.
+    assert v._batch.max_steps is None
+    for bad in (0, -3):
+        with pytest.raises(ValueError, match=f"max_steps must be a whole number >= 1 or None, got {bad}"):
+            v._batch.max_steps = bad
+    v._batch.max_steps = 5
+    assert v._batch.max_steps == 5
 
 
 def test_disabled_autoreset_with_reset_mask():

@@ -73,6 +73,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         n, d = self.num_envs, self.single_observation_space.shape[0]
         self._batch = _core.Batch(n, d)
+        self._batch.max_steps = self.max_episode_steps  # the batch truncates rows there, as TimeLimit does
         self._obs = np.zeros((n, d), dtype=np.float32)
         self._rewards = np.zeros(n)
         # One (4, n) array for the flags, rows: terminated, truncated, diverged, stroke_exceeded.
@@ -84,7 +85,6 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._none_true = bytes(n)
         self._signals = np.zeros((n, _core.N_SIGNALS))
         self._autoreset = np.zeros(n, dtype=bool)
-        self._steps = np.zeros(n, dtype=np.int64)  # env steps of each row's episode (for max_episode_steps)
         self._any_autoreset = False  # self._autoreset.any(), kept alongside it
         self._skip_dirty = False  # self._skip may hold True entries from the last step
         self._draw = {k: np.empty(n, dtype=object) if k == "record" else np.zeros(n) for k in DRAW_KEYS}
@@ -96,7 +96,6 @@ class SlidingBridgeVectorEnv(VectorEnv):
         env = self.envs[i]
         spec = env.draw_episode(options)
         self._batch.set(i, *env.episode_args(spec))
-        self._steps[i] = 0
         if i == 0:
             self._spec0 = spec
         for k, v in env.episode_info(spec).items():
@@ -156,9 +155,6 @@ class SlidingBridgeVectorEnv(VectorEnv):
             i = int(np.flatnonzero(self._autoreset)[0])
             raise RuntimeError(f"environment {i} ended and autoreset is DISABLED: reset it (options={{'reset_mask': ...}})")
         self._batch.step(a, self._skip, self._obs, self._rewards, self._flags, self._signals)
-        if self.max_episode_steps is not None:  # as gymnasium's TimeLimit on the single env
-            self._steps += ~self._skip
-            np.logical_or(self._truncated, self._steps >= self.max_episode_steps, out=self._truncated)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         self._step_core(actions)
@@ -212,23 +208,23 @@ class SlidingBridgeVectorEnv(VectorEnv):
         return summarize(json.loads(self._batch.metrics_json(int(i))))
 
     def step_sb3(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[int, tuple[np.ndarray, dict[str, Any], bool]]]:
-        """SAME_STEP stepping as stable-baselines3 wants it, checked and stepped in one Rust call,
-        without the info arrays: returns fresh (obs float32, rewards float32, dones) and, per ended
-        row, (final obs, episode metrics, truncated and not terminated: SB3's
-        ``TimeLimit.truncated``, true at the record's end or at ``max_episode_steps``); ended rows
-        are already reset and ``obs`` holds their first observation."""
+        """SAME_STEP stepping as stable-baselines3 wants it, checked and stepped in one Rust call on
+        the batch's own buffers, without the info arrays: returns fresh (obs float32, rewards
+        float32, dones) and, per ended row, (final obs, episode metrics, truncated and not
+        terminated: SB3's ``TimeLimit.truncated``, true at the record's end or at
+        ``max_episode_steps``); ended rows are already reset and ``obs`` holds their first
+        observation. The buffers :meth:`step` fills (and its info's signals) are not updated."""
         if self.autoreset_mode != AutoresetMode.SAME_STEP:
             raise RuntimeError("step_sb3 needs autoreset_mode SAME_STEP")
         if not self._ready:
             raise RuntimeError("call reset() before step()")
-        obs, rewards, dones, any_ended = self._batch.step_sb3(actions, self._skip, self._steps, self.max_episode_steps,
-                                                              self._obs, self._rewards, self._flags, self._signals)
+        obs, rewards, dones, ended = self._batch.step_sb3(actions)
         finals: dict[int, tuple[np.ndarray, dict[str, Any], bool]] = {}
-        if any_ended:
-            finals = {int(i): (self._obs[i].copy(), self.episode_metrics(int(i)), bool(self._truncated[i] and not self._terminated[i]))
-                      for i in np.flatnonzero(dones)}
-            self._reset_ended(dones)
-            np.copyto(obs, self._obs)
+        if ended:
+            finals = {i: (obs[i].copy(), self.episode_metrics(i), time_limit) for i, time_limit in ended}
+            for i in finals:
+                self._reset_row(i)
+            self._batch.observe(obs)  # the new episodes' first observations (the other rows' are unchanged)
         return obs, rewards, dones, finals
 
     def _ended_info(self, ended: np.ndarray) -> dict[str, Any]:

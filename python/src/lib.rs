@@ -340,8 +340,15 @@ impl Episode {
 #[pyclass(module = "isobridge._core")]
 struct Batch {
     inner: core::Batch,
-    /// `step_sb3`'s actions as float64 (scratch, reused).
+    /// Episode steps after which a row is truncated (gymnasium's TimeLimit); None: no limit.
+    max_steps: Option<usize>,
+    /// `step_sb3`'s own buffers, reused: the actions as float64, the rewards, the (4, rows) flags,
+    /// the signals, and a skip mask of all false (SAME_STEP never skips a row).
     actions: Vec<f64>,
+    rewards: Vec<f64>,
+    flags: Vec<bool>,
+    signals: Vec<f64>,
+    no_skip: Vec<bool>,
 }
 
 /// A NumPy shape as Python prints it: `(3,)`, `(16, 2)`.
@@ -402,18 +409,20 @@ fn read_converted(py: Python<'_>, function: &str, actions: &Bound<'_, PyAny>, n:
     read_actions(py, &a, n, out)
 }
 
-/// Step `batch`'s rows not in `sk` with `a` into the caller's buffers, with the GIL released; `f`
-/// is the (4, rows) flags as one slice.
-#[allow(clippy::too_many_arguments)] // the caller-owned output arrays
+/// Step `batch`'s rows not in `sk` with `a` into the given buffers, with the GIL released; `f` is
+/// the (4, rows) flags as one slice. A stepped row whose episode reached `max_steps` steps is
+/// truncated, as gymnasium's TimeLimit truncates it.
+#[allow(clippy::too_many_arguments)] // the output buffers
 fn step_rows(
     py: Python<'_>,
     batch: &mut core::Batch,
+    max_steps: Option<usize>,
     a: &[f64],
     sk: &[bool],
-    obs: &mut PyReadwriteArray2<'_, f32>,
-    rewards: &mut PyReadwriteArray1<'_, f64>,
+    obs: &mut [f32],
+    rewards: &mut [f64],
     f: &mut [bool],
-    signals: &mut PyReadwriteArray2<'_, f64>,
+    signals: &mut [f64],
 ) -> PyResult<()> {
     let n = batch.len();
     if f.len() != 4 * n {
@@ -422,16 +431,17 @@ fn step_rows(
     let (terminated, rest) = f.split_at_mut(n);
     let (truncated, rest) = rest.split_at_mut(n);
     let (diverged, stroke_exceeded) = rest.split_at_mut(n);
-    let bufs = core::StepBuffers {
-        obs: obs.as_slice_mut().map_err(|e| value_err(format!("obs: {e}")))?,
-        signals: signals.as_slice_mut().map_err(|e| value_err(format!("signals: {e}")))?,
-        rewards: slice_mut(rewards, "rewards")?,
-        terminated,
-        truncated,
-        diverged,
-        stroke_exceeded,
-    };
-    py.detach(|| batch.step(a, sk, bufs)).map_err(value_err)
+    let bufs = core::StepBuffers { obs, signals, rewards, terminated, truncated, diverged, stroke_exceeded };
+    py.detach(|| batch.step(a, sk, bufs)).map_err(value_err)?;
+    if let Some(m) = max_steps {
+        for (i, t) in f[n..2 * n].iter_mut().enumerate() {
+            // Every row is set here: the step refuses a batch with a row never reset.
+            if !sk[i] && batch.get(i).is_some_and(|ep| ep.step_index() >= m) {
+                *t = true;
+            }
+        }
+    }
+    Ok(())
 }
 
 fn slice_mut<'a, T: numpy::Element>(a: &'a mut PyReadwriteArray1<'_, T>, what: &str) -> PyResult<&'a mut [T]> {
@@ -442,7 +452,31 @@ fn slice_mut<'a, T: numpy::Element>(a: &'a mut PyReadwriteArray1<'_, T>, what: &
 impl Batch {
     #[new]
     fn new(n: usize, obs_size: usize) -> Self {
-        Batch { inner: core::Batch::new(n, obs_size), actions: Vec::with_capacity(n) }
+        Batch {
+            inner: core::Batch::new(n, obs_size),
+            max_steps: None,
+            actions: Vec::with_capacity(n),
+            rewards: vec![0.0; n],
+            flags: vec![false; 4 * n],
+            signals: vec![0.0; n * core::episode::N_SIGNALS],
+            no_skip: vec![false; n],
+        }
+    }
+
+    /// Episode steps after which `step` and `step_sb3` truncate a row, as gymnasium's TimeLimit
+    /// does (None, the default: no limit); counted from the row's last `set`.
+    #[getter]
+    fn get_max_steps(&self) -> Option<usize> {
+        self.max_steps
+    }
+
+    #[setter]
+    fn set_max_steps(&mut self, value: Option<i64>) -> PyResult<()> {
+        self.max_steps = match value {
+            Some(m) if m < 1 => return Err(value_err(format!("max_steps must be a whole number >= 1 or None, got {m}"))),
+            m => m.map(|m| m as usize),
+        };
+        Ok(())
     }
 
     #[getter]
@@ -465,7 +499,7 @@ impl Batch {
 
     /// Step all rows not in `skip`; results go into the given arrays in place. The GIL is released.
     /// `flags` is (4, rows) bool: terminated, truncated, diverged, stroke_exceeded; `signals` is
-    /// (rows, N_SIGNALS) float64 (see SIGNALS).
+    /// (rows, N_SIGNALS) float64 (see SIGNALS). A row that reached `max_steps` is truncated.
     #[pyo3(signature = (actions, skip, obs, rewards, flags, signals))]
     #[allow(clippy::too_many_arguments)] // the caller-owned output arrays
     fn step(
@@ -481,7 +515,9 @@ impl Batch {
         let a = actions.as_slice().map_err(|e| value_err(format!("actions: {e}")))?;
         let sk = skip.as_slice().map_err(|e| value_err(format!("skip: {e}")))?;
         let f = flags.as_slice_mut().map_err(|e| value_err(format!("flags: {e}")))?;
-        step_rows(py, &mut self.inner, a, sk, &mut obs, &mut rewards, f, &mut signals)
+        let o = obs.as_slice_mut().map_err(|e| value_err(format!("obs: {e}")))?;
+        let sig = signals.as_slice_mut().map_err(|e| value_err(format!("signals: {e}")))?;
+        step_rows(py, &mut self.inner, self.max_steps, a, sk, o, slice_mut(&mut rewards, "rewards")?, f, sig)
     }
 
     /// `actions` (float32 or float64, one per row, any shape, or anything NumPy converts) as a new
@@ -492,62 +528,38 @@ impl Batch {
         Ok(PyArray1::from_slice(py, &self.actions))
     }
 
-    /// The vector env's SAME_STEP step for stable-baselines3 in one call: read and check `actions`
-    /// (float32 or float64, one per row, any shape), step the rows not in `skip` into the given
-    /// buffers (as `step`), count each stepped row's episode steps in `steps` and truncate a row at
-    /// `max_steps` (None: no limit), as gymnasium's TimeLimit does. Returns fresh arrays
-    /// (observations float32, rewards float32, dones: terminated or truncated) and whether any row
-    /// ended. On error nothing has moved.
-    #[pyo3(signature = (actions, skip, steps, max_steps, obs, rewards, flags, signals))]
-    #[allow(clippy::too_many_arguments, clippy::type_complexity)] // the caller-owned buffers; the returned tuple
+    /// The vector env's SAME_STEP step for stable-baselines3 in one call, on the batch's own
+    /// buffers: read and check `actions` (float32 or float64, one per row, any shape), step every
+    /// row, and truncate a row at `max_steps`. Returns fresh arrays (observations float32, rewards
+    /// float32, dones: terminated or truncated) and the rows that ended, each as (row, truncated and
+    /// not terminated). On error nothing has moved.
+    #[allow(clippy::type_complexity)] // the returned tuple
     fn step_sb3<'py>(
         &mut self,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
-        skip: PyReadonlyArray1<'py, bool>,
-        mut steps: PyReadwriteArray1<'py, i64>,
-        max_steps: Option<i64>,
-        mut obs: PyReadwriteArray2<'py, f32>,
-        mut rewards: PyReadwriteArray1<'py, f64>,
-        mut flags: PyReadwriteArray2<'py, bool>,
-        mut signals: PyReadwriteArray2<'py, f64>,
-    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<bool>>, bool)> {
+    ) -> PyResult<(Bound<'py, PyArray2<f32>>, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<bool>>, Vec<(usize, bool)>)> {
         let n = self.inner.len();
-        let sk = skip.as_slice().map_err(|e| value_err(format!("skip: {e}")))?;
-        let st = slice_mut(&mut steps, "steps")?;
-        if st.len() != n {
-            return Err(value_err(format!("steps has {} entries, expected {n}", st.len())));
-        }
         read_actions(py, actions, n, &mut self.actions)?;
-        let f = flags.as_slice_mut().map_err(|e| value_err(format!("flags: {e}")))?;
-        step_rows(py, &mut self.inner, &self.actions, sk, &mut obs, &mut rewards, f, &mut signals)?;
-        let (terminated, rest) = f.split_at_mut(n);
-        let truncated = &mut rest[..n];
-        for i in 0..n {
-            if !sk[i] {
-                st[i] += 1;
-                if max_steps.is_some_and(|m| st[i] >= m) {
-                    truncated[i] = true;
-                }
-            }
-        }
-        let o = obs.as_slice().map_err(value_err)?;
-        let r = rewards.as_slice().map_err(value_err)?;
-        let (obs_out, rew_out, done_out) = (PyArray2::<f32>::zeros(py, [n, self.inner.obs_size()], false), PyArray1::<f32>::zeros(py, [n], false), PyArray1::<bool>::zeros(py, [n], false));
-        let mut any_ended = false;
+        let (obs, rewards, dones) = (PyArray2::<f32>::zeros(py, [n, self.inner.obs_size()], false), PyArray1::<f32>::zeros(py, [n], false), PyArray1::<bool>::zeros(py, [n], false));
+        let mut ended = Vec::new();
         // SAFETY: the three arrays were just made (initialized to zeros) and nothing else refers to
         // them yet, so these are their only references.
         unsafe {
-            obs_out.as_slice_mut().map_err(value_err)?.copy_from_slice(o);
-            for (out, r) in rew_out.as_slice_mut().map_err(value_err)?.iter_mut().zip(r) {
+            let o = obs.as_slice_mut().map_err(value_err)?;
+            step_rows(py, &mut self.inner, self.max_steps, &self.actions, &self.no_skip, o, &mut self.rewards, &mut self.flags, &mut self.signals)?;
+            for (out, r) in rewards.as_slice_mut().map_err(value_err)?.iter_mut().zip(&self.rewards) {
                 *out = *r as f32;
             }
-            for ((out, t), u) in done_out.as_slice_mut().map_err(value_err)?.iter_mut().zip(terminated.iter()).zip(truncated.iter()) {
-                *out = *t || *u;
-                any_ended |= *out;
+            let (terminated, truncated) = (&self.flags[..n], &self.flags[n..2 * n]);
+            for (i, out) in dones.as_slice_mut().map_err(value_err)?.iter_mut().enumerate() {
+                *out = terminated[i] || truncated[i];
+                if *out {
+                    ended.push((i, truncated[i] && !terminated[i]));
+                }
             }
         }
-        Ok((obs_out, rew_out, done_out, any_ended))
+        Ok((obs, rewards, dones, ended))
     }
 
     /// Physical signals of every row into `out` (rows x N_SIGNALS, float64, SI; see SIGNALS).

@@ -127,13 +127,18 @@ def test_bad_actions_and_calls():
         SlidingBridgeVectorEnv(num_envs=0, **KW)
     with pytest.raises(ValueError, match="reset_mask"):
         v.reset(options={"reset_mask": np.ones(2, bool)})
-    # The batch counts each row's episode steps for max_episode_steps; its limit is checked too.
-    assert v._batch.max_steps is None
-    for bad in (0, -3):
+    # The batch keeps max_episode_steps (the vector env's attribute reads and sets it) and refuses
+    # what is not a whole number >= 1, by name.
+    assert v.max_episode_steps is None and v._batch.max_steps is None
+    for bad in (0, -3, True, 2.5, "4"):
         with pytest.raises(ValueError, match=f"max_steps must be a whole number >= 1 or None, got {bad}"):
             v._batch.max_steps = bad
-    v._batch.max_steps = 5
+        with pytest.raises(ValueError, match="max_episode_steps must be a whole number >= 1 or None"):
+            v.max_episode_steps = bad
+    v.max_episode_steps = 5
     assert v._batch.max_steps == 5
+    v.max_episode_steps = None
+    assert v._batch.max_steps is None
 
 
 def test_disabled_autoreset_with_reset_mask():
@@ -147,6 +152,24 @@ def test_disabled_autoreset_with_reset_mask():
         v.step(np.zeros((2, 1)))
     v.reset(options={"reset_mask": term | trunc})
     v.step(np.zeros((2, 1)))
+
+
+def test_max_episode_steps_counts_from_each_rows_own_reset():
+    # DISABLED, limit 3: row 0 reset alone after 2 steps truncates 3 steps later than row 1, which
+    # truncates at its step 3; a limit set between steps applies from the next step on.
+    v = SlidingBridgeVectorEnv(num_envs=2, autoreset_mode=AutoresetMode.DISABLED, max_episode_steps=3, **KW)
+    v.reset(seed=0)
+    a = np.zeros((2, 1))
+    truncs = [v.step(a)[3].tolist() for _ in range(2)]
+    v.reset(options={"reset_mask": np.array([True, False])})
+    truncs += [v.step(a)[3].tolist()]
+    assert truncs == [[False, False], [False, False], [False, True]]
+    v.reset(options={"reset_mask": np.array([False, True])})
+    truncs = [v.step(a)[3].tolist() for _ in range(2)]
+    assert truncs == [[False, False], [True, False]]
+    v.reset(seed=0)
+    v.max_episode_steps = 1
+    assert v.step(a)[3].tolist() == [True, True]
 
 
 def test_rows_share_their_records_instead_of_copying_them(pacoima):

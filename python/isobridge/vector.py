@@ -25,6 +25,11 @@ from .simulate import summarize
 SIGNAL_KEYS = tuple(INFO_SIGNALS.values())  # the columns of Batch.signals, as info keys
 
 
+def _check_max_episode_steps(value: Any) -> None:
+    if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1):
+        raise ValueError(f"max_episode_steps must be a whole number >= 1 or None, got {value!r}")
+
+
 class SlidingBridgeVectorEnv(VectorEnv):
     """``num_envs`` copies of ``SlidingBridge-v0`` stepped together in Rust.
 
@@ -46,10 +51,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
                  render_mode: str | None = None, max_episode_steps: int | None = None, **env_kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer))
-                                              or max_episode_steps < 1):
-            raise ValueError(f"max_episode_steps must be a whole number >= 1 or None, got {max_episode_steps!r}")
-        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        _check_max_episode_steps(max_episode_steps)
         try:
             self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
         except ValueError:
@@ -73,7 +75,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         n, d = self.num_envs, self.single_observation_space.shape[0]
         self._batch = _core.Batch(n, d)
-        self._batch.max_steps = self.max_episode_steps  # the batch truncates rows there, as TimeLimit does
+        self.max_episode_steps = max_episode_steps  # kept by the batch, which truncates rows there
         self._obs = np.zeros((n, d), dtype=np.float32)
         self._rewards = np.zeros(n)
         # One (4, n) array for the flags, rows: terminated, truncated, diverged, stroke_exceeded.
@@ -90,6 +92,17 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._draw = {k: np.empty(n, dtype=object) if k == "record" else np.zeros(n) for k in DRAW_KEYS}
         self._draw_copy: dict[str, np.ndarray] | None = None  # handed out until the next reset
         self._ready = False
+
+    @property
+    def max_episode_steps(self) -> int | None:
+        """Every row's episode is truncated after this many steps (None: at the record's end only),
+        counted by the batch from each row's reset; settable, taking effect at the next step."""
+        return self._batch.max_steps
+
+    @max_episode_steps.setter
+    def max_episode_steps(self, value: int | None) -> None:
+        _check_max_episode_steps(value)
+        self._batch.max_steps = None if value is None else int(value)
 
     # -- resets ---------------------------------------------------------------------------------
     def _reset_row(self, i: int, options: dict[str, Any] | None = None) -> None:

@@ -5,7 +5,7 @@
 use numpy::{PyArray1, PyArray2, PyArrayDyn, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray1, PyReadwriteArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict};
 
 use isobridge_env as core;
 use std::sync::Arc;
@@ -336,7 +336,8 @@ impl Episode {
     }
 }
 
-/// N episodes stepped together, in parallel over all cores, writing into caller-owned arrays.
+/// N episodes stepped together, in parallel over all cores: `step` writes into caller-owned arrays,
+/// `step_sb3` into the batch's own buffers and fresh arrays it returns.
 #[pyclass(module = "isobridge._core")]
 struct Batch {
     inner: core::Batch,
@@ -464,17 +465,23 @@ impl Batch {
     }
 
     /// Episode steps after which `step` and `step_sb3` truncate a row, as gymnasium's TimeLimit
-    /// does (None, the default: no limit); counted from the row's last `set`.
+    /// does (None, the default: no limit); counted from the row's last `set`. A truncated row is not
+    /// finished: stepped on, it is truncated again on every step until it is `set` anew.
     #[getter]
     fn get_max_steps(&self) -> Option<usize> {
         self.max_steps
     }
 
     #[setter]
-    fn set_max_steps(&mut self, value: Option<i64>) -> PyResult<()> {
+    fn set_max_steps(&mut self, value: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+        let refuse = |v: &Bound<'_, PyAny>| value_err(format!("max_steps must be a whole number >= 1 or None, got {v}"));
         self.max_steps = match value {
-            Some(m) if m < 1 => return Err(value_err(format!("max_steps must be a whole number >= 1 or None, got {m}"))),
-            m => m.map(|m| m as usize),
+            None => None,
+            Some(v) if v.is_instance_of::<PyBool>() => return Err(refuse(v)),
+            Some(v) => match v.extract::<i64>() {
+                Ok(m) if m >= 1 => Some(m as usize),
+                _ => return Err(refuse(v)),
+            },
         };
         Ok(())
     }
@@ -542,21 +549,20 @@ impl Batch {
         let n = self.inner.len();
         read_actions(py, actions, n, &mut self.actions)?;
         let (obs, rewards, dones) = (PyArray2::<f32>::zeros(py, [n, self.inner.obs_size()], false), PyArray1::<f32>::zeros(py, [n], false), PyArray1::<bool>::zeros(py, [n], false));
+        // SAFETY: the three arrays were just made (initialized to zeros, C-contiguous) and only these
+        // local handles refer to them, so these slices are their only references; no Python code
+        // can reach them while the step runs with the GIL released.
+        let (o, rw, dn) = unsafe { (obs.as_slice_mut().map_err(value_err)?, rewards.as_slice_mut().map_err(value_err)?, dones.as_slice_mut().map_err(value_err)?) };
+        step_rows(py, &mut self.inner, self.max_steps, &self.actions, &self.no_skip, o, &mut self.rewards, &mut self.flags, &mut self.signals)?;
+        for (out, r) in rw.iter_mut().zip(&self.rewards) {
+            *out = *r as f32;
+        }
         let mut ended = Vec::new();
-        // SAFETY: the three arrays were just made (initialized to zeros) and nothing else refers to
-        // them yet, so these are their only references.
-        unsafe {
-            let o = obs.as_slice_mut().map_err(value_err)?;
-            step_rows(py, &mut self.inner, self.max_steps, &self.actions, &self.no_skip, o, &mut self.rewards, &mut self.flags, &mut self.signals)?;
-            for (out, r) in rewards.as_slice_mut().map_err(value_err)?.iter_mut().zip(&self.rewards) {
-                *out = *r as f32;
-            }
-            let (terminated, truncated) = (&self.flags[..n], &self.flags[n..2 * n]);
-            for (i, out) in dones.as_slice_mut().map_err(value_err)?.iter_mut().enumerate() {
-                *out = terminated[i] || truncated[i];
-                if *out {
-                    ended.push((i, truncated[i] && !terminated[i]));
-                }
+        let (terminated, truncated) = (&self.flags[..n], &self.flags[n..2 * n]);
+        for (i, out) in dn.iter_mut().enumerate() {
+            *out = terminated[i] || truncated[i];
+            if *out {
+                ended.push((i, truncated[i] && !terminated[i]));
             }
         }
         Ok((obs, rewards, dones, ended))

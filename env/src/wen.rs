@@ -113,10 +113,21 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
     let s = Lanes(s);
     let z0 = s * y0;
     let u = dx.abs() * inv_y;
+    let load: [bool; L] = std::array::from_fn(|i| (z0.0[i] >= 0.0) & (k_load.0[i] > 0.0));
     // Loading.
     let kz = k_load * z0;
-    let e = (Lanes::splat(-2.0) * k_load * u).exp_nonpositive();
-    let (p, q) = (one + e, one - e);
+    let loading = || {
+        let e = (Lanes::splat(-2.0) * k_load * u).exp_nonpositive();
+        let (p, q) = (one + e, one - e);
+        (s * (kz * p + q), k_load * (p + kz * q))
+    };
+    if load.iter().all(|l| *l) {
+        // Every lane loads (the common case while the decks slide): the unloading piece would be
+        // computed and not picked, and no lane takes the general map (it needs a lane off both
+        // pieces), so the result is the same bits without them.
+        let (num, den) = loading();
+        return Lanes::select(dx.eq(Lanes::splat(0.0)), y0, num / den);
+    }
     // Unloading, short of 0.
     let w = k_unload * u;
     let t = tan_small(w);
@@ -124,17 +135,21 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
     // Which piece each lane is on, without branches (`&`, not `&&`), so that the choice below is a
     // blend of whole registers and one division serves both pieces: the quotient a lane keeps is
     // the same two operands divided, so the same bits, as when each piece had its own division.
-    let mut load = [false; L];
     // Crossing 0 within `dx`, longer unloading, unusual `beta` and `gamma`: the general map.
     let mut general = [false; L];
     for i in 0..L {
         let (zi, ti, wi) = (z0.0[i], t.0[i], w.0[i]);
-        load[i] = (zi >= 0.0) & (k_load.0[i] > 0.0);
         let unload = (zi < 0.0) & (k_unload.0[i] > 0.0) & (wi <= 0.25) & (ti <= -kzu.0[i]);
         general[i] = !(load[i] | unload) & (dx.0[i] != 0.0);
     }
-    let num = Lanes::select(load, s * (kz * p + q), s * (kzu + t));
-    let den = Lanes::select(load, k_load * (p + kz * q), k_unload * (one - kzu * t));
+    let (unum, uden) = (s * (kzu + t), k_unload * (one - kzu * t));
+    // No lane loads: the loading piece (its exponential) would not be picked.
+    let (num, den) = if load.iter().any(|l| *l) {
+        let (lnum, lden) = loading();
+        (Lanes::select(load, lnum, unum), Lanes::select(load, lden, uden))
+    } else {
+        (unum, uden)
+    };
     let mut y = Lanes::select(dx.eq(Lanes::splat(0.0)), y0, num / den).0;
     if general.iter().any(|g| *g) {
         for i in 0..L {
@@ -243,7 +258,10 @@ mod tests {
                 let dxs2 = [1e-9, 4e-5, 2e-4, 5e-2];
                 // Short unloading (the series), and just past the switch at 0.
                 let dxs3 = [-2e-6, -4e-5, -6e-5, 3e-5];
-                for d in [dxs, dxs2, dxs3] {
+                // Every lane on one side (for y0 > 0: all unloading), as `dxs2` is all loading:
+                // the branches that skip the piece no lane takes.
+                let dxs4 = [-2e-6, -4e-5, -6e-5, -1e-9];
+                for d in [dxs, dxs2, dxs3, dxs4] {
                     let y = advance_lanes(l4(y0), Lanes(d), l4(INV_Y), l4(beta), l4(gamma), l4(k), l4(ku));
                     for (i, &dx) in d.iter().enumerate() {
                         let want = advance(y0, dx, INV_Y, beta, gamma).unwrap_or(f64::NAN);

@@ -257,8 +257,10 @@ impl Episode {
         reward::instant_cost(&self.config.reward, accel, x, effort, self.params.stroke_limit_m, self.params.weight_n)
     }
 
-    /// After the substeps: divergence and stroke checks, sensors, flags, history.
-    fn finish_step(&mut self, before: State, acc_before: Accum, cost: f64) -> StepResult {
+    /// After the substeps: divergence and stroke checks, sensors (from `now`, the outputs at the
+    /// step's end under [`Episode::outputs_now`]'s table acceleration `ag` and command), flags,
+    /// history.
+    fn finish_step(&mut self, before: State, acc_before: Accum, cost: f64, now: Outputs, ag: f64) -> StepResult {
         let (w, stroke) = (self.config.reward, self.params.stroke_limit_m);
         self.step_index += 1;
         let ok = self.state.is_finite() && self.state.wen_y.abs() < 1.5 && self.state.rel_disp.abs() < 1.0e3 && cost.is_finite();
@@ -271,7 +273,7 @@ impl Episode {
             self.diverged = true;
             result.reward = 0.0;
         } else {
-            self.read_sensors();
+            self.read_sensors_from(now, ag);
             result.reward -= reward::pay_peak_rises(&w, &mut self.acc, stroke) + self.rate_cost;
         }
         if self.acc.peak_disp > stroke || self.state.rel_disp.abs() > stroke {
@@ -305,10 +307,36 @@ impl Episode {
     /// Sensor reading at the current instant: the left limit, before a new command takes effect.
     /// The accelerometers read through their filter (when it is on).
     fn read_sensors(&mut self) {
+        let (ag, cmd) = self.outputs_now();
+        let (gain, spring) = self.instant_law();
+        self.read_sensors_from(physics::outputs(&self.model, &self.state, ag, cmd, gain, spring), ag);
+    }
+
+    /// What the outputs at the current instant are evaluated with: the table acceleration and the
+    /// command (the left limit: the last step's end, none before the first), under
+    /// [`Episode::instant_law`].
+    #[inline(always)]
+    fn outputs_now(&self) -> (f64, f64) {
         let ag = self.motion.at(self.substep as f64 * self.dt);
-        let (gain, spring) = if self.n_delay == 0 { (self.gain, self.model.virtual_stiffness) } else { (0.0, 0.0) };
-        let cmd = if self.substep == 0 { 0.0 } else { self.left_cmd };
-        self.true_out = physics::outputs(&self.model, &self.state, ag, cmd, gain, spring);
+        (ag, if self.substep == 0 { 0.0 } else { self.left_cmd })
+    }
+
+    /// The undelayed parts of the in-loop law: the acceleration gain (kg) and the virtual spring
+    /// (N/m) with no delay, zero otherwise (they then act through the delay lines).
+    #[inline(always)]
+    fn instant_law(&self) -> (f64, f64) {
+        if self.n_delay == 0 {
+            (self.gain, self.model.virtual_stiffness)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// [`Episode::read_sensors`] with the outputs `out` at the current instant already evaluated
+    /// (under the table acceleration `ag`).
+    #[inline(always)]
+    fn read_sensors_from(&mut self, out: Outputs, ag: f64) {
+        self.true_out = out;
         let filtered = self.model.filtered();
         let mut s = Sensors {
             abs_accel: self.true_out.accel_measured,
@@ -490,10 +518,7 @@ impl<const L: usize> Group<L> {
             ext[i] = a * e.model.force_limit;
             before[i] = e.state;
             acc_before[i] = e.acc;
-            if e.n_delay == 0 {
-                inst[i] = e.gain;
-                inst_spring[i] = e.model.virtual_stiffness;
-            }
+            (inst[i], inst_spring[i]) = e.instant_law();
         }
         let model = ModelLanes::gather(std::array::from_fn(|i| &eps[i].model));
         let st = StateLanes::gather(std::array::from_fn(|i| &eps[i].state));
@@ -652,22 +677,31 @@ impl<const L: usize> Group<L> {
             let e = &mut *eps[i];
             // The delayed law's line: the acceleration at the step's start (RK4 on eq. (3)) or the
             // step's mean (the exact map's coarse steps; see above); a filtered measurement is pushed
-            // as a state before the step.
-            if !self.needs_now[i] && !e.model.filtered() {
+            // as a state before the step. Without a gain nothing reads the line.
+            if !self.needs_now[i] && !e.model.filtered() && e.gain > 0.0 {
                 e.acc_line.push(if wen_map { self.mean_accel.0[i] } else { self.accel_start.0[i] });
             }
             e.substep += 1;
         }
     }
 
-    /// The control step's end: states back into the episodes, flags, sensors.
+    /// The control step's end: states back into the episodes, flags, sensors. The outputs the
+    /// sensors read are evaluated on the lanes, under the group's undelayed law (set from each
+    /// row's [`Episode::instant_law`]), as [`Episode::read_sensors`] evaluates them on one.
     #[inline(always)]
     fn finish(&self, eps: &mut [&mut Episode]) -> [StepResult; L] {
+        let mut ag = [0.0; L];
+        let mut cmd = [0.0; L];
+        for i in 0..L {
+            let e = &mut *eps[i];
+            e.left_cmd = self.d.command[2].0[i];
+            (ag[i], cmd[i]) = e.outputs_now();
+        }
+        let now = physics::outputs_lanes(&self.model, &self.st, Lanes(ag), Lanes(cmd), &self.d);
         std::array::from_fn(|i| {
             let e = &mut *eps[i];
             e.state = self.st.lane(i);
-            e.left_cmd = self.d.command[2].0[i];
-            e.finish_step(self.before[i], self.acc_before[i], self.cost[i])
+            e.finish_step(self.before[i], self.acc_before[i], self.cost[i], physics::Outputs::lane(&now, i), ag[i])
         })
     }
 }

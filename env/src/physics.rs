@@ -604,13 +604,17 @@ pub fn retake_substeps(span: f64, notch_span: f64, max_substeps: usize) -> usize
 
 // ---- One environment ------------------------------------------------------------------------------
 
-fn one(o: &OutputsLanes<1>) -> Outputs {
-    Outputs {
-        abs_accel: o.abs_accel.0[0],
-        control_force: o.control_force.0[0],
-        friction_force: o.friction_force.0[0],
-        saturated: o.saturated[0],
-        accel_measured: o.accel_measured.0[0],
+impl Outputs {
+    /// Lane `i` of `o`.
+    #[inline(always)]
+    pub fn lane<const L: usize>(o: &OutputsLanes<L>, i: usize) -> Outputs {
+        Outputs {
+            abs_accel: o.abs_accel.0[i],
+            control_force: o.control_force.0[i],
+            friction_force: o.friction_force.0[i],
+            saturated: o.saturated[i],
+            accel_measured: o.accel_measured.0[i],
+        }
     }
 }
 
@@ -620,7 +624,7 @@ pub fn outputs(m: &Model, s: &State, ag: f64, cmd: f64, gain: f64, spring: f64) 
     let ml = ModelLanes::gather([m]);
     let mut d = DriveLanes::default();
     d.set_instant(&ml, Lanes([gain]), Lanes([spring]));
-    one(&outputs_lanes(&ml, &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), &d))
+    Outputs::lane(&outputs_lanes(&ml, &StateLanes::gather([s]), Lanes([ag]), Lanes([cmd]), &d), 0)
 }
 
 #[cfg(test)]

@@ -46,6 +46,10 @@ fn main() {
         }
         None => (BridgeParams::default(), &args[rest..]),
     };
+    if files.is_empty() {
+        eprintln!("usage: bench_batch N SECONDS [--same-rows] [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]: no record given");
+        std::process::exit(2);
+    }
     let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| panic!("{e}")))).collect();
     let golden = 0.5 * (1.0 + 5f64.sqrt());
     let view = |i: usize| {

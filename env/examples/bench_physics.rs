@@ -1,6 +1,6 @@
 //! The exact map's physics alone, no episode around it: ns per lane-step of `substep_wen_lanes` on
-//! 8 lanes (AVX-512 where present), driven by a synthetic table motion. The floor the batch engine's
-//! per-row work sits on.
+//! 8 lanes with AVX-512 where the processor has it, else on 4 with AVX2 (as the batch engine's lane
+//! groups), driven by a synthetic table motion. The floor the batch engine's per-row work sits on.
 //!
 //!     cargo run --release -p isobridge-env --example bench_physics -- SECONDS
 use std::time::Instant;
@@ -9,10 +9,8 @@ use isobridge_env::lanes::Lanes;
 use isobridge_env::physics::{self, DriveLanes, Model, ModelLanes, StateLanes};
 use isobridge_env::BridgeParams;
 
-const L: usize = 8;
-
 #[inline(always)]
-fn run(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f64, usize) {
+fn run<const L: usize>(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f64, usize) {
     let steps = table.len() / 2 - 1;
     let rest = physics::State::default();
     let mut st = StateLanes::<L>::gather([&rest; L]);
@@ -31,14 +29,19 @@ fn run(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f64, usize) {
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-unsafe fn run512(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f64, usize) {
+unsafe fn run512(model: &ModelLanes<8>, table: &[Lanes<8>], dt: f64) -> (f64, usize) {
     run(model, table, dt)
 }
 
-fn main() {
-    let seconds: f64 = std::env::args().nth(1).map(|s| s.parse().expect("SECONDS")).unwrap_or(2.0);
-    let p = BridgeParams { wen_map: 1.0, physics_dt_s: 0.002, ..BridgeParams::default() };
-    let m = Model::new(&p);
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn run256(model: &ModelLanes<4>, table: &[Lanes<4>], dt: f64) -> (f64, usize) {
+    run(model, table, dt)
+}
+
+/// One lane width's timing: (lane-steps, retaken lane-steps, sink, wall s).
+fn time<const L: usize>(p: &BridgeParams, seconds: f64, step: unsafe fn(&ModelLanes<L>, &[Lanes<L>], f64) -> (f64, usize)) -> (usize, usize, f64, f64) {
+    let m = Model::new(p);
     let model = ModelLanes::<L>::gather([&m; L]);
     let steps = 20_000;
     // A table motion of 4 m/s^2 at about 1 Hz per lane (its samples at half steps), read from memory as a record is.
@@ -47,11 +50,27 @@ fn main() {
     let mut sink = 0.0;
     let t0 = Instant::now();
     while t0.elapsed().as_secs_f64() < seconds {
-        let (s, k) = unsafe { run512(&model, &table, p.physics_dt_s) };
+        // SAFETY: `main` picks `step` for a processor that has its instructions.
+        let (s, k) = unsafe { step(&model, &table, p.physics_dt_s) };
         sink += s;
         near += k;
-        n += steps;
+        n += steps * L;
     }
-    let wall = t0.elapsed().as_secs_f64();
-    println!("{{\"ns_per_lane_step\": {:.2}, \"lane_steps\": {}, \"near_fraction\": {:.4}, \"sink\": {}}}", wall * 1e9 / (n * L) as f64, n * L, near as f64 / (n * L) as f64, sink.is_finite());
+    (n, near, sink, t0.elapsed().as_secs_f64())
+}
+
+fn main() {
+    let seconds: f64 = std::env::args().nth(1).map(|s| s.parse().expect("SECONDS")).unwrap_or(2.0);
+    let p = BridgeParams { wen_map: 1.0, physics_dt_s: 0.002, ..BridgeParams::default() };
+    #[cfg(target_arch = "x86_64")]
+    let (lanes, (n, near, sink, wall)) = if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl") {
+        (8, time::<8>(&p, seconds, run512))
+    } else if std::arch::is_x86_feature_detected!("avx2") {
+        (4, time::<4>(&p, seconds, run256))
+    } else {
+        (4, time::<4>(&p, seconds, |m, t, dt| run(m, t, dt)))
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let (lanes, (n, near, sink, wall)) = (4, time::<4>(&p, seconds, |m, t, dt| run(m, t, dt)));
+    println!("{{\"lanes\": {lanes}, \"ns_per_lane_step\": {:.2}, \"lane_steps\": {n}, \"near_fraction\": {:.4}, \"sink\": {}}}", wall * 1e9 / n as f64, near as f64 / n as f64, sink.is_finite());
 }

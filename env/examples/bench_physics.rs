@@ -68,9 +68,9 @@ fn main() {
     } else if std::arch::is_x86_feature_detected!("avx2") {
         (4, time::<4>(&p, seconds, run256))
     } else {
-        (4, time::<4>(&p, seconds, |m, t, dt| run(m, t, dt)))
+        (4, time::<4>(&p, seconds, run))
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let (lanes, (n, near, sink, wall)) = (4, time::<4>(&p, seconds, |m, t, dt| run(m, t, dt)));
+    let (lanes, (n, near, sink, wall)) = (4, time::<4>(&p, seconds, run));
     println!("{{\"lanes\": {lanes}, \"ns_per_lane_step\": {:.2}, \"lane_steps\": {n}, \"near_fraction\": {:.4}, \"sink\": {}}}", wall * 1e9 / n as f64, near as f64 / n as f64, sink.is_finite());
 }

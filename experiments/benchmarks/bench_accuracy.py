@@ -15,7 +15,8 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
    reported too.
 3. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the exact map at 1 ms on
    1 and 2 threads, its rows distinct (each record at its own PGA), as the randomized rows of
-   ``make_vec`` are: identical rows would share their retakes.
+   ``make_vec`` are: identical rows would share their retakes. Beside it the machine's own ceiling:
+   two one-thread loops run at once, one pinned to each core, their rates summed.
 
 Usage: python experiments/benchmarks/bench_accuracy.py [--quick] [--repeats 3] [--seconds 3]
 """
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -132,15 +134,38 @@ def cost(n: int, seconds: float, repeats: int) -> dict[str, Any]:
 
 
 def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
+    """The raw loop on 1 and 2 threads, and the machine's own ceiling beside them: two one-thread
+    loops at once, each pinned to its own core (where the process may use two), their rates summed.
+    Nothing is shared between those two processes, so their sum over one loop alone is what the
+    two cores give this work now; the two threads' rate over that sum is the engine's own share
+    of the scaling. Alternately, round by round (a shared machine's load drifts)."""
     files = [str(GM / f) for f in SPEED_RECORDS]
-    one, two = [], []
+    cmd = [str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(EXACT_MAP), *files]
+    cores = sorted(os.sched_getaffinity(0))[:2] if hasattr(os, "sched_getaffinity") else []
+
+    def start(t: int, core: int | None = None) -> subprocess.Popen[str]:
+        pin = (lambda: os.sched_setaffinity(0, {core})) if core is not None else None
+        return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env={"RAYON_NUM_THREADS": str(t), "PATH": "/usr/bin:/bin"}, preexec_fn=pin)
+
+    def rate(p: subprocess.Popen[str]) -> float:
+        out, _ = p.communicate()
+        if p.returncode != 0:
+            raise RuntimeError(f"{RUST_BENCH.name} exited with {p.returncode}")
+        return float(json.loads(out)["env_steps_per_s"]) * 0.01  # 10 ms per env step: bridge-s/s
+
+    one, two, pair = [], [], []
     for _ in range(repeats):
-        for t, out in ((1, one), (2, two)):
-            r = subprocess.run([str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(EXACT_MAP), *files], capture_output=True, text=True,
-                               env={"RAYON_NUM_THREADS": str(t), "PATH": "/usr/bin:/bin"}, check=True)
-            out.append(json.loads(r.stdout)["env_steps_per_s"] * 0.01)
-    ratios = [b / a for a, b in zip(one, two)]
-    return {"n": n, "one_thread": spread(one), "two_threads": spread(two), "speedup": spread(ratios)}
+        one.append(rate(start(1)))
+        two.append(rate(start(2)))
+        if len(cores) == 2:
+            procs = [start(1, c) for c in cores]
+            pair.append(sum(rate(p) for p in procs))
+    res: dict[str, Any] = {"n": n, "one_thread": spread(one), "two_threads": spread(two), "speedup": spread([b / a for a, b in zip(one, two)])}
+    if pair:
+        res["two_processes"] = spread(pair)
+        res["ceiling"] = spread([b / a for a, b in zip(one, pair)])
+        res["of_ceiling"] = spread([b / a for a, b in zip(pair, two)])
+    return res
 
 
 def table(res: dict[str, Any]) -> str:
@@ -174,6 +199,10 @@ def table(res: dict[str, Any]) -> str:
     t = res["threads"]
     out.append(f"\nRaw Rust loop, exact map at 1 ms, N = {t['n']}: {fmt(t['one_thread'])} bridge-s/s on 1 thread, {fmt(t['two_threads'])} on 2: "
                f"**{t['speedup']['median']:.2f}x** [{t['speedup']['min']:.2f}-{t['speedup']['max']:.2f}].")
+    if "two_processes" in t:
+        out[-1] += (f" The machine's own ceiling, two one-thread loops at once (one pinned to each core, nothing shared): {fmt(t['two_processes'])}, "
+                    f"{t['ceiling']['median']:.2f}x [{t['ceiling']['min']:.2f}-{t['ceiling']['max']:.2f}] the one unpinned thread above; the two threads made "
+                    f"{t['of_ceiling']['median']:.1%} [{t['of_ceiling']['min']:.1%}-{t['of_ceiling']['max']:.1%}] of it.")
     # The target is judged on the fastest contender that holds 0.1 % on every case.
     judged = []
     for step in ("1 ms", "2 ms"):

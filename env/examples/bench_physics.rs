@@ -1,8 +1,9 @@
-//! The exact map's physics alone, no episode around it: ns per lane-step of `substep_wen_lanes` on
+//! The physics alone, no episode around it: ns per lane-step of `substep_wen_lanes` (the exact map at
+//! 2 ms) or, with `rk4`, of `substep_lanes` (the default: RK4 at 0.1 ms, the calibrated actuator), on
 //! 8 lanes with AVX-512 where the processor has it, else on 4 with AVX2 (as the batch engine's lane
 //! groups), driven by a synthetic table motion. The floor the batch engine's per-row work sits on.
 //!
-//!     cargo run --release -p isobridge-env --example bench_physics -- SECONDS
+//!     cargo run --release -p isobridge-env --example bench_physics -- SECONDS [rk4]
 use std::time::Instant;
 
 use isobridge_env::lanes::Lanes;
@@ -10,7 +11,7 @@ use isobridge_env::physics::{self, DriveLanes, Model, ModelLanes, StateLanes};
 use isobridge_env::BridgeParams;
 
 #[inline(always)]
-fn run<const L: usize>(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f64, usize) {
+fn run<const L: usize>(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64, rk4: bool) -> (f64, usize) {
     let steps = table.len() / 2 - 1;
     let rest = physics::State::default();
     let mut st = StateLanes::<L>::gather([&rest; L]);
@@ -20,27 +21,31 @@ fn run<const L: usize>(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64) -> (f
     let mut sink = 0.0;
     for j in 0..steps {
         d.ground_accel = [table[2 * j], table[2 * j + 1], table[2 * j + 2]];
-        let (o, m, near) = physics::substep_wen_lanes(model, &mut st, &d, dt, physics::reversal_substeps(dt));
-        sink += o.abs_accel.0[0] + m.0[1];
-        near_count += near.iter().filter(|n| **n > 0).count();
+        if rk4 {
+            sink += physics::substep_lanes(model, &mut st, &d, dt).abs_accel.0[0];
+        } else {
+            let (o, m, near) = physics::substep_wen_lanes(model, &mut st, &d, dt, physics::reversal_substeps(dt));
+            sink += o.abs_accel.0[0] + m.0[1];
+            near_count += near.iter().filter(|n| **n > 0).count();
+        }
     }
     (sink + st.x.0[0], near_count)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-unsafe fn run512(model: &ModelLanes<8>, table: &[Lanes<8>], dt: f64) -> (f64, usize) {
-    run(model, table, dt)
+unsafe fn run512(model: &ModelLanes<8>, table: &[Lanes<8>], dt: f64, rk4: bool) -> (f64, usize) {
+    run(model, table, dt, rk4)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn run256(model: &ModelLanes<4>, table: &[Lanes<4>], dt: f64) -> (f64, usize) {
-    run(model, table, dt)
+unsafe fn run256(model: &ModelLanes<4>, table: &[Lanes<4>], dt: f64, rk4: bool) -> (f64, usize) {
+    run(model, table, dt, rk4)
 }
 
 /// One lane width's timing: (lane-steps, retaken lane-steps, sink, wall s).
-fn time<const L: usize>(p: &BridgeParams, seconds: f64, step: unsafe fn(&ModelLanes<L>, &[Lanes<L>], f64) -> (f64, usize)) -> (usize, usize, f64, f64) {
+fn time<const L: usize>(p: &BridgeParams, seconds: f64, rk4: bool, step: unsafe fn(&ModelLanes<L>, &[Lanes<L>], f64, bool) -> (f64, usize)) -> (usize, usize, f64, f64) {
     let m = Model::new(p);
     let model = ModelLanes::<L>::gather([&m; L]);
     let steps = 20_000;
@@ -51,7 +56,7 @@ fn time<const L: usize>(p: &BridgeParams, seconds: f64, step: unsafe fn(&ModelLa
     let t0 = Instant::now();
     while t0.elapsed().as_secs_f64() < seconds {
         // SAFETY: `main` picks `step` for a processor that has its instructions.
-        let (s, k) = unsafe { step(&model, &table, p.physics_dt_s) };
+        let (s, k) = unsafe { step(&model, &table, p.physics_dt_s, rk4) };
         sink += s;
         near += k;
         n += steps * L;
@@ -61,16 +66,24 @@ fn time<const L: usize>(p: &BridgeParams, seconds: f64, step: unsafe fn(&ModelLa
 
 fn main() {
     let seconds: f64 = std::env::args().nth(1).map(|s| s.parse().expect("SECONDS")).unwrap_or(2.0);
-    let p = BridgeParams { wen_map: 1.0, physics_dt_s: 0.002, ..BridgeParams::default() };
+    let rk4 = match std::env::args().nth(2).as_deref() {
+        None => false,
+        Some("rk4") => true,
+        Some(other) => {
+            eprintln!("usage: bench_physics SECONDS [rk4]: unknown mode {other:?}");
+            std::process::exit(2);
+        }
+    };
+    let p = if rk4 { BridgeParams::default() } else { BridgeParams { wen_map: 1.0, physics_dt_s: 0.002, ..BridgeParams::default() } };
     #[cfg(target_arch = "x86_64")]
     let (lanes, (n, near, sink, wall)) = if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl") {
-        (8, time::<8>(&p, seconds, run512))
+        (8, time::<8>(&p, seconds, rk4, run512))
     } else if std::arch::is_x86_feature_detected!("avx2") {
-        (4, time::<4>(&p, seconds, run256))
+        (4, time::<4>(&p, seconds, rk4, run256))
     } else {
-        (4, time::<4>(&p, seconds, run))
+        (4, time::<4>(&p, seconds, rk4, run))
     };
     #[cfg(not(target_arch = "x86_64"))]
-    let (lanes, (n, near, sink, wall)) = (4, time::<4>(&p, seconds, run));
-    println!("{{\"lanes\": {lanes}, \"ns_per_lane_step\": {:.2}, \"lane_steps\": {n}, \"near_fraction\": {:.4}, \"sink\": {}}}", wall * 1e9 / n as f64, near as f64 / n as f64, sink.is_finite());
+    let (lanes, (n, near, sink, wall)) = (4, time::<4>(&p, seconds, rk4, run));
+    println!("{{\"integrator\": \"{}\", \"lanes\": {lanes}, \"ns_per_lane_step\": {:.2}, \"lane_steps\": {n}, \"near_fraction\": {:.4}, \"sink\": {}}}", if rk4 { "rk4 0.1 ms" } else { "exact map 2 ms" }, wall * 1e9 / n as f64, near as f64 / n as f64, sink.is_finite());
 }

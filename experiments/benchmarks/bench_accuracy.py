@@ -144,8 +144,16 @@ def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     cores = sorted(os.sched_getaffinity(0))[:2] if hasattr(os, "sched_getaffinity") else []
 
     def start(t: int, core: int | None = None) -> subprocess.Popen[str]:
-        pin = (lambda: os.sched_setaffinity(0, {core})) if core is not None else None
-        return subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env={"RAYON_NUM_THREADS": str(t), "PATH": "/usr/bin:/bin"}, preexec_fn=pin)
+        p = subprocess.Popen(cmd, stdout=subprocess.PIPE, text=True, env={"RAYON_NUM_THREADS": str(t), "PATH": "/usr/bin:/bin"})
+        if core is not None:
+            # Pinned from here, not in the child before exec (preexec_fn may deadlock in a process
+            # with threads, as this one has: the engine's workers). The loop starts its worker
+            # after reading its records, so the worker inherits the core.
+            try:
+                os.sched_setaffinity(p.pid, {core})
+            except ProcessLookupError:  # it has already exited: rate() reports how
+                pass
+        return p
 
     def rate(p: subprocess.Popen[str]) -> float:
         out, _ = p.communicate()

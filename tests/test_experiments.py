@@ -179,6 +179,6 @@ def test_accuracy_benchmark_script_runs(tmp_path):
     for k, r in res["cost"]["bridge_s_per_s"].items():
         assert r["median"] > 0, k
     assert res["threads"]["speedup"]["median"] > 0
-    if len(os.sched_getaffinity(0)) >= 2:  # the two-process ceiling needs two cores
+    if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2:  # the ceiling needs two cores to pin to, as the script does
         assert res["threads"]["two_processes"]["median"] > 0 and res["threads"]["of_ceiling"]["median"] > 0
     assert "Target (issue 14)" in (tmp_path / "accuracy.md").read_text()

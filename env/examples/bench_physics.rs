@@ -85,5 +85,6 @@ fn main() {
     };
     #[cfg(not(target_arch = "x86_64"))]
     let (lanes, (n, near, sink, wall)) = (4, time::<4>(&p, seconds, rk4, run));
-    println!("{{\"integrator\": \"{}\", \"lanes\": {lanes}, \"ns_per_lane_step\": {:.2}, \"lane_steps\": {n}, \"near_fraction\": {:.4}, \"sink\": {}}}", if rk4 { "rk4 0.1 ms" } else { "exact map 2 ms" }, wall * 1e9 / n as f64, near as f64 / n as f64, sink.is_finite());
+    let integrator = if rk4 { "rk4" } else { "exact map" };
+    println!("{{\"integrator\": \"{integrator}\", \"physics_dt_s\": {}, \"lanes\": {lanes}, \"ns_per_lane_step\": {:.2}, \"lane_steps\": {n}, \"near_fraction\": {:.4}, \"sink\": {}}}", p.physics_dt_s, wall * 1e9 / n as f64, near as f64 / n as f64, sink.is_finite());
 }

@@ -161,6 +161,30 @@ def test_return_noise_decomposes_the_return_term_by_term(tmp_path):
     assert "Term by term" in (tmp_path / "return_noise.md").read_text()
 
 
+def test_careful_numpy_script_computes_what_the_plain_one_does(gm_dir):
+    """bench_accuracy.py times the user's NumPy script in two forms and holds isobridge against the
+    faster: the careful form must be the same model and scheme, so the same metrics to rounding,
+    on rows whose records have different sample steps (their segments renew at different times),
+    under the three loops (the virtual spring through the delayed servo actuator, the law through
+    it, and the law at delay 0 on the ideal actuator with the physical spring)."""
+    sys.path.insert(0, str(ROOT / "experiments/benchmarks"))
+    import isobridge
+    import plain_numpy
+    from isobridge.controllers import paper_gain_kg
+
+    ms = [isobridge.read_at2(gm_dir / r).window(0.0, 3.0).scaled_to_pga(pga) for r, pga in [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1244_CHICHI_CHY101-N.AT2", 0.3)]]
+    assert len({m.dt for m in ms}) == 2
+    ideal = {"delay_s": 0.0, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
+    for extra, q22 in [({}, 0.0), ({}, 100.62), (ideal, 100.62)]:
+        p = isobridge.make_params(dict(extra, tail_s=0.5))
+        gain = paper_gain_kg(q22, 1.0, p["weight_n"]) if q22 else 0.0
+        plain = plain_numpy.simulate(ms, p, gain, 1e-4)
+        careful = plain_numpy.simulate(ms, p, gain, 1e-4, careful=True)
+        for k in plain:
+            assert plain[k].min() > 0, (extra, q22, k)
+            assert abs(careful[k] / plain[k] - 1).max() < 1e-9, (extra, q22, k, careful[k], plain[k])
+
+
 def test_accuracy_benchmark_script_runs(tmp_path):
     """bench_accuracy.py (issue 14) in its quick form: every contender's errors and rates are there,
     the exact map at 2 ms is within 0.1 % of the reference, and the user's plain NumPy script is
@@ -176,8 +200,10 @@ def test_accuracy_benchmark_script_runs(tmp_path):
         assert worst["isobridge exact map 2 ms"] < 1e-3, row
         assert worst["isobridge RK4 0.1 ms (default)"] < 1e-3, row
         assert 0 < worst["plain NumPy, semi-implicit Euler 0.1 ms"] < 0.05, row
+    assert {"numpy", "numpy careful"} <= set(res["cost"]["bridge_s_per_s"])
     for k, r in res["cost"]["bridge_s_per_s"].items():
         assert r["median"] > 0, k
+    assert res["cost"]["careful_over_plain"]["median"] > 0
     assert res["threads"]["speedup"]["median"] > 0
     if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2:  # the ceiling needs two cores to pin to, as the script does
         assert res["threads"]["two_processes"]["median"] > 0 and res["threads"]["of_ceiling"]["median"] > 0

@@ -8,11 +8,12 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
    the calibrated, delayed actuator), the paper's law (Q22 = 100.62) at delay 0 with the ideal
    actuator, and the same law through the delayed actuator. Contenders: isobridge's default (RK4 at
    0.1 ms), isobridge with the exact Wen map (``wen_map = 1``) at 2 ms and 1 ms, and the plain NumPy
-   script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms).
+   script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms; its careful form computes the same
+   numbers to rounding, tested).
 2. **Cost**: bridge-seconds simulated per wall second at N = 1024 through ``gymnasium.make_vec``
-   (default randomization, zero actions), against the plain NumPy script on the same N, timed
-   alternately pair by pair (the load of a shared machine drifts). The RK4 reference's cost is
-   reported too.
+   (default randomization, zero actions), against both NumPy scripts on the same N (the plain one
+   and the careful one), timed alternately round by round (the load of a shared machine drifts).
+   The ratios are over the faster NumPy script of each round.
 3. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the exact map at 1 ms on
    1 and 2 threads, its rows distinct (each record at its own PGA), as the randomized rows of
    ``make_vec`` are: identical rows would share their retakes. Beside it the machine's own ceiling:
@@ -55,6 +56,8 @@ CONTENDERS = {
     "isobridge exact map 2 ms": EXACT_MAP_2MS,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"
+NUMPY_CAREFUL_KEY = "numpy careful"
+NUMPY_CAREFUL = "careful NumPy, the same scheme (in place, incremental record reads)"
 
 
 def accuracy(records: list[str], pgas: list[float], window_s: float | None = None, tail_s: float | None = None) -> list[dict[str, Any]]:
@@ -107,11 +110,12 @@ def make_vec_stepper(n: int, params: dict[str, float] | None) -> Callable[[], in
     return run
 
 
-def numpy_stepper(n: int) -> Callable[[], float]:
+def numpy_stepper(n: int, careful: bool = False) -> Callable[[], float]:
     import isobridge
 
     ms = [isobridge.read_at2(GM / f).scaled_to_pga(0.4) for f in SPEED_RECORDS]
-    b = plain_numpy.PlainNumpyBridges([ms[i % len(ms)] for i in range(n)], isobridge.make_params(), 0.0, 1e-4)
+    script = plain_numpy.CarefulNumpyBridges if careful else plain_numpy.PlainNumpyBridges
+    b = script([ms[i % len(ms)] for i in range(n)], isobridge.make_params(), 0.0, 1e-4)
     steps = 100  # one control period of 10 ms per call, as an env step
 
     def run() -> float:
@@ -123,14 +127,17 @@ def numpy_stepper(n: int) -> Callable[[], float]:
 
 
 def cost(n: int, seconds: float, repeats: int) -> dict[str, Any]:
-    """Bridge-seconds per second, alternately: the NumPy script, make_vec default, make_vec fast."""
-    runs = {"numpy": numpy_stepper(n), "make_vec default (RK4 0.1 ms)": make_vec_stepper(n, None), "make_vec exact map 1 ms": make_vec_stepper(n, EXACT_MAP), "make_vec exact map 2 ms": make_vec_stepper(n, EXACT_MAP_2MS)}
+    """Bridge-seconds per second, alternately: the two NumPy scripts, make_vec default, make_vec
+    fast. The ratios are over the faster NumPy script of the same round."""
+    runs = {"numpy": numpy_stepper(n), NUMPY_CAREFUL_KEY: numpy_stepper(n, careful=True), "make_vec default (RK4 0.1 ms)": make_vec_stepper(n, None), "make_vec exact map 1 ms": make_vec_stepper(n, EXACT_MAP), "make_vec exact map 2 ms": make_vec_stepper(n, EXACT_MAP_2MS)}
     rates: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(repeats):
         for k, run in runs.items():
             rates[k].append(once(run, seconds))
-    ratios = {k: [a / b for a, b in zip(rates[k], rates["numpy"])] for k in runs if k != "numpy"}
-    return {"n": n, "bridge_s_per_s": {k: spread(v) for k, v in rates.items()}, "over_numpy": {k: spread(v) for k, v in ratios.items()}}
+    best = [max(a, b) for a, b in zip(rates["numpy"], rates[NUMPY_CAREFUL_KEY])]
+    ratios = {k: [a / b for a, b in zip(rates[k], best)] for k in runs if k not in ("numpy", NUMPY_CAREFUL_KEY)}
+    careful = [a / b for a, b in zip(rates[NUMPY_CAREFUL_KEY], rates["numpy"])]
+    return {"n": n, "bridge_s_per_s": {k: spread(v) for k, v in rates.items()}, "over_numpy": {k: spread(v) for k, v in ratios.items()}, "careful_over_plain": spread(careful)}
 
 
 def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
@@ -196,14 +203,17 @@ def table(res: dict[str, Any]) -> str:
     out.append(f"\n{len(recs)} records ({', '.join(x.split('.')[0] for x in recs)}) at {', '.join(f'{p:g} g' for p in pgas)}; each cell the worst of the three metrics over them.\n")
     c = res["cost"]
     out.append(f"### Cost at N = {c['n']}: bridge-seconds per wall second (median of {res['repeats']} alternating runs [min-max])\n")
-    out.append("| contender | bridge-s/s | over the NumPy script |")
+    out.append("| contender | bridge-s/s | over the faster NumPy script |")
     out.append("|---|---|---|")
     fmt = lambda r: f"{r['median']:,.0f} [{r['min']:,.0f}-{r['max']:,.0f}]"  # noqa: E731
     for k, r in c["bridge_s_per_s"].items():
         ratio = c["over_numpy"].get(k)
-        label = NUMPY if k == "numpy" else k
+        label = {"numpy": NUMPY, NUMPY_CAREFUL_KEY: NUMPY_CAREFUL}.get(k, k)
         cell = "-" if ratio is None else f"{ratio['median']:.1f}x [{ratio['min']:.1f}-{ratio['max']:.1f}]"
         out.append(f"| {label} | {fmt(r)} | {cell} |")
+    if "careful_over_plain" in c:
+        cp = c["careful_over_plain"]
+        out.append(f"\nThe careful NumPy script made {cp['median']:.2f}x [{cp['min']:.2f}-{cp['max']:.2f}] the plain one's rate; each ratio above is over the faster of the two in its round.")
     t = res["threads"]
     out.append(f"\nRaw Rust loop, exact map at 1 ms, N = {t['n']}: {fmt(t['one_thread'])} bridge-s/s on 1 thread, {fmt(t['two_threads'])} on 2: "
                f"**{t['speedup']['median']:.2f}x** [{t['speedup']['min']:.2f}-{t['speedup']['max']:.2f}].")
@@ -218,7 +228,7 @@ def table(res: dict[str, Any]) -> str:
         judged.append((c["over_numpy"][f"make_vec exact map {step}"]["median"], worst, step))
     held = [j for j in judged if j[1] <= 1e-3]
     x, worst, step = max(held) if held else max(judged)
-    out.append(f"\nTarget (issue 14): >= 30x the NumPy script at N = 1024 within 0.1 % of the reference. Measured (the fastest contender within 0.1 %, the exact map at {step}): "
+    out.append(f"\nTarget (issue 14): >= 30x the (faster) NumPy script at N = 1024 within 0.1 % of the reference. Measured (the fastest contender within 0.1 %, the exact map at {step}): "
                f"{x:.1f}x, worst error {worst:.3%}: {'met' if x >= 30 and worst <= 1e-3 else 'NOT met'}.")
     return "\n".join(out) + "\n"
 

@@ -6,7 +6,8 @@ semi-implicit (symplectic) Euler at a fixed step (0.1 ms by default): the deck w
 (through the actuator) or physical, the actuator as a transport delay (a ring buffer) into a
 second-order servo loop with the force limit, and optionally the paper's law ``u = -g z''``, delayed
 like the command (or, at zero delay with the ideal actuator, solved exactly as ``z'' = rest / (m +
-g)``). About twenty array operations per step, metrics included; no Rust, no RK4.
+g)``). About 65 NumPy calls per step in the plain form, metrics included (counted for the
+default loop; the careful form about 55); no Rust, no RK4.
 
 It is what the benchmark compares isobridge with (experiments/benchmarks/bench_accuracy.py): its
 speed at N = 1024, and its accuracy against the converged reference. ``PlainNumpyBridges`` is
@@ -169,7 +170,13 @@ class CarefulNumpyBridges(PlainNumpyBridges):
             t1 += Ws
             np.negative(t1, out=t1)
             if ideal:
-                u = np.clip(-kc * x - g * t1 / (m + g), -lim, lim)
+                # u = -kc x - g rest / (m + g), limited: the algebraic loop solved, as the plain script
+                u = np.multiply(t1, -g / (m + g), out=t2)
+                if kc:
+                    np.multiply(x, kc, out=t4)
+                    u -= t4
+                hi(u, lim, out=u)
+                lo(u, -lim, out=u)
             else:
                 cmd = self.buf[self.j % (nd + 1)]
                 np.multiply(x, -kc, out=cmd)

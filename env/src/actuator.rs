@@ -46,20 +46,46 @@ fn saturates<const L: usize>(demand: Lanes<L>, lim: Lanes<L>) -> Mask<L> {
     r
 }
 
+/// Which parts of [`force_lanes`] any lane of a group needs: read once per physics step from its
+/// model and drive, not at every RK stage (they hold for the whole step). Where every lane takes
+/// the same path the other is skipped; each lane's select would pick the same value.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceParts {
+    /// No lane has an undelayed gain on the true acceleration.
+    pub no_gain: bool,
+    pub any_direct: bool,
+    pub all_direct: bool,
+    pub any_servoed: bool,
+    pub any_lagged: bool,
+}
+
+impl ForceParts {
+    #[inline(always)]
+    pub fn of<const L: usize>(m: &ModelLanes<L>, d: &DriveLanes<L>) -> ForceParts {
+        ForceParts {
+            no_gain: d.instant_gain.0.iter().all(|g| *g == 0.0),
+            any_direct: m.direct.iter().any(|l| *l),
+            all_direct: m.direct.iter().all(|l| *l),
+            any_servoed: m.servoed.iter().any(|l| *l),
+            any_lagged: m.lagged.iter().any(|l| *l),
+        }
+    }
+}
+
 /// The actuator at state `s` with the (delayed) command `cmd`, N, and every other force on the deck
 /// `rest`, N: the limit, the servo loop, the lag, and an undelayed gain on the true acceleration
 /// (`d.instant_gain`). Where the force is the command itself (no loop, no lag) that gain is an
 /// algebraic loop, `u = clamp(cmd - gain (rest + u) / m)`, solved exactly (its unique root); where
 /// the force is a state, the command only drives it.
+///
+/// `parts` says which of these any lane needs ([`ForceParts::of`] of the same `m` and `d`).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise
-pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: Lanes<L>, rest: Lanes<L>, d: &DriveLanes<L>) -> ForceLanes<L> {
+pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: Lanes<L>, rest: Lanes<L>, d: &DriveLanes<L>, parts: ForceParts) -> ForceLanes<L> {
     let lim = m.force_limit;
     let zero = Lanes::splat(0.0);
     let gain = d.instant_gain;
-    let no_gain = gain.0.iter().all(|g| *g == 0.0);
-    let any_direct = m.direct.iter().any(|l| *l);
-    let all_direct = m.direct.iter().all(|l| *l);
+    let ForceParts { no_gain, any_direct, all_direct, any_servoed, any_lagged } = parts;
     // Where every lane takes the same path the other is skipped (each lane's select would pick the
     // same value, so the result is identical either way).
     let (mut u, mut demand_c, mut saturated) = (zero, zero, [false; L]);
@@ -84,8 +110,8 @@ pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: La
         }
     }
     // Servo loop: sf'' + 2 zeta w sf' + w^2 sf = w^2 demand; then the lag on its (limited) output.
-    let (dsf, dsr) = if m.servoed.iter().any(|l| *l) { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
-    let df = if m.lagged.iter().any(|l| *l) { m.inv_lag * (Lanes::select(m.servoed, s.sf.clamp_sym(lim), demand_c) - s.f) } else { zero };
+    let (dsf, dsr) = if any_servoed { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
+    let df = if any_lagged { m.inv_lag * (Lanes::select(m.servoed, s.sf.clamp_sym(lim), demand_c) - s.f) } else { zero };
     ForceLanes { force: u, saturated, servo_force_rate: dsf, servo_rate_rate: dsr, lag_rate: df }
 }
 

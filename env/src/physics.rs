@@ -450,31 +450,54 @@ pub fn mu<const L: usize>(m: &ModelLanes<L>, v: Lanes<L>) -> Lanes<L> {
     Lanes::select(fast, m.fmax, slow)
 }
 
+/// Which optional terms of [`rates`] any lane of a group needs, read once per physics step from its
+/// model and drive (they hold for the whole step), not at every RK stage. Where every lane takes
+/// the same path the other is skipped: each lane's select would pick the same value, so the result
+/// is identical either way.
+#[derive(Clone, Copy, Debug)]
+struct Parts {
+    instant_spring: bool,
+    measured_gain: bool,
+    filtered: bool,
+    force: actuator::ForceParts,
+}
+
+impl Parts {
+    #[inline(always)]
+    fn of<const L: usize>(m: &ModelLanes<L>, d: &DriveLanes<L>) -> Parts {
+        Parts {
+            instant_spring: d.instant_spring.0.iter().any(|k| *k != 0.0),
+            measured_gain: d.measured_gain.0.iter().any(|g| *g != 0.0),
+            filtered: m.filtered.iter().any(|l| *l),
+            force: actuator::ForceParts::of(m, d),
+        }
+    }
+}
+
 /// State derivative and instantaneous outputs at state `s` with table acceleration `ag` and command
-/// `cmd` (N), under the undelayed law of `d`.
+/// `cmd` (N), under the undelayed law of `d`; `parts` is [`Parts::of`] the same `m` and `d`.
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise
-fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, d: &DriveLanes<L>) -> (StateLanes<L>, OutputsLanes<L>) {
+#[allow(clippy::too_many_arguments)] // one stage's inputs, lane-wise
+fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, d: &DriveLanes<L>, parts: Parts) -> (StateLanes<L>, OutputsLanes<L>) {
     let v = s.v;
     let y = s.y;
     let friction = mu(m, v) * m.normal_force * y;
     // Every force on the deck but the actuator's.
     let rest = -(m.damping * v) - m.stiffness * s.x - friction - m.incline_force;
     let zero = Lanes::splat(0.0);
-    // Where every lane takes the same path the other is skipped: each lane's select would pick the
-    // same value, so the result is identical either way.
     let mut cmd = cmd;
-    if d.instant_spring.0.iter().any(|k| *k != 0.0) {
+    if parts.instant_spring {
         cmd = cmd - d.instant_spring * s.x;
     }
-    if d.measured_gain.0.iter().any(|g| *g != 0.0) {
+    if parts.measured_gain {
         cmd = cmd - d.measured_gain * s.af;
     }
-    let f = actuator::force_lanes(m, s, cmd, rest, d);
+    let f = actuator::force_lanes(m, s, cmd, rest, d, parts.force);
     let (u, saturated) = (f.force, f.saturated);
     let abs_accel = (rest + u) * m.inv_mass;
     // Accelerometers: second-order low-pass of the deck's and the table's absolute accelerations.
-    let filtered = m.filtered.iter().any(|l| *l);
+    let filtered = parts.filtered;
     let (daf, dar, dgf, dgr) = if filtered {
         (s.ar, m.filter_w2 * (abs_accel - s.af) - m.filter_2zw * s.ar, s.gr, m.filter_w2 * (ag - s.gf) - m.filter_2zw * s.gr)
     } else {
@@ -503,7 +526,7 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
 /// Outputs at `s` without advancing (a sensor reading).
 #[inline(always)]
 pub fn outputs_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd: Lanes<L>, d: &DriveLanes<L>) -> OutputsLanes<L> {
-    rates(m, s, ag, cmd, d).1
+    rates(m, s, ag, cmd, d, Parts::of(m, d)).1
 }
 
 /// Advance `s` by one step `dt` with the classical fourth-order Runge-Kutta scheme.
@@ -513,10 +536,11 @@ pub fn outputs_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: L
 #[inline(always)]
 pub fn substep_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64) -> OutputsLanes<L> {
     let half = Lanes::splat(0.5 * dt);
-    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d);
-    let (k2, _) = rates(m, &s.advance(&k1, half), d.ground_accel[1], d.command[1], d);
-    let (k3, _) = rates(m, &s.advance(&k2, half), d.ground_accel[1], d.command[1], d);
-    let (k4, _) = rates(m, &s.advance(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d);
+    let parts = Parts::of(m, d);
+    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d, parts);
+    let (k2, _) = rates(m, &s.advance(&k1, half), d.ground_accel[1], d.command[1], d, parts);
+    let (k3, _) = rates(m, &s.advance(&k2, half), d.ground_accel[1], d.command[1], d, parts);
+    let (k4, _) = rates(m, &s.advance(&k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d, parts);
     let two = Lanes::splat(2.0);
     let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
     *s = s.advance(&sum, Lanes::splat(dt / 6.0));
@@ -550,10 +574,11 @@ fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLane
 #[allow(clippy::needless_range_loop)] // lane-wise
 pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64, max_substeps: usize) -> (OutputsLanes<L>, Lanes<L>, Retakes<L>) {
     let half = Lanes::splat(0.5 * dt);
-    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d);
-    let (k2, _) = rates(m, &wen_stage(m, s, &k1, half), d.ground_accel[1], d.command[1], d);
-    let (k3, _) = rates(m, &wen_stage(m, s, &k2, half), d.ground_accel[1], d.command[1], d);
-    let (k4, _) = rates(m, &wen_stage(m, s, &k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d);
+    let parts = Parts::of(m, d);
+    let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d, parts);
+    let (k2, _) = rates(m, &wen_stage(m, s, &k1, half), d.ground_accel[1], d.command[1], d, parts);
+    let (k3, _) = rates(m, &wen_stage(m, s, &k2, half), d.ground_accel[1], d.command[1], d, parts);
+    let (k4, _) = rates(m, &wen_stage(m, s, &k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d, parts);
     let two = Lanes::splat(2.0);
     let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
     let v_start = s.v;

@@ -114,18 +114,11 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
     let z0 = s * y0;
     let u = dx.abs() * inv_y;
     let load: [bool; L] = std::array::from_fn(|i| (z0.0[i] >= 0.0) & (k_load.0[i] > 0.0));
-    // Loading.
-    let kz = k_load * z0;
-    let loading = || {
-        let e = (Lanes::splat(-2.0) * k_load * u).exp_nonpositive();
-        let (p, q) = (one + e, one - e);
-        (s * (kz * p + q), k_load * (p + kz * q))
-    };
     if load.iter().all(|l| *l) {
         // Every lane loads (the common case while the decks slide): the unloading piece would be
         // computed and not picked, and no lane takes the general map (it needs a lane off both
         // pieces), so the result is the same bits without them.
-        let (num, den) = loading();
+        let (num, den) = loading(s, z0, u, k_load);
         return Lanes::select(dx.eq(Lanes::splat(0.0)), y0, num / den);
     }
     // Unloading, short of 0.
@@ -145,7 +138,7 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
     let (unum, uden) = (s * (kzu + t), k_unload * (one - kzu * t));
     // No lane loads: the loading piece (its exponential) would not be picked.
     let (num, den) = if load.iter().any(|l| *l) {
-        let (lnum, lden) = loading();
+        let (lnum, lden) = loading(s, z0, u, k_load);
         (Lanes::select(load, lnum, unum), Lanes::select(load, lden, uden))
     } else {
         (unum, uden)
@@ -159,6 +152,19 @@ pub fn advance_lanes<const L: usize>(y0: Lanes<L>, dx: Lanes<L>, inv_y: Lanes<L>
         }
     }
     Lanes(y)
+}
+
+/// The loading piece of [`advance_lanes`] (`z0 >= 0`): the numerator and denominator of its tanh
+/// form, with `s` the sign of `dx`, `z0 = s y0` and `u = |dx| / Y`. A function, not a closure, so
+/// that it is inlined into the caller's AVX2 code: as a closure it was compiled apart, without
+/// AVX2 (callgrind, the raw loop at 2 ms: 7 % of the step's instructions).
+#[inline(always)]
+fn loading<const L: usize>(s: Lanes<L>, z0: Lanes<L>, u: Lanes<L>, k_load: Lanes<L>) -> (Lanes<L>, Lanes<L>) {
+    let one = Lanes::splat(1.0);
+    let kz = k_load * z0;
+    let e = (Lanes::splat(-2.0) * k_load * u).exp_nonpositive();
+    let (p, q) = (one + e, one - e);
+    (s * (kz * p + q), k_load * (p + kz * q))
 }
 
 /// `tan(w)` for `0 <= w <= 1/4` by its Taylor series to `w^21` (the next term is below 3e-19 w;

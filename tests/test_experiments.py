@@ -208,3 +208,23 @@ def test_accuracy_benchmark_script_runs(tmp_path):
     if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2:  # the ceiling needs two cores to pin to, as the script does
         assert res["threads"]["two_processes"]["median"] > 0 and res["threads"]["of_ceiling"]["median"] > 0
     assert "Target (issue 14)" in (tmp_path / "accuracy.md").read_text()
+
+
+def test_raw_loop_runs_a_fixed_number_of_steps_and_names_a_bad_flag(gm_dir):
+    """bench_batch --steps=K runs exactly K batch steps, whatever SECONDS says (paired builds then
+    simulate the same work), and a bad option is refused by name with exit code 2."""
+    import json
+
+    sys.path.insert(0, str(ROOT / "experiments" / "benchmarks"))
+    from bench_vector import RUST_BENCH, ensure_rust_bench
+
+    ensure_rust_bench()
+    rec = str(gm_dir / "RSN1111_KOBE_NIS000.AT2")
+    run = lambda *a: subprocess.run([str(RUST_BENCH), "16", "0", *a, rec], capture_output=True, text=True, timeout=120)  # noqa: E731
+    for args in (["--steps=7"], ["--params={\"wen_map\":1,\"physics_dt_s\":0.002}", "--steps=7", "--same-rows"]):
+        r = run(*args)
+        assert r.returncode == 0, r.stderr
+        assert json.loads(r.stdout)["batch_steps"] == 7, r.stdout
+    for bad, named in (("--steps=0", "--steps"), ("--steps=x", "--steps"), ("--step=3", "--step=3"), ("--params=[1]", "--params")):
+        r = run(bad)
+        assert r.returncode == 2 and named in r.stderr and "usage" in r.stderr, (bad, r.stderr)

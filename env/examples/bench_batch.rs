@@ -1,6 +1,11 @@
 //! The raw Rust batch loop, no Python: env-steps/s of `Batch::step` over N rows.
 //!
-//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS [--same-rows] [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]
+//!     cargo run --release -p isobridge-env --example bench_batch -- N SECONDS [--same-rows] [--params=JSON] [--steps=K] RECORD.AT2 [RECORD.AT2 ...]
+//!
+//! Runs for SECONDS of wall time, or with `--steps=K` exactly K batch steps (SECONDS then unread):
+//! the same simulated work for every build, where a timed run lets a faster build reach further
+//! into its records, whose phases (a deck stuck at the start, sliding in the strong motion) cost
+//! differently per step. Compare two builds with `--steps`.
 //!
 //! Rows cycle through the records (shared, as the vector env's rows share theirs), with default
 //! parameters (updated by `--params`, e.g. `--params={"wen_map":1,"physics_dt_s":0.002}`) and zero
@@ -21,34 +26,43 @@ use std::time::Instant;
 
 use isobridge_env::*;
 
+const USAGE: &str = "usage: bench_batch N SECONDS [--same-rows] [--params=JSON] [--steps=K] RECORD.AT2 [RECORD.AT2 ...]";
+
+/// The usage and `why`, on stderr; exit code 2.
+fn refuse(why: &str) -> ! {
+    eprintln!("{USAGE}: {why}");
+    std::process::exit(2);
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 4 {
-        eprintln!("usage: bench_batch N SECONDS RECORD.AT2 [RECORD.AT2 ...]");
-        std::process::exit(2);
+        refuse("too few arguments");
     }
-    let n: usize = args[1].parse().expect("N must be a whole number");
-    let seconds: f64 = args[2].parse().expect("SECONDS must be a number");
-    let same_rows = args[3] == "--same-rows";
-    let rest = if same_rows { 4 } else { 3 };
-    if args.len() <= rest {
-        eprintln!("usage: bench_batch N SECONDS [--same-rows] [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]");
-        std::process::exit(2);
-    }
-    let (params, files) = match args[rest].strip_prefix("--params=") {
-        Some(json) => {
+    let n: usize = args[1].parse().unwrap_or_else(|_| refuse(&format!("N must be a whole number, not {:?}", args[1])));
+    let seconds: f64 = args[2].parse().unwrap_or_else(|_| refuse(&format!("SECONDS must be a number, not {:?}", args[2])));
+    let (mut same_rows, mut params, mut fixed_steps) = (false, BridgeParams::default(), None);
+    let mut rest = 3;
+    while let Some(flag) = args.get(rest).filter(|a| a.starts_with("--")) {
+        if flag == "--same-rows" {
+            same_rows = true;
+        } else if let Some(json) = flag.strip_prefix("--params=") {
             let mut v = serde_json::to_value(BridgeParams::default()).expect("params");
-            let over: serde_json::Value = serde_json::from_str(json).unwrap_or_else(|e| panic!("--params: {e}"));
-            for (k, x) in over.as_object().expect("--params must be a JSON object") {
+            let over: serde_json::Value = serde_json::from_str(json).unwrap_or_else(|e| refuse(&format!("--params: {e}")));
+            for (k, x) in over.as_object().unwrap_or_else(|| refuse("--params must be a JSON object")) {
                 v[k] = x.clone();
             }
-            (serde_json::from_value::<BridgeParams>(v).unwrap_or_else(|e| panic!("--params: {e}")), &args[rest + 1..])
+            params = serde_json::from_value::<BridgeParams>(v).unwrap_or_else(|e| refuse(&format!("--params: {e}")));
+        } else if let Some(k) = flag.strip_prefix("--steps=") {
+            fixed_steps = Some(k.parse::<u64>().ok().filter(|k| *k > 0).unwrap_or_else(|| refuse(&format!("--steps must be a whole number above 0, not {k:?}"))));
+        } else {
+            refuse(&format!("unknown option {flag:?}"));
         }
-        None => (BridgeParams::default(), &args[rest..]),
-    };
+        rest += 1;
+    }
+    let files = &args[rest..];
     if files.is_empty() {
-        eprintln!("usage: bench_batch N SECONDS [--same-rows] [--params=JSON] RECORD.AT2 [RECORD.AT2 ...]: no record given");
-        std::process::exit(2);
+        refuse("no record given");
     }
     let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| panic!("{e}")))).collect();
     let golden = 0.5 * (1.0 + 5f64.sqrt());
@@ -73,7 +87,11 @@ fn main() {
     let mut skip = vec![false; n];
     let mut steps = 0u64;
     let start = Instant::now();
-    while start.elapsed().as_secs_f64() < seconds {
+    let more = |steps: u64| match fixed_steps {
+        Some(k) => steps < k,
+        None => start.elapsed().as_secs_f64() < seconds,
+    };
+    while more(steps) {
         let bufs = StepBuffers { obs: &mut obs, signals: &mut signals, rewards: &mut rew, terminated: &mut term, truncated: &mut trunc, diverged: &mut div, stroke_exceeded: &mut stroke };
         batch.step(&actions, &skip, bufs).expect("step");
         for i in 0..n {

@@ -225,6 +225,6 @@ def test_raw_loop_runs_a_fixed_number_of_steps_and_names_a_bad_flag(gm_dir):
         r = run(*args)
         assert r.returncode == 0, r.stderr
         assert json.loads(r.stdout)["batch_steps"] == 7, r.stdout
-    for bad, named in (("--steps=0", "--steps"), ("--steps=x", "--steps"), ("--step=3", "--step=3"), ("--params=[1]", "--params")):
+    for bad, named in (("--steps=0", "--steps"), ("--steps=x", "--steps"), ("--step=3", "--step=3"), ("--params=[1]", "--params"), ("--params={\"physics_dt_s\":-1}", "physics_dt_s")):
         r = run(bad)
         assert r.returncode == 2 and named in r.stderr and "usage" in r.stderr, (bad, r.stderr)

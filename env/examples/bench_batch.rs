@@ -52,7 +52,7 @@ fn main() {
             for (k, x) in over.as_object().unwrap_or_else(|| refuse("--params must be a JSON object")) {
                 v[k] = x.clone();
             }
-            params = serde_json::from_value::<BridgeParams>(v).unwrap_or_else(|e| refuse(&format!("--params: {e}")));
+            params = BridgeParams::from_json(&v.to_string()).unwrap_or_else(|e| refuse(&format!("--params: {e}")));
         } else if let Some(k) = flag.strip_prefix("--steps=") {
             fixed_steps = Some(k.parse::<u64>().ok().filter(|k| *k > 0).unwrap_or_else(|| refuse(&format!("--steps must be a whole number above 0, not {k:?}"))));
         } else {
@@ -64,7 +64,7 @@ fn main() {
     if files.is_empty() {
         refuse("no record given");
     }
-    let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| panic!("{e}")))).collect();
+    let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| refuse(&e.to_string())))).collect();
     let golden = 0.5 * (1.0 + 5f64.sqrt());
     let view = |i: usize| {
         let r = &records[i % records.len()];

@@ -5,6 +5,8 @@
 //! `delay line (physics-step resolution)` -> `physics::substep_lanes x n_sub` (servo loop, lag, limit,
 //! deck, accelerometer filters) -> `metrics / cost samples` -> `sensors (+ noise)` -> `observation`.
 
+use std::mem::MaybeUninit;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -260,7 +262,7 @@ impl Episode {
     /// After the substeps: divergence and stroke checks, sensors (from `now`, the outputs at the
     /// step's end under [`Episode::outputs_now`]'s table acceleration `ag` and command), flags,
     /// history.
-    fn finish_step(&mut self, before: State, acc_before: Accum, cost: f64, now: Outputs, ag: f64) -> StepResult {
+    fn finish_step(&mut self, before: &State, acc_before: &Accum, cost: f64, now: Outputs, ag: f64) -> StepResult {
         let (w, stroke) = (self.config.reward, self.params.stroke_limit_m);
         self.step_index += 1;
         let ok = self.state.is_finite() && self.state.wen_y.abs() < 1.5 && self.state.rel_disp.abs() < 1.0e3 && cost.is_finite();
@@ -268,8 +270,8 @@ impl Episode {
         if !ok {
             // Keep the last good state so observations stay finite, and the metrics of the last good
             // step (the diverging substeps may have sampled infinities into the peaks).
-            self.state = before;
-            self.acc = acc_before;
+            self.state = *before;
+            self.acc = *acc_before;
             self.diverged = true;
             result.reward = 0.0;
         } else {
@@ -456,7 +458,16 @@ pub fn step_groups<const L: usize, const G: usize, const R: usize>(eps: &mut [&m
             e.prefetch();
         }
     }
-    let mut groups: [Group<L>; G] = std::array::from_fn(|g| Group::begin(&mut eps[g * L..(g + 1) * L], &actions[g * L..(g + 1) * L]));
+    // Each group built in its slot: `std::array::from_fn` built each one apart and then moved it and
+    // the whole array (about 3.4 KB a group; two `memcpy` per chunk and control step, 5 % of the raw
+    // loop's time at 2 ms, sampled by `perf`).
+    let mut slots: [MaybeUninit<Group<L>>; G] = [const { MaybeUninit::uninit() }; G];
+    for (g, slot) in slots.iter_mut().enumerate() {
+        slot.write(Group::begin(&mut eps[g * L..(g + 1) * L], &actions[g * L..(g + 1) * L]));
+    }
+    // SAFETY: every slot was written just above, and `[MaybeUninit<T>; G]` has the layout of
+    // `[T; G]`; `Group` has no drop glue, so nothing is leaked when `slots` goes out of scope.
+    let groups: &mut [Group<L>; G] = unsafe { &mut *slots.as_mut_ptr().cast::<[Group<L>; G]>() };
     for _ in 0..n_sub {
         for (g, group) in groups.iter_mut().enumerate() {
             let rows = &mut eps[g * L..(g + 1) * L];
@@ -464,7 +475,7 @@ pub fn step_groups<const L: usize, const G: usize, const R: usize>(eps: &mut [&m
             group.take_step(rows, wen_map, dt);
         }
         if wen_map {
-            retake_near::<L, G, R>(eps, &mut groups, dt);
+            retake_near::<L, G, R>(eps, groups, dt);
         }
         for (g, group) in groups.iter_mut().enumerate() {
             group.end_substep(&mut eps[g * L..(g + 1) * L], wen_map);
@@ -497,6 +508,9 @@ struct Group<const L: usize> {
     /// Per lane, the substeps the current physics step is to be retaken as (0: kept).
     near: Retakes<L>,
 }
+
+// `step_groups` leaves its groups in `MaybeUninit` slots, which never drop what they hold.
+const _: () = assert!(!std::mem::needs_drop::<Group<1>>(), "a Group must not need dropping");
 
 #[allow(clippy::needless_range_loop)] // lane i of every per-lane array
 impl<const L: usize> Group<L> {
@@ -701,7 +715,7 @@ impl<const L: usize> Group<L> {
         std::array::from_fn(|i| {
             let e = &mut *eps[i];
             e.state = self.st.lane(i);
-            e.finish_step(self.before[i], self.acc_before[i], self.cost[i], physics::Outputs::lane(&now, i), ag[i])
+            e.finish_step(&self.before[i], &self.acc_before[i], self.cost[i], physics::Outputs::lane(&now, i), ag[i])
         })
     }
 }

@@ -29,10 +29,17 @@ pub const GROUPS: usize = 4;
 /// Rows of one lock-step chunk: `GROUPS` groups of `LANES`.
 pub const CHUNK_ROWS: usize = LANES * GROUPS;
 
-/// Lanes the exact map's retakes of a lock-step chunk of `LANES`-wide groups are gathered into (see
-/// [`step_groups`]): four at a time, a last one alone (+12 % bridge-s/s at 2 ms against each group
-/// retaking on all its lanes, measured in issue 14's third stop).
-pub const RETAKE_LANES: usize = LANES;
+/// Lanes the exact map's retakes of a lock-step chunk of `LANES`-wide groups run on (see
+/// [`step_groups`]): one, each retaking lane alone, as on AVX-512 ([`WIDE_RETAKE_LANES`]). Issue
+/// 14's third stop gathered them four at a time across the chunk's groups (+12 % bridge-s/s at 2 ms
+/// against each group retaking on all its lanes). Lane by lane against four at a time (stop 38: the
+/// raw loop, N = 1024, distinct rows, one pinned thread, alternately, the same work): 2 ms 1.035x
+/// (14 pairs, 14 wins, 1.02-1.09x), 1 ms 0.986x (9 pairs, 2 wins); callgrind counts 2 % more
+/// instructions at 2 ms, so the gain is the idle lanes' time, not fewer instructions. At 2 ms a
+/// step is retaken as 2, 3 or 4 substeps and lanes share a retake only at equal counts, so four-lane
+/// retakes often ran with idle lanes; at 1 ms every retake is 2 substeps and they filled better. It
+/// is also less code: the raw loop's release build took 350 s against 445 s (side by side).
+pub const RETAKE_LANES: usize = 1;
 
 /// Lanes the retakes of the AVX-512 groups (a chunk of [`WIDE_LANES`]-wide groups, or a task's one
 /// group of [`TASK_LANES`]) run on: one, each retaking lane alone. Retakes cost about the same per

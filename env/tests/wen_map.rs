@@ -89,9 +89,9 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
     // A batch of one full task (batch::TASK_ROWS rows: one lock-step chunk of four groups of eight
     // where the processor has AVX-512, else two of four groups of four), then a task of one full
     // lock-step chunk (batch::CHUNK_ROWS) and 5 rows more: two records, the four loops above and a
-    // jittery command per row, so that steps reverse in many rows at once and their retakes gather
-    // across lane groups (four at a time on AVX2; one at a time on AVX-512). Every row must compute,
-    // bit for bit, what it computes alone.
+    // jittery command per row, so that steps reverse in many rows at once and are retaken (lane by
+    // lane; the next test also gathers them four at a time across the groups). Every row must
+    // compute, bit for bit, what it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
     let n = batch::TASK_ROWS + batch::CHUNK_ROWS + 5;
@@ -127,10 +127,12 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
 
 #[test]
 fn every_lane_width_computes_what_each_row_computes_alone() {
-    // The batch steps rows as four groups of four lanes in lock-step (AVX2; retakes four at a
+    // The batch steps rows as four groups of four lanes in lock-step (AVX2; retakes one lane at a
     // time), where the processor has AVX-512 as two groups of eight (a chunk, retakes one at a
-    // time) or a whole task as one group of 32: each, called directly (portable code, whatever
-    // this processor has), must compute every row bit for bit as it computes alone.
+    // time) or a whole task as one group of 32; the groups of four can also gather their retakes
+    // four at a time across the chunk (`step_groups`'s `R`, used until stop 38). Each, called
+    // directly (portable code, whatever this processor has), must compute every row bit for bit as
+    // it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
     let n = batch::TASK_ROWS;
@@ -138,20 +140,22 @@ fn every_lane_width_computes_what_each_row_computes_alone() {
     let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, EpisodeConfig::default(), i as u64).unwrap();
     let mut alone: Vec<Episode> = (0..n).map(make).collect();
     let (mut four, mut eight, mut whole): (Vec<Episode>, Vec<Episode>, Vec<Episode>) = ((0..n).map(make).collect(), (0..n).map(make).collect(), (0..n).map(make).collect());
+    let mut gathered: Vec<Episode> = (0..n).map(make).collect();
     let c = batch::CHUNK_ROWS;
     let mut k = 0u32;
     while !alone.iter().any(|e| e.is_done()) {
         let actions: Vec<f64> = (0..n).map(|i| 0.3 * (0.53 * f64::from(k) + i as f64).sin() + 0.2 * (3.1 * f64::from(k)).cos()).collect();
-        let (mut r4, mut r8) = (Vec::new(), Vec::new());
+        let (mut r4, mut r4g, mut r8) = (Vec::new(), Vec::new(), Vec::new());
         for q in 0..n / c {
             let rows = q * c..(q + 1) * c;
             r4.extend(episode::step_groups::<4, 4, { batch::RETAKE_LANES }>(&mut four[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows.clone()]).into_iter().flatten());
+            r4g.extend(episode::step_groups::<4, 4, 4>(&mut gathered[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows.clone()]).into_iter().flatten());
             r8.extend(episode::step_groups::<8, 2, { batch::WIDE_RETAKE_LANES }>(&mut eight[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows]).into_iter().flatten());
         }
         let [r32] = episode::step_groups::<{ batch::TASK_LANES }, 1, { batch::WIDE_RETAKE_LANES }>(&mut whole.iter_mut().collect::<Vec<_>>(), &actions);
         for (i, e) in alone.iter_mut().enumerate() {
             let r = e.step(actions[i]).unwrap();
-            for (what, got, ep) in [("four", &r4[i], &four[i]), ("eight", &r8[i], &eight[i]), ("32", &r32[i], &whole[i])] {
+            for (what, got, ep) in [("four", &r4[i], &four[i]), ("four, retakes gathered", &r4g[i], &gathered[i]), ("eight", &r8[i], &eight[i]), ("32", &r32[i], &whole[i])] {
                 assert_eq!(r.reward.to_bits(), got.reward.to_bits(), "{what} lanes: row {i} step {k}");
                 assert_eq!(e.state(), ep.state(), "{what} lanes: row {i} step {k}");
                 assert_eq!(seen(e), seen(ep), "{what} lanes: row {i} step {k}");
@@ -161,7 +165,7 @@ fn every_lane_width_computes_what_each_row_computes_alone() {
     }
     assert!(k > 1000, "only {k} steps");
     for (i, e) in alone.iter().enumerate() {
-        for (what, ep) in [("four", &four[i]), ("eight", &eight[i]), ("32", &whole[i])] {
+        for (what, ep) in [("four", &four[i]), ("four, retakes gathered", &gathered[i]), ("eight", &eight[i]), ("32", &whole[i])] {
             assert_eq!(e.metrics(), ep.metrics(), "{what} lanes: row {i}");
         }
     }

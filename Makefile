@@ -73,6 +73,7 @@ bench: setup
 	cargo build -q --release -p isobridge-env --example bench_batch
 	$(PY) experiments/benchmarks/bench_vector.py --update-readme
 	$(PY) experiments/benchmarks/bench_accuracy.py --update-readme
+	$(PY) experiments/benchmarks/bench_ceiling.py --update-readme
 
 clean:
 	rm -rf $(STAMPS) target

@@ -210,6 +210,33 @@ def test_accuracy_benchmark_script_runs(tmp_path):
     assert "Target (issue 14)" in (tmp_path / "accuracy.md").read_text()
 
 
+def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
+    """bench_ceiling.py (issue 14) in its quick form: every part is measured, the ceiling lies above
+    what make_vec makes now (it is the least every part could cost), the floor kernel times each of
+    its cases, and it refuses a bad argument by name."""
+    import json
+
+    run_script("experiments/benchmarks/bench_ceiling.py", tmp_path)
+    res = json.loads((tmp_path / "ceiling.json").read_text())
+    s = res["summary"]
+    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns"):
+        assert s[k]["median"] > 0, k
+    assert s["make_vec_rust_us"]["median"] < s["make_vec_step_us"]["median"]
+    for r in res["rounds"]:
+        assert r["ceiling_over_best"] > r["make_vec_over_best"], r
+        assert r["ceiling_over_best_free_python"] > r["ceiling_over_best"], r
+        assert r["ceiling_over_plain"] >= r["ceiling_over_best"], r
+    assert "ceiling" in (tmp_path / "ceiling.md").read_text()
+    floor = ROOT / "target" / "release" / "examples" / "bench_floor"
+    rec = str(gm_dir / "RSN1111_KOBE_NIS000.AT2")
+    out = json.loads(subprocess.run([str(floor), "8", "20", "--rounds=1", rec], capture_output=True, text=True, timeout=120, check=True).stdout)
+    assert set(out["ns_per_row_step"]) == {"all", "all_record_cursor", "stand_in_only", "without_record", "without_lines", "without_sample", "without_control"}
+    assert all(p["min"] > 0 for p in out["ns_per_row_step"].values()) and out["sink_finite"], out
+    for bad, named in ((["6", "20", rec], "N"), (["8", "0", rec], "CONTROL_STEPS"), (["8", "20", "--rounds=0", rec], "--rounds"), (["8", "20"], "too few"), (["8", "20", "--rounds=2"], "no record")):
+        r = subprocess.run([str(floor), *bad], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 2 and named in r.stderr and "usage" in r.stderr, (bad, r.stderr)
+
+
 def test_raw_loop_runs_a_fixed_number_of_steps_and_names_a_bad_flag(gm_dir):
     """bench_batch --steps=K runs exactly K batch steps, whatever SECONDS says (paired builds then
     simulate the same work), and a bad option is refused by name with exit code 2."""

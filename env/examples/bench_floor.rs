@@ -1,0 +1,435 @@
+//! The floor of a structure-of-arrays engine (issue 14): what a row's per-step work would cost at
+//! the least, with every row's state, delay lines and accumulators kept in arrays over the rows, four
+//! rows to a vector, and no physics.
+//!
+//!     cargo run --release -p isobridge-env --example bench_floor -- N CONTROL_STEPS [--rounds=K] RECORD.AT2 [RECORD.AT2 ...]
+//!
+//! Each row reads its own record (shared, as the vector env's rows share theirs, each at its own
+//! scale) at a 2 ms physics step and a 10 ms control step, as the exact map's 2 ms contender does.
+//! What it does per row and physics step, as the engine does it for a passive row (the virtual
+//! spring through the delayed actuator):
+//! - the record at the step's middle and end (two linear interpolations of a scaled record; its
+//!   start is the last step's end);
+//! - the delayed command and the delayed virtual spring: a push into two delay lines, the command
+//!   read `n` pushes back and the displacement at the three fractional lags of a step;
+//! - a stand-in for the physics (a few multiply-adds, so that the state moves; not the physics);
+//! - the sample of the metrics and the cost (peaks, the trapezoidal sums, the instantaneous cost).
+//!
+//! and per row and control step: the action read, clamped and pushed into the pending-actions line,
+//! the command-rate cost, the observation (6 measured entries, clamped, and 6 pending actions as
+//! float32), the reward and the end flags.
+//!
+//! It is optimistic by design, so that it bounds from below: the lines share one head (a row's
+//! reset would clear its columns), and their columns for four rows are contiguous, so a line read is
+//! one vector load; no retakes, no divergence handling, no window checks beyond the tail's; the
+//! observations' filter and noise are absent. The same loop with only the stand-in prints what the
+//! stand-in itself costs (the floor is the difference), and without each part in turn, what that
+//! part costs.
+//!
+//! Prints one JSON object: ns per row and physics step of each case (median, min and max of K
+//! alternating rounds, 5 unless told), and `floor_ns`: the faster of the two record reads, less the stand-in.
+use std::path::Path;
+use std::time::Instant;
+
+use isobridge_env::ground::{self, GroundMotion};
+use isobridge_env::units;
+
+const LANES: usize = 4;
+const DT: f64 = 0.002;
+const N_SUB: usize = 5;
+const DELAY_STEPS: usize = 24; // 48 ms at 2 ms
+const DELAY_FRAC: f64 = 0.3;
+const LINE: usize = 32; // a power of two above DELAY_STEPS + 2
+const PENDING: usize = 6;
+const OBS: usize = 6 + PENDING;
+const RECORD: u32 = 1;
+const LINES: u32 = 2;
+const SAMPLE: u32 = 4;
+const CONTROL: u32 = 8;
+const ALL: u32 = RECORD | LINES | SAMPLE | CONTROL;
+/// The record read through a per-row segment instead of interpolated at each point.
+const CURSOR: u32 = 16;
+
+/// Every row's columns, `[field][row]` (a delay line `[slot][row]`).
+struct Rows {
+    n: usize,
+    // The record each row reads: its start in `samples`, its length, its scale.
+    rec_start: Vec<usize>,
+    rec_len: Vec<f64>,
+    scale: Vec<f64>,
+    samples_per_step: Vec<f64>,
+    ag_end: Vec<f64>,
+    // The record's current segment per row (the cursor form): `slope s + intercept` for samples
+    // `s` below `seg_end`, from `seg_start` on.
+    seg_start: Vec<f64>,
+    seg_end: Vec<f64>,
+    slope: Vec<f64>,
+    intercept: Vec<f64>,
+    // The state (stand-in) and the last command.
+    x: Vec<f64>,
+    v: Vec<f64>,
+    y: Vec<f64>,
+    action: Vec<f64>,
+    // Lines.
+    ext_line: Vec<f64>,
+    x_line: Vec<f64>,
+    act_line: Vec<f64>,
+    // Accumulators.
+    last_share: Vec<f64>,
+    peak_accel: Vec<f64>,
+    peak_disp: Vec<f64>,
+    peak_vel: Vec<f64>,
+    peak_force: Vec<f64>,
+    sum_sq: Vec<f64>,
+    n_rms: Vec<f64>,
+    tail_sq: Vec<f64>,
+    n_tail: Vec<f64>,
+    n_samples: Vec<f64>,
+}
+
+impl Rows {
+    fn new(n: usize, records: &[GroundMotion], samples: &mut Vec<f64>) -> Rows {
+        let mut starts = Vec::new();
+        for r in records {
+            starts.push(samples.len());
+            samples.extend_from_slice(&r.accel);
+        }
+        let golden = 0.5 * (1.0 + 5f64.sqrt());
+        let z = || vec![0.0; n];
+        Rows {
+            n,
+            rec_start: (0..n).map(|i| starts[i % records.len()]).collect(),
+            rec_len: (0..n).map(|i| records[i % records.len()].accel.len() as f64).collect(),
+            scale: (0..n).map(|i| (0.2 + 0.4 * (i as f64 / golden).fract()) * units::G / records[i % records.len()].pga()).collect(),
+            samples_per_step: (0..n).map(|i| DT / records[i % records.len()].dt).collect(),
+            ag_end: z(),
+            seg_start: z(),
+            seg_end: z(),
+            slope: z(),
+            intercept: z(),
+            x: z(),
+            v: z(),
+            y: z(),
+            action: z(),
+            ext_line: vec![0.0; n * LINE],
+            x_line: vec![0.0; n * LINE],
+            act_line: vec![0.0; n * LINE],
+            last_share: z(),
+            peak_accel: z(),
+            peak_disp: z(),
+            peak_vel: z(),
+            peak_force: z(),
+            sum_sq: z(),
+            n_rms: z(),
+            tail_sq: z(),
+            n_tail: z(),
+            n_samples: z(),
+        }
+    }
+}
+
+#[inline(always)]
+fn load(a: &[f64], r: usize) -> [f64; LANES] {
+    a[r..r + LANES].try_into().unwrap()
+}
+
+#[inline(always)]
+fn store(a: &mut [f64], r: usize, v: [f64; LANES]) {
+    a[r..r + LANES].copy_from_slice(&v);
+}
+
+/// The record of rows `r..r + 4` at fractional sample `s` (per lane), scaled.
+#[inline(always)]
+fn record(samples: &[f64], rows: &Rows, r: usize, s: [f64; LANES]) -> [f64; LANES] {
+    std::array::from_fn(|i| {
+        let s = s[i];
+        if !(s >= 0.0 && s < rows.rec_len[r + i]) {
+            return 0.0;
+        }
+        let k = s as usize;
+        let f = s - k as f64;
+        let base = rows.rec_start[r + i] + k;
+        let a0 = samples[base] * rows.scale[r + i];
+        let a1 = samples[base + 1] * rows.scale[r + i];
+        a0 + f * (a1 - a0)
+    })
+}
+
+/// The record of rows `r..r + 4` at fractional sample `s` (per lane), scaled, read through each
+/// row's current segment (renewed, lane by lane, where `s` left it): the careful NumPy script's
+/// incremental read, in lanes.
+#[inline(always)]
+fn record_cursor(samples: &[f64], rows: &mut Rows, r: usize, s: [f64; LANES]) -> [f64; LANES] {
+    let (start, end) = (load(&rows.seg_start, r), load(&rows.seg_end, r));
+    let outside: [bool; LANES] = std::array::from_fn(|i| !(s[i] >= start[i] && s[i] < end[i]));
+    if outside.iter().any(|o| *o) {
+        for i in 0..LANES {
+            if outside[i] {
+                let (m, c, a, b) = if s[i] >= 0.0 && s[i] < rows.rec_len[r + i] {
+                    let k = s[i] as usize;
+                    let base = rows.rec_start[r + i] + k;
+                    let (a0, a1) = (samples[base] * rows.scale[r + i], samples[base + 1] * rows.scale[r + i]);
+                    (a1 - a0, a0 - (a1 - a0) * k as f64, k as f64, k as f64 + 1.0)
+                } else {
+                    (0.0, 0.0, f64::NEG_INFINITY, f64::INFINITY)
+                };
+                rows.slope[r + i] = m;
+                rows.intercept[r + i] = c;
+                rows.seg_start[r + i] = a;
+                rows.seg_end[r + i] = b;
+            }
+        }
+    }
+    let (m, c) = (load(&rows.slope, r), load(&rows.intercept, r));
+    std::array::from_fn(|i| m[i] * s[i] + c[i])
+}
+
+/// One control step of rows `r..r + 4`; `head` is the lines' shared head before it, `j0` the
+/// physics step at its start.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
+    let n = rows.n;
+    let (force_limit, weight, stroke, k_virtual, mass) = (24_460.0, 22_240.0, 0.12, 22_240.0 / units::G * (std::f64::consts::PI).powi(2), 22_240.0 / units::G);
+    let mut x = load(&rows.x, r);
+    let mut v = load(&rows.v, r);
+    let mut y = load(&rows.y, r);
+    let mut cost = [0.0; LANES];
+    let mut ext = [0.0; LANES];
+    if parts & CONTROL != 0 {
+        let old = load(&rows.action, r);
+        let mut a = [0.0; LANES];
+        for i in 0..LANES {
+            a[i] = (actions[r + i] as f64).clamp(-1.0, 1.0);
+            let jump = (a[i] - old[i]) * force_limit / weight;
+            cost[i] = 0.01 * jump * jump;
+            ext[i] = a[i] * force_limit;
+        }
+        store(&mut rows.action, r, a);
+        store(&mut rows.act_line, ((head + 1) % LINE) * n + r, a);
+    }
+    let mut ag0 = load(&rows.ag_end, r);
+    let sps = load(&rows.samples_per_step, r);
+    let mut acc = [0.0; LANES];
+    let mut force = [0.0; LANES];
+    for q in 0..N_SUB {
+        let j = (j0 + q as u64) as f64;
+        let h = head + 1 + q;
+        let (ag1, ag2) = if parts & RECORD == 0 {
+            ([0.5; LANES], [0.25; LANES])
+        } else {
+            let (s1, s2) = (std::array::from_fn(|i| (j + 0.5) * sps[i]), std::array::from_fn(|i| (j + 1.0) * sps[i]));
+            if parts & CURSOR != 0 {
+                (record_cursor(samples, rows, r, s1), record_cursor(samples, rows, r, s2))
+            } else {
+                (record(samples, rows, r, s1), record(samples, rows, r, s2))
+            }
+        };
+        let mut cmd = [[0.0; LANES]; 3];
+        if parts & LINES != 0 {
+            // The delayed command and the delayed virtual spring at lags n + phi, n + phi - 0.5, n + phi - 1.
+            store(&mut rows.ext_line, (h % LINE) * n + r, ext);
+            store(&mut rows.x_line, (h % LINE) * n + r, x);
+            let e0 = load(&rows.ext_line, ((h + LINE - DELAY_STEPS) % LINE) * n + r);
+            let e1 = load(&rows.ext_line, ((h + LINE - DELAY_STEPS - 1) % LINE) * n + r);
+            let x0 = load(&rows.x_line, ((h + LINE - DELAY_STEPS + 1) % LINE) * n + r);
+            let x1 = load(&rows.x_line, ((h + LINE - DELAY_STEPS) % LINE) * n + r);
+            let x2 = load(&rows.x_line, ((h + LINE - DELAY_STEPS - 1) % LINE) * n + r);
+            for i in 0..LANES {
+                let ext_d = (1.0 - DELAY_FRAC) * e0[i] + DELAY_FRAC * e1[i];
+                let xs = [x1[i] + DELAY_FRAC * (x2[i] - x1[i]), x0[i] + (DELAY_FRAC + 0.5) * (x1[i] - x0[i]), x0[i] + DELAY_FRAC * (x1[i] - x0[i])];
+                for c in 0..3 {
+                    cmd[c][i] = ext_d - k_virtual * xs[c];
+                }
+            }
+        }
+        // The stand-in: not the physics, a few multiply-adds so that the state moves.
+        for i in 0..LANES {
+            let u = (cmd[0][i] + 4.0 * cmd[1][i] + cmd[2][i]) / 6.0;
+            let f = u - 0.1 * weight * y[i];
+            acc[i] = f / mass;
+            let dv = (acc[i] - (ag0[i] + 4.0 * ag1[i] + ag2[i]) / 6.0) * DT;
+            x[i] += (v[i] + 0.5 * dv) * DT;
+            v[i] += dv;
+            y[i] = (y[i] + 100.0 * v[i] * DT).clamp(-1.0, 1.0);
+            force[i] = u;
+        }
+        ag0 = ag2;
+        if parts & SAMPLE != 0 {
+            // The sample: the metrics' peaks and trapezoidal sums, the instantaneous cost.
+            let mut la = load(&rows.last_share, r);
+            let mut pa = load(&rows.peak_accel, r);
+            let mut pd = load(&rows.peak_disp, r);
+            let mut pv = load(&rows.peak_vel, r);
+            let mut pf = load(&rows.peak_force, r);
+            let mut ss = load(&rows.sum_sq, r);
+            let mut nr = load(&rows.n_rms, r);
+            let mut ts = load(&rows.tail_sq, r);
+            let mut nt = load(&rows.n_tail, r);
+            let mut ns = load(&rows.n_samples, r);
+            for i in 0..LANES {
+                let w = 0.5 * (la[i] + 1.0);
+                la[i] = 1.0;
+                pa[i] = pa[i].max(acc[i].abs());
+                pd[i] = pd[i].max(x[i].abs());
+                pv[i] = pv[i].max(v[i].abs());
+                pf[i] = pf[i].max(force[i].abs());
+                let sq = acc[i] * acc[i] * w;
+                if j >= 1000.0 {
+                    ts[i] += sq;
+                    nt[i] += w;
+                }
+                ss[i] += sq;
+                nr[i] += w;
+                ns[i] += w;
+                let (an, xn, un) = (acc[i] / units::G, x[i] / stroke, (force[i] + k_virtual * x[i]) / weight);
+                cost[i] += an * an + 0.1 * xn * xn + 0.01 * un * un;
+            }
+            store(&mut rows.last_share, r, la);
+            store(&mut rows.peak_accel, r, pa);
+            store(&mut rows.peak_disp, r, pd);
+            store(&mut rows.peak_vel, r, pv);
+            store(&mut rows.peak_force, r, pf);
+            store(&mut rows.sum_sq, r, ss);
+            store(&mut rows.n_rms, r, nr);
+            store(&mut rows.tail_sq, r, ts);
+            store(&mut rows.n_tail, r, nt);
+            store(&mut rows.n_samples, r, ns);
+        }
+    }
+    store(&mut rows.ag_end, r, ag0);
+    store(&mut rows.x, r, x);
+    store(&mut rows.v, r, v);
+    store(&mut rows.y, r, y);
+    if parts & CONTROL != 0 {
+        // The observation, the reward and the flags.
+        let last = j0 as f64 + N_SUB as f64;
+        for i in 0..LANES {
+            let o = &mut obs[(r + i) * OBS..(r + i + 1) * OBS];
+            o[0] = ((acc[i] / units::G) as f32).clamp(-10.0, 10.0);
+            o[1] = ((x[i] / stroke) as f32).clamp(-2.0, 2.0);
+            o[2] = ((v[i] / 0.5) as f32).clamp(-10.0, 10.0);
+            o[3] = ((ag0[i] / units::G) as f32).clamp(-10.0, 10.0);
+            o[4] = ((force[i] / force_limit) as f32).clamp(-1.0, 1.0);
+            o[5] = 0.48;
+            for k in 0..PENDING {
+                o[6 + k] = rows.act_line[((head + 1 + LINE - k) % LINE) * n + r + i] as f32;
+            }
+            rewards[r + i] = (-cost[i] / N_SUB as f64) as f32;
+            done[r + i] = !(x[i].is_finite() && v[i].is_finite()) || last * sps[i] >= rows.rec_len[r + i];
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn sweep_avx2(samples: &[f64], rows: &mut Rows, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
+    sweep(samples, rows, head, j0, actions, obs, rewards, done, parts)
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn sweep(samples: &[f64], rows: &mut Rows, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
+    for r in (0..rows.n).step_by(LANES) {
+        control_step(samples, rows, r, head, j0, actions, obs, rewards, done, parts);
+    }
+}
+
+/// ns per row and physics step over `steps` control steps.
+fn time(records: &[GroundMotion], n: usize, steps: usize, parts: u32) -> (f64, f64) {
+    let mut samples = Vec::new();
+    let mut rows = Rows::new(n, records, &mut samples);
+    samples.push(0.0); // one past the last record's end
+    let actions = vec![0.0f32; n];
+    let (mut obs, mut rewards, mut done) = (vec![0.0f32; n * OBS], vec![0.0f32; n], vec![false; n]);
+    let mut sink = 0.0;
+    let t0 = Instant::now();
+    for c in 0..steps {
+        // Rows start again at the records' start when these end (the sweep reads past no end).
+        let j0 = (c * N_SUB) as u64 % 6000;
+        let head = (c * N_SUB) % LINE;
+        #[cfg(target_arch = "x86_64")]
+        // SAFETY: only where the processor has AVX2 and FMA.
+        unsafe {
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                sweep_avx2(&samples, &mut rows, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
+            } else {
+                sweep(&samples, &mut rows, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        sweep(&samples, &mut rows, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
+        sink += rewards[c % n] as f64 + obs[c % (n * OBS)] as f64;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    (wall * 1e9 / (steps * N_SUB * n) as f64, sink + rows.x[0])
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let usage = "usage: bench_floor N CONTROL_STEPS [--rounds=K] RECORD.AT2 [RECORD.AT2 ...]";
+    if args.len() < 4 {
+        eprintln!("{usage}: too few arguments");
+        std::process::exit(2);
+    }
+    let n: usize = args[1].parse().ok().filter(|n| *n > 0 && n % LANES == 0).unwrap_or_else(|| {
+        eprintln!("{usage}: N must be a positive multiple of {LANES}, not {:?}", args[1]);
+        std::process::exit(2)
+    });
+    let steps: usize = args[2].parse().ok().filter(|k| *k > 0).unwrap_or_else(|| {
+        eprintln!("{usage}: CONTROL_STEPS must be a whole number above 0, not {:?}", args[2]);
+        std::process::exit(2)
+    });
+    let (rounds, files) = match args[3].strip_prefix("--rounds=") {
+        Some(k) => (
+            k.parse::<usize>().ok().filter(|k| *k > 0).unwrap_or_else(|| {
+                eprintln!("{usage}: --rounds must be a whole number above 0, not {k:?}");
+                std::process::exit(2)
+            }),
+            &args[4..],
+        ),
+        None => (5, &args[3..]),
+    };
+    if files.is_empty() {
+        eprintln!("{usage}: no record given");
+        std::process::exit(2);
+    }
+    let records: Vec<GroundMotion> = files
+        .iter()
+        .map(|p| {
+            ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| {
+                eprintln!("{usage}: {e}");
+                std::process::exit(2)
+            })
+        })
+        .collect();
+    // Every record must hold 6000 steps of 2 ms (12 s) for the sweep's cursor.
+    for r in &records {
+        if (r.accel.len() as f64) * r.dt < 6000.0 * DT + 0.1 {
+            eprintln!("{usage}: record {} is shorter than 12.1 s", r.name);
+            std::process::exit(2);
+        }
+    }
+    // Alternately, round by round: everything (the record interpolated, then read by cursor), the
+    // stand-in alone, and everything but each part in turn.
+    let cases: [(&str, u32); 7] = [("all", ALL), ("all_record_cursor", ALL | CURSOR), ("stand_in_only", 0), ("without_record", ALL & !RECORD), ("without_lines", ALL & !LINES), ("without_sample", ALL & !SAMPLE), ("without_control", ALL & !CONTROL)];
+    let mut runs: Vec<Vec<f64>> = vec![Vec::new(); cases.len()];
+    let mut sink = 0.0;
+    for _ in 0..rounds {
+        for (k, (_, parts)) in cases.iter().enumerate() {
+            let (t, s) = time(&records, n, steps, *parts);
+            runs[k].push(t);
+            sink += s;
+        }
+    }
+    let med: Vec<f64> = runs
+        .iter_mut()
+        .map(|v| {
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        })
+        .collect();
+    let fields: Vec<String> = cases.iter().zip(&med).zip(&runs).map(|(((name, _), m), v)| format!("\"{name}\": {{\"median\": {m:.2}, \"min\": {:.2}, \"max\": {:.2}}}", v[0], v[v.len() - 1])).collect();
+    println!("{{\"n\": {n}, \"control_steps\": {steps}, \"ns_per_row_step\": {{{}}}, \"floor_ns\": {:.2}, \"sink_finite\": {}}}", fields.join(", "), med[1].min(med[0]) - med[2], sink.is_finite());
+}

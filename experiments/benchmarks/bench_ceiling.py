@@ -1,0 +1,199 @@
+"""The ceiling of the exact map's scheme against the NumPy scripts (issue 14): how fast ``make_vec``
+could be at 2 ms if everything around the physics cost its measured floor.
+
+Measured in one run, round by round (a shared machine's load drifts), at N = 1024:
+
+1. the two NumPy scripts' bridge-seconds per second (``plain_numpy.py``, plain and careful), the
+   denominator of issue 14's 30x;
+2. ``make_vec`` at 2 ms split into its Rust step (``Batch.step``) and its Python layer (the resets'
+   Python side and the step's bookkeeping), per batch step of 1024 rows and 10 ms;
+3. the physics alone (``env/examples/bench_physics``: the exact map's 2 ms step on four AVX2 lanes, no
+   episode around it), ns per row and physics step;
+4. the floor of a structure-of-arrays engine (``env/examples/bench_floor``: the per-row path, in
+   arrays over the rows, with a stand-in for the physics), ns per row and physics step.
+
+The ceiling adds the least each part could cost: the physics of a kept step, the retakes' substeps at
+the same cost each (as if every retake ran on four full lanes; the fraction retaken and the mean
+substeps are stop 32's count, ``RETAKEN`` and ``RETAKE_SUBSTEPS``), the floor of the per-row path,
+and a perfect 2x from two threads; with the Python layer as measured, and with it free. Every
+part of it is optimistic, so the ceiling is an upper bound on what this scheme can reach through
+``make_vec`` on this machine. Each round's ceiling is over the faster NumPy script of that round,
+and separately over the plain one.
+
+Usage: python experiments/benchmarks/bench_ceiling.py [--quick] [--repeats 5] [--seconds 3] [--update-readme]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import GM, ROOT, write_benchmark  # noqa: E402
+
+from bench_accuracy import NUMPY_CAREFUL_KEY, numpy_stepper  # noqa: E402
+from bench_vector import EXACT_MAP_2MS, machine, once, spread  # noqa: E402
+
+EXAMPLES = ROOT / "target" / "release" / "examples"
+# The raw loop's records (bench_accuracy's threads line and the pairs of docs/SPEED_HISTORY.md).
+FLOOR_RECORDS = ["RSN1086_NORTHR_SYL_032.AT2", "RSN1111_KOBE_NIS000.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN77_SFERN_PUL164.AT2"]
+# Issue 14, stop 32 (an instrumented build, the raw loop at 2 ms, N = 1024, distinct rows): the
+# share of row-steps retaken and their mean substeps.
+RETAKEN = 0.143
+RETAKE_SUBSTEPS = 2.6
+SUBSTEPS_PER_CONTROL_STEP = 5  # 10 ms of 2 ms physics steps
+TARGET = 30.0
+
+
+def ensure_examples() -> None:
+    """Build both examples from the current sources (cargo does nothing when they are up to date)."""
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_physics", "--example", "bench_floor"], cwd=ROOT, check=True)
+
+
+class MakeVecSplit:
+    """``make_vec`` at 2 ms, one env kept across rounds (its resets reach their steady rate, as in
+    bench_accuracy's rounds), each round split into its Rust calls (``Batch.step`` and the rows'
+    ``Batch.set``) and the rest, its Python layer."""
+
+    def __init__(self, n: int, warm_up_s: float) -> None:
+        import gymnasium as gym
+
+        self.v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, params=EXACT_MAP_2MS)
+        self.v.reset(seed=0)
+        self.a = np.zeros((n, 1), np.float32)
+        self.split(warm_up_s)
+
+    def split(self, seconds: float) -> dict[str, float]:
+        """us per batch step over ``seconds``: the whole, the Rust calls, and the Python layer."""
+        u = self.v.unwrapped
+        batch = u._batch
+        spent = {"rust": 0.0}
+
+        class Timed:
+            """The batch, with its step and its row resets timed (the rest passed through)."""
+
+            def __getattr__(self, k: str) -> Any:
+                return getattr(batch, k)
+
+            def step(self, *args: Any) -> Any:
+                t = time.perf_counter()
+                r = batch.step(*args)
+                spent["rust"] += time.perf_counter() - t
+                return r
+
+            def set(self, *args: Any) -> Any:
+                t = time.perf_counter()
+                r = batch.set(*args)
+                spent["rust"] += time.perf_counter() - t
+                return r
+
+        u._batch = Timed()
+        try:
+            steps, t0 = 0, time.perf_counter()
+            while time.perf_counter() - t0 < seconds:
+                self.v.step(self.a)
+                steps += 1
+            wall = time.perf_counter() - t0
+        finally:
+            u._batch = batch
+        return {"step_us": wall / steps * 1e6, "rust_us": spent["rust"] / steps * 1e6, "python_us": (wall - spent["rust"]) / steps * 1e6}
+
+
+def example(name: str, *args: str) -> dict[str, Any]:
+    out = subprocess.run([str(EXAMPLES / name), *args], capture_output=True, text=True, check=True).stdout
+    return json.loads(out)
+
+
+def ceiling(n: int, numpy_rate: float, python_us: float, physics_ns: float, floor_ns: float) -> float:
+    """The make_vec rate over ``numpy_rate`` if a batch step cost the parts' least (perfect 2x)."""
+    per_row_step_ns = physics_ns * (1.0 + RETAKEN * RETAKE_SUBSTEPS) + floor_ns
+    step_s = python_us * 1e-6 + n * SUBSTEPS_PER_CONTROL_STEP * per_row_step_ns * 1e-9 / 2.0
+    bridge_s_per_s = n * 0.01 / step_s
+    return bridge_s_per_s / numpy_rate
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="N = 64, one short round (for tests)")
+    ap.add_argument("--seconds", type=float, default=3.0)
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
+    ap.add_argument("--update-readme", action="store_true", help="rewrite the README's section between <!-- ceiling:start --> and <!-- ceiling:end -->")
+    args = ap.parse_args()
+    ensure_examples()
+    seconds, repeats, n = (0.3, 1, 64) if args.quick else (args.seconds, args.repeats, 1024)
+    control_steps = "200" if args.quick else "2000"
+    files = [str(GM / f) for f in FLOOR_RECORDS]
+    plain, careful = numpy_stepper(n), numpy_stepper(n, careful=True)
+    make_vec = MakeVecSplit(n, 2 * seconds)
+    rounds: list[dict[str, float]] = []
+    for _ in range(repeats):
+        r: dict[str, float] = {"numpy": once(plain, seconds), NUMPY_CAREFUL_KEY: once(careful, seconds)}
+        mv = make_vec.split(seconds)
+        r.update({f"make_vec_{k}": x for k, x in mv.items()})
+        r["physics_ns"] = float(example("bench_physics", str(seconds))["ns_per_lane_step"])
+        floor = example("bench_floor", str(n), control_steps, "--rounds=1", *files)
+        r["floor_ns"] = float(floor["floor_ns"])
+        best = max(r["numpy"], r[NUMPY_CAREFUL_KEY])
+        r["make_vec_over_best"] = n * 0.01 / (mv["step_us"] * 1e-6) / best
+        r["ceiling_over_best"] = ceiling(n, best, mv["python_us"], r["physics_ns"], r["floor_ns"])
+        r["ceiling_over_best_free_python"] = ceiling(n, best, 0.0, r["physics_ns"], r["floor_ns"])
+        r["ceiling_over_plain"] = ceiling(n, r["numpy"], mv["python_us"], r["physics_ns"], r["floor_ns"])
+        r["ceiling_over_plain_free_python"] = ceiling(n, r["numpy"], 0.0, r["physics_ns"], r["floor_ns"])
+        rounds.append(r)
+    keys = list(rounds[0])
+    res: dict[str, Any] = {
+        "machine": machine(),
+        "n": n,
+        "repeats": repeats,
+        "seconds_per_run": seconds,
+        "retaken": RETAKEN,
+        "retake_substeps": RETAKE_SUBSTEPS,
+        "rounds": rounds,
+        "summary": {k: spread([r[k] for r in rounds]) for k in keys},
+    }
+    write_benchmark(args.out, "ceiling", "The exact map's ceiling against the NumPy scripts", res, table(res), "ceiling" if args.update_readme else None)
+
+
+def table(res: dict[str, Any]) -> str:
+    s = res["summary"]
+
+    def cell(k: str, fmt: str = "{:,.1f}") -> str:
+        v = s[k]
+        return f"{fmt.format(v['median'])} [{fmt.format(v['min'])}-{fmt.format(v['max'])}]"
+
+    m = res["machine"]
+    lines = [
+        f"Measured by `python experiments/benchmarks/bench_ceiling.py` on {m.get('cpu', 'unknown')}, N = {res['n']}, {res['repeats']} rounds (median [min-max]).",
+        "",
+        "| part | measured |",
+        "|---|---|",
+        f"| plain NumPy script, bridge-s/s | {cell('numpy', '{:,.0f}')} |",
+        f"| careful NumPy script, bridge-s/s | {cell(NUMPY_CAREFUL_KEY, '{:,.0f}')} |",
+        f"| make_vec at 2 ms, us per batch step | {cell('make_vec_step_us', '{:,.0f}')} |",
+        f"| of which the Rust step and resets | {cell('make_vec_rust_us', '{:,.0f}')} |",
+        f"| of which the Python layer | {cell('make_vec_python_us', '{:,.0f}')} |",
+        f"| the physics of a kept step (bench_physics), ns per row-step | {cell('physics_ns')} |",
+        f"| the per-row path's floor (bench_floor), ns per row-step | {cell('floor_ns')} |",
+        "",
+        "| over the NumPy script | make_vec now | ceiling, the Python layer as measured | ceiling, the Python layer free | target |",
+        "|---|---|---|---|---|",
+        f"| the faster of the two | {cell('make_vec_over_best')}x | {cell('ceiling_over_best')}x | {cell('ceiling_over_best_free_python')}x | {TARGET:.0f}x |",
+        f"| the plain one | - | {cell('ceiling_over_plain')}x | {cell('ceiling_over_plain_free_python')}x | {TARGET:.0f}x |",
+        "",
+        f"The ceiling: a kept step's physics, the retakes' substeps at that cost each ({res['retaken']:.1%} of row-steps retaken as {res['retake_substeps']} substeps, stop 32's count), the per-row floor and a perfect 2x from two threads.",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    main()

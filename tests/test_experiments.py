@@ -219,8 +219,11 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
     run_script("experiments/benchmarks/bench_ceiling.py", tmp_path)
     res = json.loads((tmp_path / "ceiling.json").read_text())
     s = res["summary"]
-    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns"):
+    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_rk4_ns", "floor_default_ns"):
         assert s[k]["median"] > 0, k
+    assert res["ppo"] is None  # the quick form runs no PPO
+    least = s["default_least_env_us"]["median"]
+    assert least > 16 * 100 * s["physics_rk4_ns"]["min"] * 1e-3 * 0.99, s
     assert s["make_vec_rust_us"]["median"] < s["make_vec_step_us"]["median"]
     for r in res["rounds"]:
         assert r["ceiling_over_best"] > r["make_vec_over_best"], r
@@ -232,7 +235,7 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
     out = json.loads(subprocess.run([str(floor), "8", "20", "--rounds=1", rec], capture_output=True, text=True, timeout=120, check=True).stdout)
     assert set(out["ns_per_row_step"]) == {"all", "all_record_cursor", "stand_in_only", "without_record", "without_lines", "without_sample", "without_control"}
     assert all(p["min"] > 0 for p in out["ns_per_row_step"].values()) and out["sink_finite"], out
-    for bad, named in ((["6", "20", rec], "N"), (["8", "0", rec], "CONTROL_STEPS"), (["8", "20", "--rounds=0", rec], "--rounds"), (["8", "20"], "too few"), (["8", "20", "--rounds=2"], "no record")):
+    for bad, named in ((["6", "20", rec], "N"), (["8", "0", rec], "CONTROL_STEPS"), (["8", "20", "--rounds=0", rec], "--rounds"), (["8", "20", "--dt=0.003", rec], "--dt"), (["8", "20", "--rate=1", rec], "--rate=1"), (["8", "20"], "too few"), (["8", "20", "--rounds=2"], "no record")):
         r = subprocess.run([str(floor), *bad], capture_output=True, text=True, timeout=60)
         assert r.returncode == 2 and named in r.stderr and "usage" in r.stderr, (bad, r.stderr)
 

@@ -2,10 +2,11 @@
 //! the least, with every row's state, delay lines and accumulators kept in arrays over the rows, four
 //! rows to a vector, and no physics.
 //!
-//!     cargo run --release -p isobridge-env --example bench_floor -- N CONTROL_STEPS [--rounds=K] RECORD.AT2 [RECORD.AT2 ...]
+//!     cargo run --release -p isobridge-env --example bench_floor -- N CONTROL_STEPS [--rounds=K] [--dt=S] RECORD.AT2 [RECORD.AT2 ...]
 //!
 //! Each row reads its own record (shared, as the vector env's rows share theirs, each at its own
-//! scale) at a 2 ms physics step and a 10 ms control step, as the exact map's 2 ms contender does.
+//! scale) at a physics step of `--dt` (2 ms unless told, as the exact map's 2 ms contender; 0.0001
+//! for the default's RK4 step) and a 10 ms control step, through a 48 ms delay.
 //! What it does per row and physics step, as the engine does it for a passive row (the virtual
 //! spring through the delayed actuator):
 //! - the record at the step's middle and end (two linear interpolations of a scaled record; its
@@ -16,8 +17,8 @@
 //! - the sample of the metrics and the cost (peaks, the trapezoidal sums, the instantaneous cost).
 //!
 //! and per row and control step: the action read, clamped and pushed into the pending-actions line,
-//! the command-rate cost, the observation (6 measured entries, clamped, and 6 pending actions as
-//! float32), the reward and the end flags.
+//! the command-rate cost, the observation (6 measured entries, clamped, and the 6 pending actions
+//! as float32), the reward and the end flags.
 //!
 //! It is optimistic by design, so that it bounds from below: the lines share one head (a row's
 //! reset would clear its columns), and their columns for four rows are contiguous, so a line read is
@@ -35,11 +36,31 @@ use isobridge_env::ground::{self, GroundMotion};
 use isobridge_env::units;
 
 const LANES: usize = 4;
-const DT: f64 = 0.002;
-const N_SUB: usize = 5;
-const DELAY_STEPS: usize = 24; // 48 ms at 2 ms
+const CONTROL_DT: f64 = 0.01;
+const DELAY_S: f64 = 0.048;
 const DELAY_FRAC: f64 = 0.3;
-const LINE: usize = 32; // a power of two above DELAY_STEPS + 2
+/// Physics steps the sweep's cursor runs through before it starts again at the records' start.
+const CURSOR_STEPS: u64 = 6000;
+
+/// The physics step and what follows from it.
+#[derive(Clone, Copy)]
+struct Clock {
+    dt: f64,
+    /// Physics steps per control step.
+    n_sub: usize,
+    /// Whole physics steps of the delay.
+    delay: usize,
+    /// A delay line's slots, a power of two above `delay + 2` and `n_sub * PENDING`, less one.
+    mask: usize,
+}
+
+impl Clock {
+    fn new(dt: f64) -> Clock {
+        let n_sub = (CONTROL_DT / dt).round() as usize;
+        let delay = (DELAY_S / dt).round() as usize;
+        Clock { dt, n_sub, delay, mask: (delay + 2).max(n_sub * PENDING + 1).next_power_of_two() - 1 }
+    }
+}
 const PENDING: usize = 6;
 const OBS: usize = 6 + PENDING;
 const RECORD: u32 = 1;
@@ -88,7 +109,7 @@ struct Rows {
 }
 
 impl Rows {
-    fn new(n: usize, records: &[GroundMotion], samples: &mut Vec<f64>) -> Rows {
+    fn new(n: usize, records: &[GroundMotion], samples: &mut Vec<f64>, clock: Clock) -> Rows {
         let mut starts = Vec::new();
         for r in records {
             starts.push(samples.len());
@@ -101,7 +122,7 @@ impl Rows {
             rec_start: (0..n).map(|i| starts[i % records.len()]).collect(),
             rec_len: (0..n).map(|i| records[i % records.len()].accel.len() as f64).collect(),
             scale: (0..n).map(|i| (0.2 + 0.4 * (i as f64 / golden).fract()) * units::G / records[i % records.len()].pga()).collect(),
-            samples_per_step: (0..n).map(|i| DT / records[i % records.len()].dt).collect(),
+            samples_per_step: (0..n).map(|i| clock.dt / records[i % records.len()].dt).collect(),
             ag_end: z(),
             seg_start: z(),
             seg_end: z(),
@@ -111,9 +132,9 @@ impl Rows {
             v: z(),
             y: z(),
             action: z(),
-            ext_line: vec![0.0; n * LINE],
-            x_line: vec![0.0; n * LINE],
-            act_line: vec![0.0; n * LINE],
+            ext_line: vec![0.0; n * (clock.mask + 1)],
+            x_line: vec![0.0; n * (clock.mask + 1)],
+            act_line: vec![0.0; n * (clock.mask + 1)],
             last_share: z(),
             peak_accel: z(),
             peak_disp: z(),
@@ -188,8 +209,9 @@ fn record_cursor(samples: &[f64], rows: &mut Rows, r: usize, s: [f64; LANES]) ->
 /// physics step at its start.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
+fn control_step(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
     let n = rows.n;
+    let Clock { dt, n_sub, delay, mask } = clock;
     let (force_limit, weight, stroke, k_virtual, mass) = (24_460.0, 22_240.0, 0.12, 22_240.0 / units::G * (std::f64::consts::PI).powi(2), 22_240.0 / units::G);
     let mut x = load(&rows.x, r);
     let mut v = load(&rows.v, r);
@@ -206,13 +228,13 @@ fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64
             ext[i] = a[i] * force_limit;
         }
         store(&mut rows.action, r, a);
-        store(&mut rows.act_line, ((head + 1) % LINE) * n + r, a);
+        store(&mut rows.act_line, ((head + 1) & mask) * n + r, a);
     }
     let mut ag0 = load(&rows.ag_end, r);
     let sps = load(&rows.samples_per_step, r);
     let mut acc = [0.0; LANES];
     let mut force = [0.0; LANES];
-    for q in 0..N_SUB {
+    for q in 0..n_sub {
         let j = (j0 + q as u64) as f64;
         let h = head + 1 + q;
         let (ag1, ag2) = if parts & RECORD == 0 {
@@ -228,13 +250,14 @@ fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64
         let mut cmd = [[0.0; LANES]; 3];
         if parts & LINES != 0 {
             // The delayed command and the delayed virtual spring at lags n + phi, n + phi - 0.5, n + phi - 1.
-            store(&mut rows.ext_line, (h % LINE) * n + r, ext);
-            store(&mut rows.x_line, (h % LINE) * n + r, x);
-            let e0 = load(&rows.ext_line, ((h + LINE - DELAY_STEPS) % LINE) * n + r);
-            let e1 = load(&rows.ext_line, ((h + LINE - DELAY_STEPS - 1) % LINE) * n + r);
-            let x0 = load(&rows.x_line, ((h + LINE - DELAY_STEPS + 1) % LINE) * n + r);
-            let x1 = load(&rows.x_line, ((h + LINE - DELAY_STEPS) % LINE) * n + r);
-            let x2 = load(&rows.x_line, ((h + LINE - DELAY_STEPS - 1) % LINE) * n + r);
+            let slot = |lag: usize| ((h + mask + 1 - lag) & mask) * n + r;
+            store(&mut rows.ext_line, slot(0), ext);
+            store(&mut rows.x_line, slot(0), x);
+            let e0 = load(&rows.ext_line, slot(delay));
+            let e1 = load(&rows.ext_line, slot(delay + 1));
+            let x0 = load(&rows.x_line, slot(delay - 1));
+            let x1 = load(&rows.x_line, slot(delay));
+            let x2 = load(&rows.x_line, slot(delay + 1));
             for i in 0..LANES {
                 let ext_d = (1.0 - DELAY_FRAC) * e0[i] + DELAY_FRAC * e1[i];
                 let xs = [x1[i] + DELAY_FRAC * (x2[i] - x1[i]), x0[i] + (DELAY_FRAC + 0.5) * (x1[i] - x0[i]), x0[i] + DELAY_FRAC * (x1[i] - x0[i])];
@@ -248,10 +271,10 @@ fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64
             let u = (cmd[0][i] + 4.0 * cmd[1][i] + cmd[2][i]) / 6.0;
             let f = u - 0.1 * weight * y[i];
             acc[i] = f / mass;
-            let dv = (acc[i] - (ag0[i] + 4.0 * ag1[i] + ag2[i]) / 6.0) * DT;
-            x[i] += (v[i] + 0.5 * dv) * DT;
+            let dv = (acc[i] - (ag0[i] + 4.0 * ag1[i] + ag2[i]) / 6.0) * dt;
+            x[i] += (v[i] + 0.5 * dv) * dt;
             v[i] += dv;
-            y[i] = (y[i] + 100.0 * v[i] * DT).clamp(-1.0, 1.0);
+            y[i] = (y[i] + 100.0 * v[i] * dt).clamp(-1.0, 1.0);
             force[i] = u;
         }
         ag0 = ag2;
@@ -303,7 +326,7 @@ fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64
     store(&mut rows.y, r, y);
     if parts & CONTROL != 0 {
         // The observation, the reward and the flags.
-        let last = j0 as f64 + N_SUB as f64;
+        let last = j0 as f64 + n_sub as f64;
         for i in 0..LANES {
             let o = &mut obs[(r + i) * OBS..(r + i + 1) * OBS];
             o[0] = ((acc[i] / units::G) as f32).clamp(-10.0, 10.0);
@@ -313,9 +336,9 @@ fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64
             o[4] = ((force[i] / force_limit) as f32).clamp(-1.0, 1.0);
             o[5] = 0.48;
             for k in 0..PENDING {
-                o[6 + k] = rows.act_line[((head + 1 + LINE - k) % LINE) * n + r + i] as f32;
+                o[6 + k] = rows.act_line[((head + 1 + mask + 1 - k * n_sub) & mask) * n + r + i] as f32;
             }
-            rewards[r + i] = (-cost[i] / N_SUB as f64) as f32;
+            rewards[r + i] = (-cost[i] / n_sub as f64) as f32;
             done[r + i] = !(x[i].is_finite() && v[i].is_finite()) || last * sps[i] >= rows.rec_len[r + i];
         }
     }
@@ -324,22 +347,22 @@ fn control_step(samples: &[f64], rows: &mut Rows, r: usize, head: usize, j0: u64
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 #[allow(clippy::too_many_arguments)]
-unsafe fn sweep_avx2(samples: &[f64], rows: &mut Rows, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
-    sweep(samples, rows, head, j0, actions, obs, rewards, done, parts)
+unsafe fn sweep_avx2(samples: &[f64], rows: &mut Rows, clock: Clock, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
+    sweep(samples, rows, clock, head, j0, actions, obs, rewards, done, parts)
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn sweep(samples: &[f64], rows: &mut Rows, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
+fn sweep(samples: &[f64], rows: &mut Rows, clock: Clock, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
     for r in (0..rows.n).step_by(LANES) {
-        control_step(samples, rows, r, head, j0, actions, obs, rewards, done, parts);
+        control_step(samples, rows, clock, r, head, j0, actions, obs, rewards, done, parts);
     }
 }
 
 /// ns per row and physics step over `steps` control steps.
-fn time(records: &[GroundMotion], n: usize, steps: usize, parts: u32) -> (f64, f64) {
+fn time(records: &[GroundMotion], n: usize, steps: usize, clock: Clock, parts: u32) -> (f64, f64) {
     let mut samples = Vec::new();
-    let mut rows = Rows::new(n, records, &mut samples);
+    let mut rows = Rows::new(n, records, &mut samples, clock);
     samples.push(0.0); // one past the last record's end
     let actions = vec![0.0f32; n];
     let (mut obs, mut rewards, mut done) = (vec![0.0f32; n * OBS], vec![0.0f32; n], vec![false; n]);
@@ -347,28 +370,28 @@ fn time(records: &[GroundMotion], n: usize, steps: usize, parts: u32) -> (f64, f
     let t0 = Instant::now();
     for c in 0..steps {
         // Rows start again at the records' start when these end (the sweep reads past no end).
-        let j0 = (c * N_SUB) as u64 % 6000;
-        let head = (c * N_SUB) % LINE;
+        let j0 = (c * clock.n_sub) as u64 % CURSOR_STEPS;
+        let head = (c * clock.n_sub) & clock.mask;
         #[cfg(target_arch = "x86_64")]
         // SAFETY: only where the processor has AVX2 and FMA.
         unsafe {
             if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                sweep_avx2(&samples, &mut rows, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
+                sweep_avx2(&samples, &mut rows, clock, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
             } else {
-                sweep(&samples, &mut rows, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
+                sweep(&samples, &mut rows, clock, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        sweep(&samples, &mut rows, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
+        sweep(&samples, &mut rows, clock, head, j0, &actions, &mut obs, &mut rewards, &mut done, parts);
         sink += rewards[c % n] as f64 + obs[c % (n * OBS)] as f64;
     }
     let wall = t0.elapsed().as_secs_f64();
-    (wall * 1e9 / (steps * N_SUB * n) as f64, sink + rows.x[0])
+    (wall * 1e9 / (steps * clock.n_sub * n) as f64, sink + rows.x[0])
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let usage = "usage: bench_floor N CONTROL_STEPS [--rounds=K] RECORD.AT2 [RECORD.AT2 ...]";
+    let usage = "usage: bench_floor N CONTROL_STEPS [--rounds=K] [--dt=S] RECORD.AT2 [RECORD.AT2 ...]";
     if args.len() < 4 {
         eprintln!("{usage}: too few arguments");
         std::process::exit(2);
@@ -381,16 +404,26 @@ fn main() {
         eprintln!("{usage}: CONTROL_STEPS must be a whole number above 0, not {:?}", args[2]);
         std::process::exit(2)
     });
-    let (rounds, files) = match args[3].strip_prefix("--rounds=") {
-        Some(k) => (
-            k.parse::<usize>().ok().filter(|k| *k > 0).unwrap_or_else(|| {
+    let (mut rounds, mut dt, mut rest) = (5usize, 0.002f64, 3);
+    while let Some(flag) = args.get(rest).filter(|a| a.starts_with("--")) {
+        if let Some(k) = flag.strip_prefix("--rounds=") {
+            rounds = k.parse::<usize>().ok().filter(|k| *k > 0).unwrap_or_else(|| {
                 eprintln!("{usage}: --rounds must be a whole number above 0, not {k:?}");
                 std::process::exit(2)
-            }),
-            &args[4..],
-        ),
-        None => (5, &args[3..]),
-    };
+            });
+        } else if let Some(d) = flag.strip_prefix("--dt=") {
+            // A step that divides the control step and the delay into whole steps.
+            dt = d.parse::<f64>().ok().filter(|d| [0.0001, 0.0005, 0.001, 0.002].contains(d)).unwrap_or_else(|| {
+                eprintln!("{usage}: --dt must be one of 0.0001, 0.0005, 0.001, 0.002 (s), not {d:?}");
+                std::process::exit(2)
+            });
+        } else {
+            eprintln!("{usage}: unknown option {flag:?}");
+            std::process::exit(2);
+        }
+        rest += 1;
+    }
+    let files = &args[rest..];
     if files.is_empty() {
         eprintln!("{usage}: no record given");
         std::process::exit(2);
@@ -404,10 +437,12 @@ fn main() {
             })
         })
         .collect();
-    // Every record must hold 6000 steps of 2 ms (12 s) for the sweep's cursor.
+    let clock = Clock::new(dt);
+    // Every record must hold the sweep cursor's steps.
+    let needed = CURSOR_STEPS as f64 * dt + 0.1;
     for r in &records {
-        if (r.accel.len() as f64) * r.dt < 6000.0 * DT + 0.1 {
-            eprintln!("{usage}: record {} is shorter than 12.1 s", r.name);
+        if (r.accel.len() as f64) * r.dt < needed {
+            eprintln!("{usage}: record {} is shorter than {needed} s", r.name);
             std::process::exit(2);
         }
     }
@@ -418,7 +453,7 @@ fn main() {
     let mut sink = 0.0;
     for _ in 0..rounds {
         for (k, (_, parts)) in cases.iter().enumerate() {
-            let (t, s) = time(&records, n, steps, *parts);
+            let (t, s) = time(&records, n, steps, clock, *parts);
             runs[k].push(t);
             sink += s;
         }
@@ -431,5 +466,5 @@ fn main() {
         })
         .collect();
     let fields: Vec<String> = cases.iter().zip(&med).zip(&runs).map(|(((name, _), m), v)| format!("\"{name}\": {{\"median\": {m:.2}, \"min\": {:.2}, \"max\": {:.2}}}", v[0], v[v.len() - 1])).collect();
-    println!("{{\"n\": {n}, \"control_steps\": {steps}, \"ns_per_row_step\": {{{}}}, \"floor_ns\": {:.2}, \"sink_finite\": {}}}", fields.join(", "), med[1].min(med[0]) - med[2], sink.is_finite());
+    println!("{{\"n\": {n}, \"control_steps\": {steps}, \"physics_dt_s\": {dt}, \"ns_per_row_step\": {{{}}}, \"floor_ns\": {:.2}, \"sink_finite\": {}}}", fields.join(", "), med[1].min(med[0]) - med[2], sink.is_finite());
 }

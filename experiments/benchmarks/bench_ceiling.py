@@ -20,6 +20,12 @@ part of it is optimistic, so the ceiling is an upper bound on what this scheme c
 ``make_vec`` on this machine. Each round's ceiling is over the faster NumPy script of that round,
 and separately over the plain one.
 
+Beside it, the same bound for issue 14's other unmet target, the env's share of SB3 PPO's frame
+time at 16 envs by default (RK4 at 0.1 ms): PPO's own time per vector step (``bench_vector``'s PPO
+runs, the env timed inside them), against the least the env's step could cost: 16 rows x 100
+substeps of the RK4 step alone (``bench_physics rk4``) plus the per-row floor at 0.1 ms
+(``bench_floor --dt=0.0001``, 16 rows), with the VecEnv's Python layer free.
+
 Usage: python experiments/benchmarks/bench_ceiling.py [--quick] [--repeats 5] [--seconds 3] [--update-readme]
 """
 
@@ -40,7 +46,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import GM, ROOT, write_benchmark  # noqa: E402
 
 from bench_accuracy import NUMPY_CAREFUL_KEY, numpy_stepper  # noqa: E402
-from bench_vector import EXACT_MAP_2MS, machine, once, spread  # noqa: E402
+from bench_vector import EXACT_MAP_2MS, bench_ppo, machine, once, spread  # noqa: E402
 
 EXAMPLES = ROOT / "target" / "release" / "examples"
 # The raw loop's records (bench_accuracy's threads line and the pairs of docs/SPEED_HISTORY.md).
@@ -51,6 +57,10 @@ RETAKEN = 0.143
 RETAKE_SUBSTEPS = 2.6
 SUBSTEPS_PER_CONTROL_STEP = 5  # 10 ms of 2 ms physics steps
 TARGET = 30.0
+# Issue 14's PPO share: SB3 PPO at 16 envs, the default (RK4 at 0.1 ms: 100 substeps a step).
+PPO_ENVS = 16
+DEFAULT_SUBSTEPS = 100
+PPO_TARGET = 0.05
 
 
 def ensure_examples() -> None:
@@ -142,6 +152,10 @@ def main() -> None:
         r["physics_ns"] = float(example("bench_physics", str(seconds))["ns_per_lane_step"])
         floor = example("bench_floor", str(n), control_steps, "--rounds=1", *files)
         r["floor_ns"] = float(floor["floor_ns"])
+        r["physics_rk4_ns"] = float(example("bench_physics", str(seconds), "rk4")["ns_per_lane_step"])
+        floor_default = example("bench_floor", str(PPO_ENVS), "200" if args.quick else "20000", "--rounds=1", "--dt=0.0001", *files)
+        r["floor_default_ns"] = float(floor_default["floor_ns"])
+        r["default_least_env_us"] = PPO_ENVS * DEFAULT_SUBSTEPS * (r["physics_rk4_ns"] + r["floor_default_ns"]) * 1e-3
         best = max(r["numpy"], r[NUMPY_CAREFUL_KEY])
         r["make_vec_over_best"] = n * 0.01 / (mv["step_us"] * 1e-6) / best
         r["ceiling_over_best"] = ceiling(n, best, mv["python_us"], r["physics_ns"], r["floor_ns"])
@@ -149,6 +163,16 @@ def main() -> None:
         r["ceiling_over_plain"] = ceiling(n, r["numpy"], mv["python_us"], r["physics_ns"], r["floor_ns"])
         r["ceiling_over_plain_free_python"] = ceiling(n, r["numpy"], 0.0, r["physics_ns"], r["floor_ns"])
         rounds.append(r)
+    ppo = None
+    if not args.quick:
+        # PPO's own time per vector step, from its runs on the default env (alternating with a
+        # zero-cost VecEnv, as bench_vector does); the env's share of it now, and at its least.
+        ppo = bench_ppo(timesteps=PPO_ENVS * 256 * 4, n_envs=PPO_ENVS, repeats=repeats)
+        step_us = PPO_ENVS / ppo["isobridge_fps"] * 1e6
+        ppo["ppo_own_us"] = (1.0 - ppo["env_time_fraction"]) * step_us
+        ppo["env_inside_us"] = ppo["env_time_fraction"] * step_us
+        for r in rounds:
+            r["ppo_share_least"] = r["default_least_env_us"] / (r["default_least_env_us"] + ppo["ppo_own_us"])
     keys = list(rounds[0])
     res: dict[str, Any] = {
         "machine": machine(),
@@ -158,6 +182,7 @@ def main() -> None:
         "retaken": RETAKEN,
         "retake_substeps": RETAKE_SUBSTEPS,
         "rounds": rounds,
+        "ppo": ppo,
         "summary": {k: spread([r[k] for r in rounds]) for k in keys},
     }
     write_benchmark(args.out, "ceiling", "The exact map's ceiling against the NumPy scripts", res, table(res), "ceiling" if args.update_readme else None)
@@ -192,6 +217,21 @@ def table(res: dict[str, Any]) -> str:
         f"The ceiling: a kept step's physics, the retakes' substeps at that cost each ({res['retaken']:.1%} of row-steps retaken as {res['retake_substeps']} substeps, stop 32's count), the per-row floor and a perfect 2x from two threads.",
         "",
     ]
+    p = res.get("ppo")
+    if p:
+        lines += [
+            f"The env's share of SB3 PPO's frame time, {PPO_ENVS} envs, the default (RK4 at 0.1 ms):",
+            "",
+            "| part | measured |",
+            "|---|---|",
+            f"| PPO's own time per vector step (its {p['repeats']} runs, median) | {p['ppo_own_us']:,.0f} us |",
+            f"| the env's step inside those runs | {p['env_inside_us']:,.0f} us: **{p['env_time_fraction']:.1%}** [{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}] of PPO's time |",
+            f"| the RK4 step alone (bench_physics rk4), ns per row-step | {cell('physics_rk4_ns')} |",
+            f"| the per-row floor at 0.1 ms (bench_floor, {PPO_ENVS} rows), ns per row-step | {cell('floor_default_ns')} |",
+            f"| the env's step at its least ({PPO_ENVS} x {DEFAULT_SUBSTEPS} row-steps of both, the Python layer free), us | {cell('default_least_env_us')} |",
+            f"| **the share at that least** | {cell('ppo_share_least', '{:.1%}')} (target {PPO_TARGET:.0%}) |",
+            "",
+        ]
     return "\n".join(lines)
 
 

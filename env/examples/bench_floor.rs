@@ -6,7 +6,8 @@
 //!
 //! Each row reads its own record (shared, as the vector env's rows share theirs, each at its own
 //! scale) at a physics step of `--dt` (2 ms unless told, as the exact map's 2 ms contender; 0.0001
-//! for the default's RK4 step) and a 10 ms control step, through a 48 ms delay.
+//! for the default's RK4 step), with the default bridge, control step and transport delay
+//! (`BridgeParams::default()`).
 //! What it does per row and physics step, as the engine does it for a passive row (the virtual
 //! spring through the delayed actuator):
 //! - the record at the step's middle and end (two linear interpolations of a scaled record; its
@@ -33,36 +34,59 @@ use std::path::Path;
 use std::time::Instant;
 
 use isobridge_env::ground::{self, GroundMotion};
-use isobridge_env::units;
+use isobridge_env::{units, BridgeParams};
 
 const LANES: usize = 4;
-const CONTROL_DT: f64 = 0.01;
-const DELAY_S: f64 = 0.048;
-const DELAY_FRAC: f64 = 0.3;
 /// Physics steps the sweep's cursor runs through before it starts again at the records' start.
 const CURSOR_STEPS: u64 = 6000;
+const PENDING: usize = 6;
+const OBS: usize = 6 + PENDING;
 
-/// The physics step and what follows from it.
+/// The physics step and what follows from it, with the project's default bridge and actuator.
 #[derive(Clone, Copy)]
 struct Clock {
     dt: f64,
     /// Physics steps per control step.
     n_sub: usize,
-    /// Whole physics steps of the delay.
+    /// Whole physics steps of the default transport delay, and its fraction of a step beyond.
     delay: usize,
-    /// A delay line's slots, a power of two above `delay + 2` and `n_sub * PENDING`, less one.
+    delay_frac: f64,
+    /// The delay lines' slots (a power of two above `delay + 2`), less one.
     mask: usize,
+    /// The pending actions' line (one push per control step, read `n_sub` slots apart), less one.
+    pending_mask: usize,
+    force_limit: f64,
+    weight: f64,
+    mass: f64,
+    stroke: f64,
+    /// The virtual recentering spring, N/m.
+    k_virtual: f64,
 }
 
 impl Clock {
     fn new(dt: f64) -> Clock {
-        let n_sub = (CONTROL_DT / dt).round() as usize;
-        let delay = (DELAY_S / dt).round() as usize;
-        Clock { dt, n_sub, delay, mask: (delay + 2).max(n_sub * PENDING + 1).next_power_of_two() - 1 }
+        let p = BridgeParams::default();
+        let n_sub = (p.control_dt_s / dt).round() as usize;
+        let steps = p.delay_s / dt;
+        let delay = (steps.floor() as usize).max(1);
+        let mass = p.weight_n / units::G;
+        let omega = 2.0 * std::f64::consts::PI / p.period_s;
+        Clock {
+            dt,
+            n_sub,
+            delay,
+            delay_frac: (steps - delay as f64).max(0.0),
+            mask: (delay + 2).next_power_of_two() - 1,
+            pending_mask: (n_sub * PENDING + 1).next_power_of_two() - 1,
+            force_limit: p.force_limit_n,
+            weight: p.weight_n,
+            mass,
+            stroke: p.stroke_limit_m,
+            k_virtual: mass * omega * omega,
+        }
     }
 }
-const PENDING: usize = 6;
-const OBS: usize = 6 + PENDING;
+
 const RECORD: u32 = 1;
 const LINES: u32 = 2;
 const SAMPLE: u32 = 4;
@@ -134,7 +158,7 @@ impl Rows {
             action: z(),
             ext_line: vec![0.0; n * (clock.mask + 1)],
             x_line: vec![0.0; n * (clock.mask + 1)],
-            act_line: vec![0.0; n * (clock.mask + 1)],
+            act_line: vec![0.0; n * (clock.pending_mask + 1)],
             last_share: z(),
             peak_accel: z(),
             peak_disp: z(),
@@ -211,8 +235,7 @@ fn record_cursor(samples: &[f64], rows: &mut Rows, r: usize, s: [f64; LANES]) ->
 #[allow(clippy::too_many_arguments)]
 fn control_step(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
     let n = rows.n;
-    let Clock { dt, n_sub, delay, mask } = clock;
-    let (force_limit, weight, stroke, k_virtual, mass) = (24_460.0, 22_240.0, 0.12, 22_240.0 / units::G * (std::f64::consts::PI).powi(2), 22_240.0 / units::G);
+    let Clock { dt, n_sub, delay, delay_frac, mask, pending_mask, force_limit, weight, mass, stroke, k_virtual } = clock;
     let mut x = load(&rows.x, r);
     let mut v = load(&rows.v, r);
     let mut y = load(&rows.y, r);
@@ -228,7 +251,7 @@ fn control_step(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, head: 
             ext[i] = a[i] * force_limit;
         }
         store(&mut rows.action, r, a);
-        store(&mut rows.act_line, ((head + 1) & mask) * n + r, a);
+        store(&mut rows.act_line, ((head + 1) & pending_mask) * n + r, a);
     }
     let mut ag0 = load(&rows.ag_end, r);
     let sps = load(&rows.samples_per_step, r);
@@ -259,8 +282,8 @@ fn control_step(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, head: 
             let x1 = load(&rows.x_line, slot(delay));
             let x2 = load(&rows.x_line, slot(delay + 1));
             for i in 0..LANES {
-                let ext_d = (1.0 - DELAY_FRAC) * e0[i] + DELAY_FRAC * e1[i];
-                let xs = [x1[i] + DELAY_FRAC * (x2[i] - x1[i]), x0[i] + (DELAY_FRAC + 0.5) * (x1[i] - x0[i]), x0[i] + DELAY_FRAC * (x1[i] - x0[i])];
+                let ext_d = (1.0 - delay_frac) * e0[i] + delay_frac * e1[i];
+                let xs = [x1[i] + delay_frac * (x2[i] - x1[i]), x0[i] + (delay_frac + 0.5) * (x1[i] - x0[i]), x0[i] + delay_frac * (x1[i] - x0[i])];
                 for c in 0..3 {
                     cmd[c][i] = ext_d - k_virtual * xs[c];
                 }
@@ -336,7 +359,7 @@ fn control_step(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, head: 
             o[4] = ((force[i] / force_limit) as f32).clamp(-1.0, 1.0);
             o[5] = 0.48;
             for k in 0..PENDING {
-                o[6 + k] = rows.act_line[((head + 1 + mask + 1 - k * n_sub) & mask) * n + r + i] as f32;
+                o[6 + k] = rows.act_line[((head + 1 + pending_mask + 1 - k * n_sub) & pending_mask) * n + r + i] as f32;
             }
             rewards[r + i] = (-cost[i] / n_sub as f64) as f32;
             done[r + i] = !(x[i].is_finite() && v[i].is_finite()) || last * sps[i] >= rows.rec_len[r + i];
@@ -371,7 +394,7 @@ fn time(records: &[GroundMotion], n: usize, steps: usize, clock: Clock, parts: u
     for c in 0..steps {
         // Rows start again at the records' start when these end (the sweep reads past no end).
         let j0 = (c * clock.n_sub) as u64 % CURSOR_STEPS;
-        let head = (c * clock.n_sub) & clock.mask;
+        let head = c * clock.n_sub;
         #[cfg(target_arch = "x86_64")]
         // SAFETY: only where the processor has AVX2 and FMA.
         unsafe {

@@ -219,7 +219,7 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
     run_script("experiments/benchmarks/bench_ceiling.py", tmp_path)
     res = json.loads((tmp_path / "ceiling.json").read_text())
     s = res["summary"]
-    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_rk4_ns", "floor_default_ns"):
+    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_rk4_ns", "floor_default_ns", "soa_ns", "soa_kept_ns", "soa_least_ns", "soa_default_ns", "soa_over_plain"):
         assert s[k]["median"] > 0, k
     assert res["ppo"] is None  # the quick form runs no PPO
     least = s["default_least_env_us"]["median"]
@@ -229,11 +229,16 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
         assert r["ceiling_over_best"] > r["make_vec_over_best"], r
         assert r["ceiling_over_best_free_python"] > r["ceiling_over_best"], r
         assert r["ceiling_over_plain"] >= r["ceiling_over_best"], r
+        # The prototype's least keeps its kept steps as measured and adds the retakes' physics.
+        assert r["soa_least_ns"] >= r["soa_kept_ns"] and 0.0 <= r["retaken_counted"] <= 1.0, r
+        assert r["retaken_counted"] == 0.0 or 2.0 <= r["retake_substeps_counted"] <= 4.0, r
+        assert r["soa_least_over_plain_free_python"] > r["soa_least_over_plain"], r
+    assert "prototype" in (tmp_path / "ceiling.md").read_text()
     assert "ceiling" in (tmp_path / "ceiling.md").read_text()
     floor = ROOT / "target" / "release" / "examples" / "bench_floor"
     rec = str(gm_dir / "RSN1111_KOBE_NIS000.AT2")
     out = json.loads(subprocess.run([str(floor), "8", "20", "--rounds=1", rec], capture_output=True, text=True, timeout=120, check=True).stdout)
-    assert set(out["ns_per_row_step"]) == {"all", "all_record_cursor", "stand_in_only", "without_record", "without_lines", "without_sample", "without_control"}
+    assert set(out["ns_per_row_step"]) == {"all", "all_record_cursor", "stand_in_only", "without_record", "without_lines", "without_sample", "without_control", "with_physics", "with_physics_no_retakes"}
     assert all(p["min"] > 0 for p in out["ns_per_row_step"].values()) and out["sink_finite"], out
     for bad, named in ((["6", "20", rec], "N"), (["8", "0", rec], "CONTROL_STEPS"), (["8", "20", "--rounds=0", rec], "--rounds"), (["8", "20", "--dt=0.003", rec], "--dt"), (["8", "20", "--rate=1", rec], "--rate=1"), (["8", "20"], "too few"), (["8", "20", "--rounds=2"], "no record")):
         r = subprocess.run([str(floor), *bad], capture_output=True, text=True, timeout=60)

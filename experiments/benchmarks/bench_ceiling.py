@@ -10,7 +10,12 @@ Measured in one run, round by round (a shared machine's load drifts), at N = 102
 3. the physics alone (``env/examples/bench_physics``: the exact map's 2 ms step on four AVX2 lanes, no
    episode around it), ns per row and physics step;
 4. the floor of a structure-of-arrays engine (``env/examples/bench_floor``: the per-row path, in
-   arrays over the rows, with a stand-in for the physics), ns per row and physics step.
+   arrays over the rows, with a stand-in for the physics), ns per row and physics step;
+5. the same structure-of-arrays loop with the engine's own physics in place of the stand-in
+   (``bench_floor``'s ``with_physics`` case: the exact map on each quad's lanes, its retakes lane by
+   lane as the engine takes them), and with its retakes skipped (timing only), on the same rows:
+   what a rewrite of the per-row path would reach with the physics as it is, and the fraction of
+   row-steps retaken and their substeps, counted.
 
 The ceiling adds the least each part could cost: the physics of a kept step, the retakes' substeps at
 the same cost each (as if every retake ran on four full lanes; the fraction retaken and the mean
@@ -20,11 +25,18 @@ part of it is optimistic, so the ceiling is an upper bound on what this scheme c
 ``make_vec`` on this machine. Each round's ceiling is over the faster NumPy script of that round,
 and separately over the plain one.
 
+The prototype's bound (5) is measured where the first is assembled: its rows are the benchmark's
+(distinct records and scales, stuck and sliding, through the delayed actuator), where the physics of
+a kept step costs more than ``bench_physics``'s uniformly sliding lanes (mixed lanes compute both
+pieces of the Wen map). Its least puts every retake substep on four full lanes at a kept step's
+physics cost (``with_physics_no_retakes`` less the floor's loop) and adds nothing for gathering them.
+
 Beside it, the same bound for issue 14's other unmet target, the env's share of SB3 PPO's frame
 time at 16 envs by default (RK4 at 0.1 ms): PPO's own time per vector step (``bench_vector``'s PPO
 runs, the env timed inside them), against the least the env's step could cost: 16 rows x 100
 substeps of the RK4 step alone (``bench_physics rk4``) plus the per-row floor at 0.1 ms
-(``bench_floor --dt=0.0001``, 16 rows), with the VecEnv's Python layer free.
+(``bench_floor --dt=0.0001``, 16 rows), with the VecEnv's Python layer free; and the prototype's
+own step there (the structure-of-arrays loop with the default's RK4 physics, 16 rows).
 
 Usage: python experiments/benchmarks/bench_ceiling.py [--quick] [--repeats 5] [--seconds 3] [--update-readme]
 """
@@ -124,10 +136,24 @@ def example(name: str, *args: str) -> dict[str, Any]:
 
 def ceiling(n: int, numpy_rate: float, python_us: float, physics_ns: float, floor_ns: float) -> float:
     """The make_vec rate over ``numpy_rate`` if a batch step cost the parts' least (perfect 2x)."""
-    per_row_step_ns = physics_ns * (1.0 + RETAKEN * RETAKE_SUBSTEPS) + floor_ns
+    return over(n, numpy_rate, python_us, physics_ns * (1.0 + RETAKEN * RETAKE_SUBSTEPS) + floor_ns)
+
+
+def over(n: int, numpy_rate: float, python_us: float, per_row_step_ns: float) -> float:
+    """The make_vec rate over ``numpy_rate`` if a row's physics step cost ``per_row_step_ns`` of a
+    core, the two threads made a perfect 2x, and the Python layer cost ``python_us`` a batch step."""
     step_s = python_us * 1e-6 + n * SUBSTEPS_PER_CONTROL_STEP * per_row_step_ns * 1e-9 / 2.0
     bridge_s_per_s = n * 0.01 / step_s
     return bridge_s_per_s / numpy_rate
+
+
+def soa_least_ns(floor: dict[str, Any]) -> float:
+    """The prototype's least per row-step: its kept steps as measured, and each retake substep on
+    four full lanes at a kept step's physics cost (the kept case less the floor's own loop)."""
+    t = floor["ns_per_row_step"]
+    kept = t["with_physics_no_retakes"]["median"]
+    physics = kept - t["all_record_cursor"]["median"] + t["stand_in_only"]["median"]
+    return kept + floor["retaken_share"] * floor["retake_substeps_mean"] * physics
 
 
 def main() -> None:
@@ -152,16 +178,27 @@ def main() -> None:
         r["physics_ns"] = float(example("bench_physics", str(seconds))["ns_per_lane_step"])
         floor = example("bench_floor", str(n), control_steps, "--rounds=1", *files)
         r["floor_ns"] = float(floor["floor_ns"])
+        r["soa_ns"] = float(floor["ns_per_row_step"]["with_physics"]["median"])
+        r["soa_kept_ns"] = float(floor["ns_per_row_step"]["with_physics_no_retakes"]["median"])
+        r["soa_least_ns"] = soa_least_ns(floor)
+        r["retaken_counted"] = float(floor["retaken_share"])
+        r["retake_substeps_counted"] = float(floor["retake_substeps_mean"])
         r["physics_rk4_ns"] = float(example("bench_physics", str(seconds), "rk4")["ns_per_lane_step"])
         floor_default = example("bench_floor", str(PPO_ENVS), "200" if args.quick else "20000", "--rounds=1", "--dt=0.0001", *files)
         r["floor_default_ns"] = float(floor_default["floor_ns"])
         r["default_least_env_us"] = PPO_ENVS * DEFAULT_SUBSTEPS * (r["physics_rk4_ns"] + r["floor_default_ns"]) * 1e-3
+        r["soa_default_ns"] = float(floor_default["ns_per_row_step"]["with_physics"]["median"])
+        r["soa_default_env_us"] = PPO_ENVS * DEFAULT_SUBSTEPS * r["soa_default_ns"] * 1e-3
         best = max(r["numpy"], r[NUMPY_CAREFUL_KEY])
         r["make_vec_over_best"] = n * 0.01 / (mv["step_us"] * 1e-6) / best
         r["ceiling_over_best"] = ceiling(n, best, mv["python_us"], r["physics_ns"], r["floor_ns"])
         r["ceiling_over_best_free_python"] = ceiling(n, best, 0.0, r["physics_ns"], r["floor_ns"])
         r["ceiling_over_plain"] = ceiling(n, r["numpy"], mv["python_us"], r["physics_ns"], r["floor_ns"])
         r["ceiling_over_plain_free_python"] = ceiling(n, r["numpy"], 0.0, r["physics_ns"], r["floor_ns"])
+        for name, ns in (("soa", r["soa_ns"]), ("soa_least", r["soa_least_ns"])):
+            r[f"{name}_over_best"] = over(n, best, mv["python_us"], ns)
+            r[f"{name}_over_plain"] = over(n, r["numpy"], mv["python_us"], ns)
+            r[f"{name}_over_plain_free_python"] = over(n, r["numpy"], 0.0, ns)
         rounds.append(r)
     ppo = None
     if not args.quick:
@@ -173,6 +210,7 @@ def main() -> None:
         ppo["env_inside_us"] = ppo["env_time_fraction"] * step_us
         for r in rounds:
             r["ppo_share_least"] = r["default_least_env_us"] / (r["default_least_env_us"] + ppo["ppo_own_us"])
+            r["ppo_share_soa"] = r["soa_default_env_us"] / (r["soa_default_env_us"] + ppo["ppo_own_us"])
     keys = list(rounds[0])
     res: dict[str, Any] = {
         "machine": machine(),
@@ -216,6 +254,20 @@ def table(res: dict[str, Any]) -> str:
         "",
         f"The ceiling: a kept step's physics, the retakes' substeps at that cost each ({res['retaken']:.1%} of row-steps retaken as {res['retake_substeps']} substeps, stop 32's count), the per-row floor and a perfect 2x from two threads.",
         "",
+        "The structure-of-arrays prototype (bench_floor's `with_physics`: the per-row path in arrays over the rows, with the engine's own physics and retakes on the benchmark's rows), ns per row-step of one core:",
+        "",
+        "| part | measured |",
+        "|---|---|",
+        f"| the prototype, retakes lane by lane (as the engine takes them) | {cell('soa_ns')} |",
+        f"| the prototype, its retakes skipped (timing only) | {cell('soa_kept_ns')} |",
+        f"| row-steps retaken, counted / their mean substeps | {cell('retaken_counted', '{:.1%}')} / {cell('retake_substeps_counted', '{:.2f}')} |",
+        f"| its least: every retake substep on four full lanes at a kept step's physics cost | {cell('soa_least_ns')} |",
+        "",
+        "| over the NumPy script, perfect 2x | the prototype, the Python layer as measured | its least, the Python layer as measured | its least, the Python layer free | target |",
+        "|---|---|---|---|---|",
+        f"| the faster of the two | {cell('soa_over_best')}x | {cell('soa_least_over_best')}x | - | {TARGET:.0f}x |",
+        f"| the plain one | {cell('soa_over_plain')}x | {cell('soa_least_over_plain')}x | {cell('soa_least_over_plain_free_python')}x | {TARGET:.0f}x |",
+        "",
     ]
     p = res.get("ppo")
     if p:
@@ -230,6 +282,9 @@ def table(res: dict[str, Any]) -> str:
             f"| the per-row floor at 0.1 ms (bench_floor, {PPO_ENVS} rows), ns per row-step | {cell('floor_default_ns')} |",
             f"| the env's step at its least ({PPO_ENVS} x {DEFAULT_SUBSTEPS} row-steps of both, the Python layer free), us | {cell('default_least_env_us')} |",
             f"| **the share at that least** | {cell('ppo_share_least', '{:.1%}')} (target {PPO_TARGET:.0%}) |",
+            f"| the prototype's step at 0.1 ms with the RK4 physics ({PPO_ENVS} rows), ns per row-step | {cell('soa_default_ns')} |",
+            f"| the env's step at the prototype's cost ({PPO_ENVS} x {DEFAULT_SUBSTEPS} row-steps, the Python layer free), us | {cell('soa_default_env_us')} |",
+            f"| **the share at the prototype's cost** | {cell('ppo_share_soa', '{:.1%}')} (target {PPO_TARGET:.0%}) |",
             "",
         ]
     return "\n".join(lines)

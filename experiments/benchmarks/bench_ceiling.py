@@ -27,8 +27,8 @@ and separately over the plain one.
 
 The prototype's bound (5) is measured where the first is assembled: its rows are the benchmark's
 (distinct records and scales, stuck and sliding, through the delayed actuator), where the physics of
-a kept step costs more than ``bench_physics``'s uniformly sliding lanes (mixed lanes compute both
-pieces of the Wen map). Its least puts every retake substep on four full lanes at a kept step's
+a kept step costs about twice what ``bench_physics`` times on its fast synthetic motion (README,
+stop 40). Its least puts every retake substep on four full lanes at a kept step's
 physics cost (``with_physics_no_retakes`` less the floor's loop) and adds nothing for gathering them.
 
 Beside it, the same bound for issue 14's other unmet target, the env's share of SB3 PPO's frame

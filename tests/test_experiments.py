@@ -235,7 +235,10 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
         assert r["soa_least_over_plain_free_python"] > r["soa_least_over_plain"], r
     assert "prototype" in (tmp_path / "ceiling.md").read_text()
     assert "ceiling" in (tmp_path / "ceiling.md").read_text()
-    floor = ROOT / "target" / "release" / "examples" / "bench_floor"
+    sys.path.insert(0, str(ROOT / "experiments" / "benchmarks"))
+    from bench_vector import EXAMPLES
+
+    floor = EXAMPLES / "bench_floor"
     rec = str(gm_dir / "RSN1111_KOBE_NIS000.AT2")
     out = json.loads(subprocess.run([str(floor), "8", "20", "--rounds=1", rec], capture_output=True, text=True, timeout=120, check=True).stdout)
     assert set(out["ns_per_row_step"]) == {"all", "all_record_cursor", "stand_in_only", "without_record", "without_lines", "without_sample", "without_control", "with_physics", "with_physics_no_retakes"}

@@ -58,9 +58,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import GM, ROOT, write_benchmark  # noqa: E402
 
 from bench_accuracy import NUMPY_CAREFUL_KEY, numpy_stepper  # noqa: E402
-from bench_vector import EXACT_MAP_2MS, bench_ppo, machine, once, spread  # noqa: E402
+from bench_vector import EXACT_MAP_2MS, EXAMPLES, bench_ppo, ensure_examples, machine, once, spread  # noqa: E402
 
-EXAMPLES = ROOT / "target" / "release" / "examples"
 # The raw loop's records (bench_accuracy's threads line and the pairs of docs/SPEED_HISTORY.md).
 FLOOR_RECORDS = ["RSN1086_NORTHR_SYL_032.AT2", "RSN1111_KOBE_NIS000.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN77_SFERN_PUL164.AT2"]
 # Issue 14, stop 32 (an instrumented build, the raw loop at 2 ms, N = 1024, distinct rows): the
@@ -73,11 +72,6 @@ TARGET = 30.0
 PPO_ENVS = 16
 DEFAULT_SUBSTEPS = 100
 PPO_TARGET = 0.05
-
-
-def ensure_examples() -> None:
-    """Build both examples from the current sources (cargo does nothing when they are up to date)."""
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_physics", "--example", "bench_floor"], cwd=ROOT, check=True)
 
 
 class MakeVecSplit:
@@ -164,7 +158,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
     ap.add_argument("--update-readme", action="store_true", help="rewrite the README's section between <!-- ceiling:start --> and <!-- ceiling:end -->")
     args = ap.parse_args()
-    ensure_examples()
+    ensure_examples("bench_physics", "bench_floor")
     seconds, repeats, n = (0.3, 1, 64) if args.quick else (args.seconds, args.repeats, 1024)
     control_steps = "200" if args.quick else "2000"
     files = [str(GM / f) for f in FLOOR_RECORDS]

@@ -37,16 +37,23 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_benchmark  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
-RUST_BENCH = ROOT / "target" / "release" / "examples" / "bench_batch"
+EXAMPLES = ROOT / "target" / "release" / "examples"
+RUST_BENCH = EXAMPLES / "bench_batch"
 #: The exact Wen map at 1 ms and 2 ms (issue 14; see bench_accuracy.py).
 EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 
 
+def ensure_examples(*names: str) -> None:
+    """Build the Rust examples ``names`` (``env/examples``) from the current sources into
+    ``EXAMPLES``: cargo does nothing when they are up to date, and a binary left from older sources
+    would time old code."""
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", *[a for n in names for a in ("--example", n)]], cwd=ROOT, check=True)
+
+
 def ensure_rust_bench() -> None:
-    """Build the raw Rust loop (``env/examples/bench_batch``) from the current sources: cargo does
-    nothing when it is up to date, and a binary left from older sources would time old code."""
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", "--example", "bench_batch"], cwd=ROOT, check=True)
+    """Build the raw Rust loop (``env/examples/bench_batch``, ``RUST_BENCH``)."""
+    ensure_examples("bench_batch")
 
 
 def once(run: Callable[[], int], seconds: float) -> float:

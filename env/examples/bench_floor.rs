@@ -73,16 +73,17 @@ struct Clock {
     stroke: f64,
     /// The virtual recentering spring, N/m.
     k_virtual: f64,
+    /// The default bridge at this step, with the exact map above 0.1 ms (the `with_physics` cases).
+    model: Model,
 }
 
 impl Clock {
     fn new(dt: f64) -> Clock {
-        let p = BridgeParams::default();
+        let p = BridgeParams { physics_dt_s: dt, wen_map: if dt > 1.0e-4 { 1.0 } else { 0.0 }, ..BridgeParams::default() };
+        let model = Model::new(&p);
         let n_sub = (p.control_dt_s / dt).round() as usize;
         let steps = p.delay_s / dt;
         let delay = (steps.floor() as usize).max(1);
-        let mass = p.weight_n / units::G;
-        let omega = 2.0 * std::f64::consts::PI / p.period_s;
         Clock {
             dt,
             n_sub,
@@ -90,11 +91,12 @@ impl Clock {
             delay_frac: (steps - delay as f64).max(0.0),
             mask: (delay + 2).next_power_of_two() - 1,
             pending_mask: (n_sub * PENDING + 1).next_power_of_two() - 1,
-            force_limit: p.force_limit_n,
+            force_limit: model.force_limit,
             weight: p.weight_n,
-            mass,
+            mass: model.mass,
             stroke: p.stroke_limit_m,
-            k_virtual: mass * omega * omega,
+            k_virtual: model.virtual_stiffness,
+            model,
         }
     }
 }
@@ -154,8 +156,6 @@ struct Rows {
     models: Vec<ModelLanes<LANES>>,
     model_one: Vec<ModelLanes<1>>,
     quads: Vec<StateLanes<LANES>>,
-    wen_map: bool,
-    max_substeps: usize,
     row_steps: u64,
     retaken: u64,
     retake_substeps: u64,
@@ -172,8 +172,7 @@ impl Rows {
         }
         let golden = 0.5 * (1.0 + 5f64.sqrt());
         let z = || vec![0.0; n];
-        let wen_map = clock.dt > 1.0e-4;
-        let model = Model::new(&BridgeParams { physics_dt_s: clock.dt, wen_map: if wen_map { 1.0 } else { 0.0 }, ..BridgeParams::default() });
+        let model = &clock.model;
         Rows {
             n,
             rec_start: (0..n).map(|i| starts[i % records.len()]).collect(),
@@ -202,11 +201,9 @@ impl Rows {
             tail_sq: z(),
             n_tail: z(),
             n_samples: z(),
-            models: if physics { vec![ModelLanes::gather([&model; LANES]); n / LANES] } else { Vec::new() },
-            model_one: if physics { vec![ModelLanes::gather([&model]); n] } else { Vec::new() },
+            models: if physics { vec![ModelLanes::gather([model; LANES]); n / LANES] } else { Vec::new() },
+            model_one: if physics { vec![ModelLanes::gather([model]); n] } else { Vec::new() },
             quads: if physics { vec![StateLanes::gather([&State::default(); LANES]); n / LANES] } else { Vec::new() },
-            wen_map,
-            max_substeps: model.reversal_substeps,
             row_steps: 0,
             retaken: 0,
             retake_substeps: 0,
@@ -360,7 +357,7 @@ fn retake(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, i: usize, j:
 #[allow(clippy::too_many_arguments)]
 fn control_step<const PHYS: bool>(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, head: usize, j0: u64, actions: &[f32], obs: &mut [f32], rewards: &mut [f32], done: &mut [bool], parts: u32) {
     let n = rows.n;
-    let Clock { dt, n_sub, delay, delay_frac, mask, pending_mask, force_limit, weight, mass, stroke, k_virtual } = clock;
+    let Clock { dt, n_sub, delay, delay_frac, mask, pending_mask, force_limit, weight, mass, stroke, k_virtual, .. } = clock;
     let mut x = load(&rows.x, r);
     let mut v = load(&rows.v, r);
     let mut y = load(&rows.y, r);
@@ -432,8 +429,8 @@ fn control_step<const PHYS: bool>(samples: &[f64], rows: &mut Rows, clock: Clock
             d.ground_accel = [Lanes(ag0), Lanes(ag1), Lanes(ag2)];
             d.command = [Lanes(cmd[0]), Lanes(cmd[1]), Lanes(cmd[2])];
             let start = *st;
-            let (out, near) = if rows.wen_map {
-                let (o, _, near) = physics::substep_wen_lanes(model, st, d, dt, rows.max_substeps);
+            let (out, near) = if clock.model.wen_map {
+                let (o, _, near) = physics::substep_wen_lanes(model, st, d, dt, clock.model.reversal_substeps);
                 (o, near)
             } else {
                 (physics::substep_lanes(model, st, d, dt), [0; LANES])

@@ -55,7 +55,8 @@ impl Default for RewardWeights {
 pub struct EpisodeConfig {
     pub obs: ObsConfig,
     pub reward: RewardWeights,
-    /// End the episode (terminated) when |relative displacement| exceeds the stroke (default: true).
+    /// End the episode (terminated) when |relative displacement| exceeds the stroke (default: false:
+    /// the deck meets its displacement restraint there, and the episode runs on, paying for it).
     pub stop_at_stroke: bool,
     /// Record time histories at the control rate (default: false).
     pub record_history: bool,
@@ -63,7 +64,7 @@ pub struct EpisodeConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        EpisodeConfig { obs: ObsConfig::default(), reward: RewardWeights::default(), stop_at_stroke: true, record_history: false }
+        EpisodeConfig { obs: ObsConfig::default(), reward: RewardWeights::default(), stop_at_stroke: false, record_history: false }
     }
 }
 

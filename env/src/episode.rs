@@ -153,7 +153,7 @@ impl Episode {
             rate_cost: 0.0,
             sensors: Sensors::default(),
             true_out: Outputs::default(),
-            acc: Accum::new(params.wen_map == 1.0),
+            acc: Accum::new(params.wen_map == 1.0, params.stroke_limit_m, params.stop_stiffness_n_per_m > 0.0),
             rng: ChaCha8Rng::seed_from_u64(seed),
             noise,
             done: false,
@@ -401,7 +401,7 @@ impl Episode {
         let peak_disp = a.peak_disp.max(self.state.rel_disp.abs());
         let e = self.state.energy;
         let stored = self.state.stored_energy(&self.model);
-        let imbalance = stored + e.friction + e.damping - e.input - e.control;
+        let imbalance = stored + e.friction + e.damping + e.restraint - e.input - e.control;
         let residual = if a.n_residual > 0.0 { a.residual_sum / a.n_residual } else { self.state.rel_disp };
         let peak_measured = a.peak_accel_measured.max(self.true_out.accel_measured.abs());
         EpisodeMetrics {
@@ -418,11 +418,12 @@ impl Episode {
             pga: self.motion.pga(),
             energy: e,
             energy_stored: stored,
-            energy_balance_error: imbalance.abs() / e.input.abs().max(1e-12),
+            energy_balance_error: imbalance.abs() / (e.input.abs() + e.control.abs()).max(1e-12),
             duration: self.time(),
             delay: self.params.effective_delay_s(),
             equivalent_delay: self.equivalent_delay,
             stroke_exceeded: self.stroke_exceeded,
+            stop_contacts: a.stop_contacts + usize::from(self.model.stop_penetration(self.state.rel_disp) != 0.0 && !a.in_contact),
             diverged: self.diverged,
             steps: self.step_index,
         }
@@ -839,7 +840,7 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
     fine
 }
 
-/// Run a whole episode with an in-loop controller and no external command; never stops at the stroke.
+/// Run a whole episode with an in-loop controller and no external command, to its end.
 pub fn simulate(params: &BridgeParams, motion: &GroundMotion, controller: Controller, seed: u64, record_history: bool) -> Result<(EpisodeMetrics, Option<History>), String> {
     let mut ep = simulation(params, motion, controller, seed, record_history)?;
     ep.run_to_end()?;

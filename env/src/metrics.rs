@@ -47,9 +47,10 @@ pub struct EpisodeMetrics {
     pub pga: f64,
     /// Work terms at the end, J.
     pub energy: Energy,
-    /// Kinetic + spring + gravity energy at the end, J.
+    /// Kinetic + spring + gravity + the restraint's elastic energy at the end, J.
     pub energy_stored: f64,
-    /// |stored + friction + damping - input - control| / |input|.
+    /// |stored + friction + damping + restraint - input - control| / (|input| + |control|): the
+    /// imbalance over the energy the table and the actuator exchanged with the deck.
     pub energy_balance_error: f64,
     /// Simulated time, s.
     pub duration: f64,
@@ -58,8 +59,11 @@ pub struct EpisodeMetrics {
     /// The equivalent delay of the actuator chain (phase slope over 0.5-5 Hz, with the control
     /// period's hold), s: see [`crate::actuator::equivalent_delay_s`].
     pub equivalent_delay: f64,
-    /// |x| exceeded the stroke limit at some time.
+    /// |x| exceeded the stroke limit at some time (with a stop: the deck engaged its restraint).
     pub stroke_exceeded: bool,
+    /// How many times the deck struck its displacement restraint (entered its contact from within
+    /// the stroke), counted at the physics steps.
+    pub stop_contacts: usize,
     /// The integration produced a non-finite or unbounded state; the run stopped there.
     pub diverged: bool,
     /// Control steps taken.
@@ -92,6 +96,12 @@ pub(crate) struct Accum {
     /// The peaks already paid for by the peak terms of the reward.
     pub(crate) paid_peak_accel: f64,
     pub(crate) paid_peak_disp: f64,
+    /// The stroke, m, and whether a restraint stands there (contacts are counted only then).
+    pub(crate) stroke: f64,
+    pub(crate) has_stop: bool,
+    /// The last sample was in the restraint's contact; the contacts so far.
+    pub(crate) in_contact: bool,
+    pub(crate) stop_contacts: usize,
 }
 
 /// Which physics steps count for the windowed metrics.
@@ -149,9 +159,10 @@ impl Between {
 }
 
 impl Accum {
-    /// Nothing sampled yet; `between`: interpolate the acceleration peaks between samples.
-    pub(crate) fn new(between: bool) -> Accum {
-        Accum { last_share: 1.0, between: between.then(Default::default), ..Accum::default() }
+    /// Nothing sampled yet; `between`: interpolate the acceleration peaks between samples; contacts
+    /// with a restraint (`has_stop`) beyond `stroke` counted.
+    pub(crate) fn new(between: bool, stroke: f64, has_stop: bool) -> Accum {
+        Accum { last_share: 1.0, between: between.then(Default::default), stroke, has_stop, ..Accum::default() }
     }
 
     /// Sample physics step `j` (the state before it, the outputs at its start) into the accumulators;
@@ -183,6 +194,9 @@ impl Accum {
             self.n_rms += weight;
         }
         self.peak_disp = self.peak_disp.max(x.abs());
+        let touching = self.has_stop & (x.abs() > self.stroke);
+        self.stop_contacts += usize::from(touching & !self.in_contact);
+        self.in_contact = touching;
         self.peak_vel = self.peak_vel.max(v.abs());
         self.peak_force = self.peak_force.max(force.abs());
         if saturated {

@@ -81,9 +81,19 @@ pub struct BridgeParams {
     pub control_dt_s: f64,
     /// Free-vibration tail simulated after the record ends, s (default: 10.0).
     pub tail_s: f64,
-    /// Stroke (relative displacement) limit of the bearings, m (default: 0.3). Exceeding it ends an
-    /// RL episode; `simulate` reports it as `stroke_exceeded`.
+    /// Stroke (relative displacement) limit of the bearings, m (default: 0.3): where the deck meets
+    /// its displacement restraint (the stop). Episodes report reaching it as `stroke_exceeded`.
     pub stroke_limit_m: f64,
+    /// Stiffness of the displacement restraint the deck meets beyond the stroke, N/m (default: 4e7,
+    /// about 1800 times the recentering spring: the deck of 22.24 kN rings on it at 21 Hz, and a
+    /// contact at 0.3 m/s peaks near 4 W). The stop is a Hunt-Crossley impact element on the
+    /// penetration `p = |x| - stroke`: a force `k p (1 + beta p')` towards the centre, continuous at
+    /// first touch and never pulling; 0 = no stop (the deck slides on freely past the stroke).
+    pub stop_stiffness_n_per_m: f64,
+    /// Hunt-Crossley damping factor `beta` of the stop, s/m (default: 2.5: a contact returns 0.86 of
+    /// the deck's speed at 0.1 m/s, 0.66 at 0.3 m/s, 0.35 at 1 m/s). Its work is `energy.restraint`
+    /// in the energy balance.
+    pub stop_damping_s_per_m: f64,
     /// Standard deviation of white noise on the measured absolute deck acceleration, m/s^2 (default: 0).
     pub accel_noise_m_s2: f64,
     /// Standard deviation of white noise on the measured relative displacement, m (default: 0).
@@ -117,6 +127,8 @@ impl Default for BridgeParams {
             control_dt_s: 0.01,
             tail_s: 10.0,
             stroke_limit_m: 0.3,
+            stop_stiffness_n_per_m: STOP_STIFFNESS_N_PER_M,
+            stop_damping_s_per_m: STOP_DAMPING_S_PER_M,
             accel_noise_m_s2: 0.0,
             disp_noise_m: 0.0,
             vel_noise_m_s: 0.0,
@@ -137,6 +149,11 @@ pub const CAL_SPRING_THROUGH_ACTUATOR: f64 = 1.0;
 /// Calibrated accelerometer filter cut-off, Hz (0 = none).
 pub const CAL_ACCEL_FILTER_HZ: f64 = 0.0;
 
+/// Default stiffness of the displacement restraint, N/m.
+pub const STOP_STIFFNESS_N_PER_M: f64 = 4.0e7;
+/// Default Hunt-Crossley damping factor of the displacement restraint, s/m.
+pub const STOP_DAMPING_S_PER_M: f64 = 2.5;
+
 /// A parameter that failed validation: which field, its value and why.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamError {
@@ -152,6 +169,11 @@ impl fmt::Display for ParamError {
 }
 
 impl std::error::Error for ParamError {}
+
+/// `zeta + sqrt(zeta^2 - 1)` for an overdamped second-order system, 1 otherwise: its fastest pole over `omega`.
+fn z_plus(zeta: f64) -> f64 {
+    (zeta + (zeta * zeta - 1.0).max(0.0).sqrt()).max(1.0)
+}
 
 fn bad(field: &str, value: f64, reason: impl Into<String>) -> ParamError {
     ParamError { field: field.to_string(), value, reason: reason.into() }
@@ -169,7 +191,7 @@ pub const MAX_DELAY_S: f64 = 10.0;
 
 impl BridgeParams {
     /// Every field as (name, value), in declaration order. Used for validation and reporting.
-    pub fn fields(&self) -> [(&'static str, f64); 25] {
+    pub fn fields(&self) -> [(&'static str, f64); 27] {
         [
             ("weight_n", self.weight_n),
             ("period_s", self.period_s),
@@ -193,6 +215,8 @@ impl BridgeParams {
             ("control_dt_s", self.control_dt_s),
             ("tail_s", self.tail_s),
             ("stroke_limit_m", self.stroke_limit_m),
+            ("stop_stiffness_n_per_m", self.stop_stiffness_n_per_m),
+            ("stop_damping_s_per_m", self.stop_damping_s_per_m),
             ("accel_noise_m_s2", self.accel_noise_m_s2),
             ("disp_noise_m", self.disp_noise_m),
             ("vel_noise_m_s", self.vel_noise_m_s),
@@ -231,6 +255,8 @@ impl BridgeParams {
             ("actuator_lag_s", self.actuator_lag_s),
             ("accel_filter_hz", self.accel_filter_hz),
             ("tail_s", self.tail_s),
+            ("stop_stiffness_n_per_m", self.stop_stiffness_n_per_m),
+            ("stop_damping_s_per_m", self.stop_damping_s_per_m),
             ("accel_noise_m_s2", self.accel_noise_m_s2),
             ("disp_noise_m", self.disp_noise_m),
             ("vel_noise_m_s", self.vel_noise_m_s),
@@ -255,6 +281,8 @@ impl BridgeParams {
             ("physics_dt_s", self.physics_dt_s, 1.0e-6, 0.01),
             ("control_dt_s", self.control_dt_s, 1.0e-6, 1.0),
             ("stroke_limit_m", self.stroke_limit_m, 1.0e-6, 100.0),
+            ("stop_stiffness_n_per_m", self.stop_stiffness_n_per_m, 0.0, 1.0e12),
+            ("stop_damping_s_per_m", self.stop_damping_s_per_m, 0.0, 100.0),
             ("accel_noise_m_s2", self.accel_noise_m_s2, 0.0, 1.0e3),
             ("disp_noise_m", self.disp_noise_m, 0.0, 100.0),
             ("vel_noise_m_s", self.vel_noise_m_s, 0.0, 1.0e3),
@@ -309,7 +337,7 @@ impl BridgeParams {
         // RK4 integrates the servo loop and the filter with the physics: their fastest pole must be
         // resolved by the step (|lambda| dt <= 0.3, well inside RK4's stability region, and accurate).
         // A second-order system's fastest pole is w (zeta + sqrt(zeta^2 - 1)) (w for zeta <= 1).
-        let fastest = |f: f64, z: f64| 2.0 * std::f64::consts::PI * f * (z + (z * z - 1.0).max(0.0).sqrt()).max(1.0);
+        let fastest = |f: f64, z: f64| 2.0 * std::f64::consts::PI * f * z_plus(z);
         for (name, f, z) in [("servo_freq_hz", self.servo_freq_hz, self.servo_damping_ratio), ("accel_filter_hz", self.accel_filter_hz, BUTTERWORTH_DAMPING)] {
             if f > 0.0 && f < MIN_LOOP_HZ {
                 return Err(bad(name, f, format!("must be 0 (off) or >= {MIN_LOOP_HZ} Hz")));
@@ -317,6 +345,14 @@ impl BridgeParams {
             if fastest(f, z) * self.physics_dt_s > 0.3 {
                 return Err(bad(name, f, format!("with damping {z} its fastest pole is too fast for physics_dt_s = {} s (need 2 pi f (zeta + sqrt(zeta^2 - 1)) dt <= 0.3)", self.physics_dt_s)));
             }
+        }
+        // The stop's contact is integrated by the same step: its frequency sqrt(k / m) must be
+        // resolved as the servo loop's is.
+        let stop_w = (self.stop_stiffness_n_per_m / self.mass_kg()).sqrt();
+        if stop_w * self.physics_dt_s > 0.3 {
+            return Err(bad("stop_stiffness_n_per_m", self.stop_stiffness_n_per_m, format!(
+                "the deck's contact with the stop is too fast for physics_dt_s = {} s (need sqrt(k / m) dt <= 0.3: k <= {:.3e} N/m)",
+                self.physics_dt_s, self.mass_kg() * (0.3 / self.physics_dt_s).powi(2))));
         }
         if self.actuator_lag_s > 0.0 && self.actuator_lag_s < 2.0 * self.physics_dt_s {
             return Err(bad("actuator_lag_s", self.actuator_lag_s, format!("must be 0 or >= 2 physics_dt_s = {} s to be integrated accurately", 2.0 * self.physics_dt_s)));

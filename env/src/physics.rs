@@ -97,6 +97,11 @@ pub struct Model {
     /// Accelerometer filter: natural frequency squared, 1/s^2, and `2 zeta omega`, 1/s (both 0: none).
     pub filter_w2: f64,
     pub filter_2zw: f64,
+    /// The stroke, where the displacement restraint begins, m.
+    pub stroke: f64,
+    /// The restraint's stiffness, N/m (0: no stop), and its Hunt-Crossley damping factor, s/m.
+    pub stop_stiffness: f64,
+    pub stop_beta: f64,
 }
 
 impl Model {
@@ -135,6 +140,19 @@ impl Model {
             servo_2zw,
             filter_w2,
             filter_2zw,
+            stroke: p.stroke_limit_m,
+            stop_stiffness: p.stop_stiffness_n_per_m,
+            stop_beta: p.stop_damping_s_per_m,
+        }
+    }
+
+    /// The restraint's penetration at `x`: how far `|x|` is beyond the stroke, signed as `x` (0
+    /// within the stroke or without a stop), m.
+    pub fn stop_penetration(&self, x: f64) -> f64 {
+        if self.stop_stiffness > 0.0 {
+            x - x.clamp(-self.stroke, self.stroke)
+        } else {
+            0.0
         }
     }
 
@@ -160,6 +178,8 @@ pub struct Energy {
     pub damping: f64,
     /// Work done by the actuator on the deck `int u v dt` (negative when it extracts energy).
     pub control: f64,
+    /// Work dissipated by the displacement restraint's dashpot, `int c_stop v^2 dt` over its contacts.
+    pub restraint: f64,
 }
 
 /// Dynamic state. Small and `Copy`.
@@ -187,12 +207,14 @@ pub struct State {
 }
 
 impl State {
-    /// Kinetic + (physical) spring + gravity potential energy (relative frame), J. A virtual spring's
-    /// work is the actuator's, in `energy.control`.
+    /// Kinetic + (physical) spring + gravity potential + the restraint's elastic energy (relative
+    /// frame), J. A virtual spring's work is the actuator's, in `energy.control`.
     pub fn stored_energy(&self, m: &Model) -> f64 {
+        let pen = m.stop_penetration(self.rel_disp);
         0.5 * m.mass * self.rel_vel * self.rel_vel
             + 0.5 * m.stiffness * self.rel_disp * self.rel_disp
             + m.incline_force * self.rel_disp
+            + 0.5 * m.stop_stiffness * pen * pen
     }
 }
 
@@ -240,6 +262,11 @@ pub struct ModelLanes<const L: usize> {
     pub servo_2zw: Lanes<L>,
     pub filter_w2: Lanes<L>,
     pub filter_2zw: Lanes<L>,
+    pub stroke: Lanes<L>,
+    pub stop_stiffness: Lanes<L>,
+    pub stop_beta: Lanes<L>,
+    /// A lane with a displacement restraint.
+    pub stopped: Mask<L>,
     pub lagged: Mask<L>,
     pub servoed: Mask<L>,
     /// The force is the delayed command itself (no servo loop, no lag).
@@ -273,6 +300,10 @@ impl<const L: usize> ModelLanes<L> {
             servo_2zw: f(|m| m.servo_2zw),
             filter_w2: f(|m| m.filter_w2),
             filter_2zw: f(|m| m.filter_2zw),
+            stroke: f(|m| m.stroke),
+            stop_stiffness: f(|m| m.stop_stiffness),
+            stop_beta: f(|m| m.stop_beta),
+            stopped: models.map(|m| m.stop_stiffness > 0.0),
             lagged: models.map(|m| m.inv_lag > 0.0),
             servoed: models.map(|m| m.servo_w2 > 0.0),
             direct: models.map(|m| !m.force_is_state()),
@@ -291,6 +322,7 @@ macro_rules! state_fields {
             x: rel_disp, v: rel_vel, y: wen_y, f: actuator_force, sf: servo_force, sr: servo_rate,
             af: accel_measured, ar: accel_measured_rate, gf: ground_measured, gr: ground_measured_rate,
             e_in: energy.input, e_fric: energy.friction, e_damp: energy.damping, e_ctrl: energy.control,
+            e_stop: energy.restraint,
         }
     };
 }
@@ -437,6 +469,33 @@ impl<const L: usize> DriveLanes<L> {
     }
 }
 
+/// The lanes whose deck at `x` is in the restraint's contact (beyond the stroke, with a stop).
+#[inline(always)]
+pub fn touching<const L: usize>(m: &ModelLanes<L>, x: Lanes<L>) -> Mask<L> {
+    std::array::from_fn(|i| m.stopped[i] & (x.0[i].abs() > m.stroke.0[i]))
+}
+
+/// The restraint's force added to `rest` in the lanes of `engaged`, and the power its damping
+/// dissipates. Hunt-Crossley on the penetration `p = |x| - stroke` ([`Model::stop_penetration`]):
+/// `k p (1 + beta p')` towards the centre, never pulling (at most the spring's force is taken
+/// back while the deck leaves), so the force is continuous at first touch and the step resolves the
+/// contact to the order of a kink, not a jump. Out of line: contacts are rare, and the hot stages
+/// stay as small as they were without a stop.
+#[cold]
+#[inline(never)]
+fn stop_force<const L: usize>(m: &ModelLanes<L>, x: Lanes<L>, v: Lanes<L>, engaged: Mask<L>, rest: Lanes<L>) -> (Lanes<L>, Lanes<L>) {
+    let zero = Lanes::splat(0.0);
+    let pen = x - x.clamp_sym(m.stroke);
+    let positive = x.gt(zero);
+    // The penetration's rate and the restoring force's magnitude, then the force on the deck.
+    let rate = Lanes::select(positive, v, -v);
+    let push = (m.stop_stiffness * pen.abs() * (Lanes::splat(1.0) + m.stop_beta * rate)).max(zero);
+    let force = Lanes::select(positive, -push, push);
+    // What the damping does beyond the spring's -k p; the deck's power into it, dissipated.
+    let damping = force + m.stop_stiffness * pen;
+    (Lanes::select(engaged, rest + force, rest), Lanes::select(engaged, -(damping * v), zero))
+}
+
 /// Coefficient of friction, equation (15). For `a|v| > 40` the term `df exp(-a|v|)` is below half an
 /// ulp of `fmax` (as `df <= fmax`), so `fmax` is the exactly rounded value.
 #[inline(always)]
@@ -459,6 +518,8 @@ struct Parts {
     instant_spring: bool,
     measured_gain: bool,
     filtered: bool,
+    /// A lane has a displacement restraint.
+    stopped: bool,
     force: actuator::ForceParts,
 }
 
@@ -469,6 +530,7 @@ impl Parts {
             instant_spring: d.instant_spring.0.iter().any(|k| *k != 0.0),
             measured_gain: d.measured_gain.0.iter().any(|g| *g != 0.0),
             filtered: m.filtered.iter().any(|l| *l),
+            stopped: m.stopped.iter().any(|l| *l),
             force: actuator::ForceParts::of(m, d),
         }
     }
@@ -484,8 +546,18 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
     let y = s.y;
     let friction = mu(m, v) * m.normal_force * y;
     // Every force on the deck but the actuator's.
-    let rest = -(m.damping * v) - m.stiffness * s.x - friction - m.incline_force;
+    let mut rest = -(m.damping * v) - m.stiffness * s.x - friction - m.incline_force;
     let zero = Lanes::splat(0.0);
+    let mut stop_power = zero;
+    if parts.stopped {
+        // The displacement restraint: a spring and a dashpot on the penetration beyond the stroke.
+        // Added only where a lane is in contact, so that motion within the stroke computes
+        // exactly what it did without a stop.
+        let engaged = touching(m, s.x);
+        if engaged.iter().any(|e| *e) {
+            (rest, stop_power) = stop_force(m, s.x, v, engaged, rest);
+        }
+    }
     let mut cmd = cmd;
     if parts.instant_spring {
         cmd = cmd - d.instant_spring * s.x;
@@ -519,6 +591,7 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
         e_fric: friction * v,
         e_damp: m.damping * v * v,
         e_ctrl: u * v,
+        e_stop: stop_power,
     };
     (r, OutputsLanes { abs_accel, control_force: u, friction_force: friction, saturated, accel_measured })
 }
@@ -567,7 +640,8 @@ fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLane
 /// sign, or crossed the notch's steep part (speeds below [`Model::notch_speed`] spanning more than
 /// [`Model::notch_span`]: sliding into or out of a reversal, not the slow creep of a stuck deck):
 /// such a step is to be retaken in substeps ([`retake_substeps`]; at most `max_substeps`, the
-/// step's [`Model::reversal_substeps`]). Returns the outputs at the start of the step, the step's
+/// step's [`Model::reversal_substeps`]), as is a step in the restraint's contact at its start or
+/// end (in `max_substeps`). Returns the outputs at the start of the step, the step's
 /// mean absolute acceleration (its impulse over `dt`) and, per lane, the substeps to retake the step
 /// as (0: it is kept).
 #[inline(always)]
@@ -581,7 +655,7 @@ pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L
     let (k4, _) = rates(m, &wen_stage(m, s, &k3, Lanes::splat(dt)), d.ground_accel[2], d.command[2], d, parts);
     let two = Lanes::splat(2.0);
     let sum = each_state!(|get| get(&k1) + two * (get(&k2) + get(&k3)) + get(&k4));
-    let v_start = s.v;
+    let (v_start, x_start) = (s.v, s.x);
     let next = wen_stage(m, s, &sum, Lanes::splat(dt / 6.0));
     *s = next;
     // The step's mean z'': RK4's weighted mean of the stages' x'' plus Simpson's mean of the table's
@@ -594,8 +668,12 @@ pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L
     let zero = Lanes::splat(0.0);
     let (neg, pos) = (zero.gt(lo), hi.gt(zero));
     let (in_notch, spans) = (m.notch_speed.gt(slow), (hi - lo).gt(m.notch_span));
+    // A step in the restraint's contact at its start or end is retaken like a reversal: the
+    // contact rings at 21 Hz, and its force has a kink where it begins and ends. Contacts last tens
+    // of milliseconds, so this costs nothing on the whole.
+    let (touch_start, touch_end) = (touching(m, x_start), touching(m, s.x));
     let retakes = std::array::from_fn(|i| {
-        if neg[i] & pos[i] {
+        if (neg[i] & pos[i]) | touch_start[i] | touch_end[i] {
             max_substeps
         } else if in_notch[i] & spans[i] {
             retake_substeps(hi.0[i] - lo.0[i], m.notch_span.0[i], max_substeps)

@@ -213,7 +213,8 @@ fn rest_stays_at_rest_and_friction_holds_the_deck() {
 #[test]
 fn divergence_is_flagged_not_nan() {
     // A step far too coarse for the Wen stiffness at high speed: must stop with a flag and finite state.
-    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, fmax: 0.05, df: 0.04, ..BridgeParams::analytical() };
+    // (No stop: its contact would not be resolved by the step either, and the step is refused with it.)
+    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, fmax: 0.05, df: 0.04, stop_stiffness_n_per_m: 0.0, ..BridgeParams::analytical() };
     let rec: Vec<f64> = (0..2000).map(|i| 9.0 * (i as f64 * 0.01 * 2.0).sin()).collect();
     let m = GroundMotion::new("violent", 0.01, rec).unwrap();
     let mut ep = Episode::new(p, m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();

@@ -35,7 +35,9 @@ fn coarse_steps_meet_the_converged_reference_and_converge() {
     // 0 with the ideal actuator, and the paper's law through the delayed actuator; two near-fault
     // pulses at 0.54 g and at 1.0 g. The reference: RK4 on eq. (3) at 10 us.
     let law = |p: &BridgeParams| Controller::paper(100.62, 1.0, p.weight_n).unwrap();
-    let cal = BridgeParams::default();
+    // Without the stop: at 1.0 g the passive deck slides past the stroke, and this measures the Wen
+    // map's sliding alone (tests/restraint.rs measures the scheme on the same pulse with the stop).
+    let cal = BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::default() };
     let ideal = BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..cal.clone() };
     for (name, pga) in [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 1.0)] {
         let m = record(name, pga);
@@ -202,8 +204,9 @@ fn a_delay_between_step_boundaries_is_simulated_as_given() {
 
 #[test]
 fn energy_balances_and_rest_stays_at_rest() {
+    // Without the stop, as above (the pulse drives the passive deck past the stroke).
     let m = record("RSN1086_NORTHR_SYL_032.AT2", 1.0);
-    let cal = exact(&BridgeParams::default(), 2e-3);
+    let cal = exact(&BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::default() }, 2e-3);
     for (p, q22) in [(cal.clone(), 0.0), (cal.clone(), 100.62), (exact(&BridgeParams::analytical(), 2e-3), 100.62)] {
         let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
         assert!(r.energy.friction > 0.0 && r.energy.input > 0.0);

@@ -5,8 +5,9 @@
 - ``predictor``: :class:`isobridge.controllers.StiffnessPredictor` over a grid of beta.
 
 Criterion (the same as the learned policies' model selection): the lowest mean ratio of peak deck
-acceleration to the passive system's on the same episodes, among the settings whose mean peak
-displacement does not exceed the low-friction passive system's. Episodes: the validation records x
+acceleration to the passive system's on the same episodes, among the admissible settings
+(:func:`isobridge.benchmark.admissible`: mean peak displacement no more than the low-friction
+passive system's, the stop at the stroke struck in no more episodes than passive's, none diverged). Episodes: the validation records x
 ``--seeds`` drawn as in training (PGA 0.2-0.6 g, friction and delay in their measured ranges).
 
 The grid runs as Ray Tune trials (``isobridge tune classical`` is the same, with a cluster

@@ -26,7 +26,14 @@ predictor" is the per-episode ratio to the classical ``predictor`` on the same e
 learned residual policies start from); for each model, RESULTS.md gives its paired 95 % interval.
 Summary columns: ``controller, kind, models, episodes``, the metric means above and their ``_std``
 across training seeds, ``J1_episode_std`` (spread over episodes), ``worst_J1(_record)``,
-``J1_win_pct`` (episodes with J1 < 1) and ``stroke_exceeded`` (episodes ended past the stroke).
+``J1_win_pct`` (episodes with J1 < 1), ``stroke_exceeded`` (episodes in which the deck struck its
+displacement restraint at the stroke: every episode runs to its end, the impact paid in its peaks),
+``stop_contacts`` (the impacts) and ``admissible`` (:func:`isobridge.benchmark.admissible`: within the
+displacement limit, the stop struck no more often than by passive, nothing diverged; for learned
+rows, the share of training seeds).
+
+If ``before_restraint/summary.csv`` is there (the last run before the restraint was modelled, when
+an episode ended at the stroke and was scored on the stub), RESULTS.md says how the ranking moved.
 """
 
 from __future__ import annotations
@@ -43,7 +50,7 @@ import pandas as pd
 
 import isobridge
 from isobridge.registry import BASELINE_NAMES, baseline, controller
-from isobridge.benchmark import floor_reached, model_dirs as finished_runs, paired_ratio, with_j
+from isobridge.benchmark import admissible, disp_limit, floor_reached, model_dirs as finished_runs, paired_ratio, with_j
 from isobridge.draws import DEFAULT_RANGES, NO_RANDOMIZATION, describe
 from isobridge.evaluation import evaluate
 from isobridge.params import make_params
@@ -100,8 +107,8 @@ def run_all(seeds: list[int], models_root: str, n_records: int | None, max_model
     motions = split_motions("test")
     if n_records is not None:
         motions = motions[:n_records]
-    p = make_params(overrides) if overrides else None
-    extra = {"params": p} if p else {}
+    p = make_params(overrides) if overrides else None  # in full, for the classical laws; the env gets what was changed
+    extra = {"params": dict(overrides)} if overrides else {}
     frames = []
     kinds: dict[str, str] = {}
     for name in names:
@@ -131,6 +138,11 @@ def summarize(df: pd.DataFrame, kinds: dict[str, str]) -> tuple[pd.DataFrame, pd
     cols = list(METRICS)
     per_model = df.groupby(["group", "controller"], sort=False)[cols].mean()
     per_model["stroke_exceeded"] = df.groupby(["group", "controller"], sort=False).stroke_exceeded.sum()
+    per_model["stop_contacts"] = df.groupby(["group", "controller"], sort=False).stop_contacts.sum()
+    # The benchmark's rule, model by model, on the same episodes as the passive baselines.
+    passive, low = df[df.controller == "passive"], df[df.controller == "passive-lowfriction"]
+    limit = disp_limit(low, passive)
+    per_model["admissible"] = df.groupby(["group", "controller"], sort=False).apply(lambda g: float(admissible(g, limit, passive)), include_groups=False)
     per_model["episodes"] = df.groupby(["group", "controller"], sort=False).size()
     per_record = df.groupby(["group", "controller", "record"], sort=False).J1.mean()
     per_model["worst_J1"] = per_record.groupby(["group", "controller"], sort=False).max()
@@ -144,7 +156,7 @@ def summarize(df: pd.DataFrame, kinds: dict[str, str]) -> tuple[pd.DataFrame, pd
     rows = []
     for group, sub in per_model.groupby(level="group", sort=False):
         row: dict[str, object] = {"controller": group, "kind": kinds[group], "models": len(sub), "episodes": int(sub.episodes.iloc[0])}
-        for c in cols + ["worst_J1", "J1_win_pct", "stroke_exceeded", "J1_episode_std"]:
+        for c in cols + ["worst_J1", "J1_win_pct", "stroke_exceeded", "stop_contacts", "admissible", "J1_episode_std"]:
             row[c] = float(sub[c].mean())
             row[c + "_std"] = float(sub[c].std(ddof=1)) if len(sub) > 1 else float("nan")
         row["worst_J1_record"] = sub.worst_J1_record.iloc[int(np.argmax(sub.worst_J1.to_numpy()))]
@@ -157,7 +169,8 @@ def fmt(v: float, s: float, digits: int) -> str:
 
 
 def summary_markdown(summary: pd.DataFrame, n_records: int, seeds: list[int]) -> str:
-    heads = ["controller", "models"] + [METRICS[c][0] for c in METRICS] + ["J1 std over episodes", "worst J1 (record)", "episodes J1 < 1 (%)", "stroke exceeded"]
+    heads = ["controller", "models"] + [METRICS[c][0] for c in METRICS] + ["J1 std over episodes", "worst J1 (record)", "episodes J1 < 1 (%)",
+                                                                          "stop struck (episodes)", "admissible"]
     lines = [f"Test split: {n_records} records x seeds {seeds}. Learned rows: mean ± std across training seeds; "
              "baselines: means over the episodes.", "",
              "| " + " | ".join(heads) + " |", "|" + "---|" * len(heads)]
@@ -170,8 +183,47 @@ def summary_markdown(summary: pd.DataFrame, n_records: int, seeds: list[int]) ->
         cells.append(f"{r.worst_J1:.2f} ({r.worst_J1_record})")
         cells.append(fmt(r.J1_win_pct, r.J1_win_pct_std, 0))
         cells.append(fmt(r.stroke_exceeded, r.stroke_exceeded_std, 1))
+        cells.append(admissible_cell(r))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def admissible_cell(r: pd.Series) -> str:
+    """``yes`` / ``no``, or for several training seeds how many of them are admissible."""
+    if r.models == 1:
+        return "yes" if r.admissible >= 1.0 else "no"
+    return f"{round(r.admissible * r.models):.0f} of {r.models}"
+
+
+def moved_markdown(summary: pd.DataFrame, before_path: str) -> list[str]:
+    """How the ranking moved against the last run before the restraint was modelled (its saved
+    summary), controller by controller; [] without that file."""
+    if not os.path.isfile(before_path):
+        return []
+    before = pd.read_csv(before_path).set_index("controller")
+    now = summary.set_index("controller")
+    unranked = [n for n in now.index if n in BASELINE_NAMES and not baseline(n).ranked]
+    rank_now = {n: i + 1 for i, n in enumerate(now.drop(index=unranked).J1.sort_values().index)}
+    rank_before = {n: i + 1 for i, n in enumerate(before.drop(index=[n for n in unranked if n in before.index]).J1.sort_values().index)}
+    lines = ["| controller | rank before | J1 before | rank now | J1 now | change of J1 | stop struck (episodes) | admissible now |",
+             "|---|---|---|---|---|---|---|---|"]
+    for name in sorted(rank_now, key=rank_now.get) + unranked:
+        if name not in before.index:
+            continue
+        r = now.loc[name]
+        lines.append(f"| {name} | {rank_before.get(name, '(reference)')} | {before.loc[name, 'J1']:.3f} | {rank_now.get(name, '(reference)')} | "
+                     f"{r.J1:.3f} | {r.J1 - before.loc[name, 'J1']:+.3f} | {fmt(r.stroke_exceeded, r.stroke_exceeded_std, 1)} | {admissible_cell(r)} |")
+    order_before = [n for n in sorted(rank_before, key=rank_before.get) if n in rank_now]
+    order_now = sorted(rank_now, key=rank_now.get)
+    same = order_before == [n for n in order_now if n in rank_before]
+    return ["## How modelling the displacement restraint moved the ranking", "",
+            "Before, an episode whose deck reached the stroke ended there and was scored on that stub against the passive system's whole "
+            "episode, which made those episodes the best of their controllers. Now the deck strikes a stiff, damped stop there and the "
+            "episode goes on (docs/MODEL.md); the impact is in its peaks, and a controller that strikes the stop more often than the "
+            "passive system does is not admissible. 'Before' is the saved summary of the last run under the old rule "
+            "(`before_restraint/summary.csv`), on the same episodes and models.", "",
+            f"- The order of the ranked contenders is {'unchanged' if same else 'changed'}: before "
+            + ", ".join(order_before) + "; now " + ", ".join(order_now) + ".", "", *lines]
 
 
 def by_suite_markdown(df: pd.DataFrame) -> str:
@@ -288,19 +340,19 @@ def target_lines(df: pd.DataFrame, summary: pd.DataFrame, per_model: pd.DataFram
     passive system's; and, if missed, by how much and where the friction-reversal floor lies."""
     s = summary.set_index("controller")
     lf = s.loc["passive-lowfriction", "peak_rel_disp_m"]
-    classical = [n for n in BASELINE_NAMES if baseline(n).ranked and not baseline(n).in_loop and n != "passive" and s.loc[n, "peak_rel_disp_m"] <= lf]
+    classical = [n for n in BASELINE_NAMES if baseline(n).ranked and not baseline(n).in_loop and n != "passive" and s.loc[n, "admissible"] >= 1.0]
     if not classical:
-        return ["- No classical law keeps the displacement within the low-friction passive system's: the target is undefined."]
+        return ["- No classical law is admissible: the target is undefined."]
     best_c = min(classical, key=lambda n: s.loc[n, "J1"])
     j_c = float(s.loc[best_c, "J1"])
     target = TARGET_FACTOR * j_c
     learned = per_model[~per_model.group.isin(BASELINE_NAMES)]
-    ok = learned[learned.peak_rel_disp_m <= lf]
+    ok = learned[learned.admissible >= 1.0]
     head = (f"- **The target**: the best shipped learned policy with J1 <= {TARGET_FACTOR:.2f} x the best classical law's "
-            f"(**{best_c}**, J1 {j_c:.3f}), i.e. J1 <= **{target:.3f}**, with a mean peak displacement within the low-friction passive "
-            f"system's {1000 * lf:.1f} mm.")
+            f"(**{best_c}**, J1 {j_c:.3f}, the best admissible one), i.e. J1 <= **{target:.3f}**, admissible (a mean peak displacement "
+            f"within the low-friction passive system's {1000 * lf:.1f} mm, the stop struck no more often than by the passive system).")
     if ok.empty:
-        return [head, "- No learned model keeps its displacement within that limit: the target is **missed**."]
+        return [head, "- No learned model is admissible: the target is **missed**."]
     best = ok.loc[ok.J1.idxmin()]
     met = float(best.J1) <= target
     ep = df[df.controller == best_c]
@@ -327,9 +379,10 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
     in_loop = [n for n in s.index if n in BASELINE_NAMES and baseline(n).in_loop]
     unranked = [n for n in s.index if n in BASELINE_NAMES and not baseline(n).ranked]  # the registry's references
     delayed = s.drop(index=unranked)
-    ok = delayed[delayed.peak_rel_disp_m <= lf_disp]
+    ok = delayed[delayed.admissible >= 1.0]
     win = ok.J1.idxmin()
-    out = [f"- **Lowest mean peak deck acceleration with the table's actuator**, within the displacement limit: **{win}** "
+    out = [f"- **Lowest mean peak deck acceleration with the table's actuator**, admissible (within the displacement limit, the stop "
+           f"struck no more often than by the passive system, in every training seed): **{win}** "
            f"(J1 = {ok.loc[win, 'J1']:.3f}). Ranking by J1 (every contender sampled at the control period, through the actuator; "
            f"{', '.join(in_loop)} not ranked: in the physics loop with the ideal actuator): "
            + ", ".join(f"{n} {v:.3f}" for n, v in delayed.J1.sort_values().items()) + ".",
@@ -344,7 +397,7 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
         vs_paper = "" if name == "paper" else f"{'below' if better_paper else 'above'} the delayed paper law's; "
         disp_ok = r.peak_rel_disp_m <= lf_disp
         spread = f" (± {r.J1_std:.3f} across training seeds)" if r.kind == "learned" and not math.isnan(r.J1_std) else ""
-        verdict = "meets the aim" if (better_p and better_paper and disp_ok and name not in in_loop) else "does not meet the aim"
+        verdict = "meets the aim" if (better_p and better_paper and r.admissible >= 1.0 and name not in in_loop) else "does not meet the aim"
         if r.kind == "learned":
             vs = r.J1_vs_predictor
             verdict += (f"; against the classical `predictor` it starts from, its peaks are {vs:.3f} times as high "
@@ -357,8 +410,9 @@ def verdicts(summary: pd.DataFrame) -> list[str]:
                    f"{'below' if better_p else 'above'} the passive system's; {vs_paper}"
                    f"mean peak displacement {1000 * r.peak_rel_disp_m:.1f} mm, {'within' if disp_ok else 'beyond'} the low-friction "
                    f"passive system's {1000 * lf_disp:.1f} mm; lower peak than passive in {r.J1_win_pct:.0f} % of episodes; "
-                   f"worst record {r.worst_J1_record} (J1 {r.worst_J1:.2f}); stroke exceeded in {r.stroke_exceeded:.1f} episodes "
-                   f"(low-friction passive: {s.loc['passive-lowfriction', 'stroke_exceeded']:.0f}). It {verdict}.")
+                   f"worst record {r.worst_J1_record} (J1 {r.worst_J1:.2f}); the stop struck in {r.stroke_exceeded:.1f} episodes "
+                   f"(passive: {s.loc['passive', 'stroke_exceeded']:.0f}; low-friction passive: {s.loc['passive-lowfriction', 'stroke_exceeded']:.0f}); "
+                   f"admissible: {admissible_cell(r)}. It {verdict}.")
     return out
 
 
@@ -399,6 +453,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, table: str, n_rec: int, seeds: list[int], models_root: str,
                   suites: str, target: list[str], floors: str) -> None:
+    moved = moved_markdown(summary, os.path.join(os.path.dirname(path), "before_restraint", "summary.csv"))
     metas = []
     for algo, dirs in model_dirs(models_root).items():
         for d in dirs:
@@ -435,9 +490,12 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "## Who wins where",
         "",
         "The aim: with the table's actuator, lower peak deck acceleration than both the passive system and the paper's law, "
-        "with no more mean peak displacement than the low-friction passive system.",
+        "and admissible: no more mean peak displacement than the low-friction passive system, the displacement restraint at the "
+        "stroke struck no more often than by the passive system, no episode diverged.",
         "",
         *verdicts(summary),
+        "",
+        *moved,
         "",
         "## Learned policies against the best classical law, and the friction-reversal floor",
         "",

@@ -8,8 +8,13 @@ exactly the baseline's episodes is refused.
 - J1: peak |deck acceleration| over the passive system's, on the same episode;
 - J2: RMS deck acceleration over passive's; J3: peak |relative displacement| over passive's;
 - the displacement limit: the low-friction passive system's mean peak displacement on the same episodes;
-- admissible: a mean peak displacement within that limit; :func:`select_best` picks, among admissible
-  settings, the lowest mean J1.
+- admissible (:func:`admissible`): a mean peak displacement within that limit, the displacement
+  restraint (the stop at the stroke) struck in no more episodes than the passive system strikes it on
+  the same episodes, and no episode diverged; :func:`select_best` picks, among admissible settings,
+  the lowest mean J1.
+
+Every episode runs to its end: the stop is part of the physics (a stiff, damped contact), so a
+controller that drives the deck into it pays for the impact in its peaks, on the whole episode.
 """
 
 from __future__ import annotations
@@ -77,9 +82,29 @@ def disp_limit(lowfric: pd.DataFrame, episodes: pd.DataFrame | None = None) -> f
     return float(lowfric.peak_rel_disp_m.mean())
 
 
-def admissible(df: pd.DataFrame, limit_m: float) -> bool:
-    """A mean peak displacement within the limit (no worse than low-friction passive)."""
-    return bool(float(df.peak_rel_disp_m.mean()) <= limit_m)
+def stop_episodes(df: pd.DataFrame) -> int:
+    """How many episodes of ``df`` struck the displacement restraint (the stop at the stroke)."""
+    return int(df.stroke_exceeded.astype(bool).sum())
+
+
+def diverged_episodes(df: pd.DataFrame) -> int:
+    return int(df.diverged.astype(bool).sum()) if "diverged" in df.columns else 0
+
+
+def admissible(df: pd.DataFrame, limit_m: float, passive: pd.DataFrame | None = None) -> bool:
+    """The benchmark's admissibility rule, three conditions:
+
+    - the mean peak displacement is within ``limit_m`` (no worse than the low-friction passive
+      system's: a controller may not buy its acceleration with displacement the softer bearings
+      would also give);
+    - the displacement restraint is struck in no more episodes than the passive system strikes it
+      on the same episodes (``passive``; without it, in none): engaging the restraints is what the
+      paper names as the source of large forces in sliding bridges, and what hybrid control is
+      there to prevent, and one impact in a table of means could otherwise hide behind the others;
+    - no episode diverged.
+    """
+    allowed = stop_episodes(passive) if passive is not None else 0
+    return bool(float(df.peak_rel_disp_m.mean()) <= limit_m and stop_episodes(df) <= allowed and diverged_episodes(df) == 0)
 
 
 def score(df: pd.DataFrame, passive: pd.DataFrame, lowfric: pd.DataFrame) -> dict[str, Any]:
@@ -94,8 +119,10 @@ def score(df: pd.DataFrame, passive: pd.DataFrame, lowfric: pd.DataFrame) -> dic
     if "J1_floor" in j.columns:
         floor = float(j.J1_floor.mean())
         out.update(j1_floor=floor, floor_reached=floor_reached(out["j1"], floor))
+    contacts = int(df.stop_contacts.sum()) if "stop_contacts" in df.columns else stop_episodes(df)
     out.update(j1_max=float(j.J1.max()), mean_peak_accel_g=float(df.peak_abs_accel_g.mean()), mean_peak_disp_m=float(df.peak_rel_disp_m.mean()),
-               disp_limit_m=limit, admissible=admissible(df, limit), stroke_exceeded=int(df.stroke_exceeded.sum()), episodes=int(len(df)))
+               disp_limit_m=limit, admissible=admissible(df, limit, passive), stroke_exceeded=stop_episodes(df), stop_engagements=contacts,
+               passive_stroke_exceeded=stop_episodes(passive), diverged=diverged_episodes(df), episodes=int(len(df)))
     return out
 
 
@@ -109,8 +136,13 @@ def floor_reached(mean_j1: float, mean_floor: float) -> float:
 
 def objective(s: Mapping[str, Any]) -> float:
     """What model selection minimizes: J1 when admissible, else 10 + the displacement over its limit
-    (so that any admissible setting beats any inadmissible one)."""
-    return float(s["j1"]) if s["admissible"] else 10.0 + float(s["mean_peak_disp_m"]) / float(s["disp_limit_m"])
+    + the share of episodes that struck the stop beyond passive's + the share that diverged (so
+    that any admissible setting beats any inadmissible one, and fewer failures beat more)."""
+    if s["admissible"]:
+        return float(s["j1"])
+    n = max(int(s.get("episodes", 1)), 1)
+    extra_stops = max(int(s.get("stroke_exceeded", 0)) - int(s.get("passive_stroke_exceeded", 0)), 0)
+    return 10.0 + float(s["mean_peak_disp_m"]) / float(s["disp_limit_m"]) + extra_stops / n + int(s.get("diverged", 0)) / n
 
 
 def select_best(rows: Iterable[Mapping[str, Any]], strict: bool = True) -> Mapping[str, Any]:
@@ -121,7 +153,8 @@ def select_best(rows: Iterable[Mapping[str, Any]], strict: bool = True) -> Mappi
         raise ValueError("select_best: no rows")
     ok = [r for r in rows if r["admissible"]]
     if not ok and strict:
-        raise ValueError("no setting keeps the displacement within the low-friction passive system's")
+        raise ValueError("no setting is admissible (the displacement within the low-friction passive system's, the stop struck no more "
+                         "often than by the passive system, no episode diverged)")
     return min(ok or rows, key=objective)
 
 
@@ -161,31 +194,47 @@ _BASELINES: dict[str, tuple[pd.DataFrame, pd.DataFrame]] = {}  # (split, seeds, 
 
 
 def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: bool, n_envs: int,
-               executor: str = "local", address: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
-    """The passive and low-friction passive systems on the episodes of (split, seeds, params), computed
-    once per process (every controller of a comparison meets the same ones)."""
+               executor: str = "local", address: str | None = None, fix: Mapping[str, Any] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The passive and low-friction passive systems on the episodes of (split, seeds, params, the
+    fixed draws ``fix``), computed once per process (every controller of a comparison meets the same ones)."""
     import json
 
     from .registry import baseline
     from .evaluation import evaluate
 
-    key = json.dumps([split, seeds, dict(p)], sort_keys=True)
+    fix = dict(fix or {})
+    key = json.dumps([split, seeds, dict(p), fix], sort_keys=True)
     if key not in _BASELINES:
         runs = []
         for name in ("passive", "passive-lowfriction"):
             c = baseline(name)
-            runs.append(evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": dict(p), **c.env_kwargs}, options=c.options,
+            runs.append(evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": dict(p), **fix, **c.env_kwargs}, options=c.options,
                                  progress=progress, n_envs=n_envs, name=name, executor=executor, address=address))
         _BASELINES[key] = (runs[0], runs[1])
     return _BASELINES[key]
+
+
+def episode_draws(df: pd.DataFrame) -> dict[str, list[float]]:
+    """What the episodes of ``df`` had of each drawn quantity: ``[min, max]`` over them."""
+    from .env import DRAW_KEYS
+
+    return {k: [float(df[k].min()), float(df[k].max())] for k in DRAW_KEYS if k in df.columns and k != "record"}
 
 
 def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
           progress: bool = True, n_envs: int = 256, executor: str = "local", address: str | None = None) -> BenchResult:
     """The official score of ``controller`` on ``split`` (``test``, ``validation`` or ``train``) over
     ``seeds``, with the default randomization and ``params`` overriding the defaults. ``controller``:
-    a registered name (``isobridge.registry.REGISTRY``), a trained-model folder, ``module:attr``, or
-    a controller object. The passive and low-friction passive systems run on the same episodes."""
+    a registered name (``isobridge.registry.REGISTRY``), a trained-model folder, ``module:attr``,
+    ``paper:<Q22>`` (the law in the physics loop, a reference), or a controller object. The passive
+    and low-friction passive systems run on the same episodes.
+
+    A parameter of ``params`` that the episodes draw (``fmax``, ``df``, ``delay_s``, ``servo_freq_hz``,
+    ``servo_damping_ratio``) is fixed at its value for every episode, for every controller and both
+    baselines (:func:`isobridge.env.fixed_draws`; a baseline's own definition, the low friction's
+    ``fmax`` and ``df``, still wins). The result says so (``fixed``) and gives what the episodes
+    had of every drawn quantity (``episode_draws``: min and max)."""
+    from .env import DRAWN_PARAMS, fixed_draws, with_drawn_df
     from .evaluation import evaluate
     from .splits import SPLITS
 
@@ -196,17 +245,21 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
         raise ValueError("seeds is empty")
     from .params import make_params
 
-    p = make_params(params)
+    user = dict(params or {})
+    p = make_params(with_drawn_df(user))  # the parameters in full (the episodes draw df unless it is set)
+    fixed = {k: p[k] for k in user if k in DRAWN_PARAMS}
+    fix = fixed_draws(fixed)
     c = resolve_controller(controller, params=p)
-    ref, low = _baselines(split, seeds, p, progress, n_envs, executor, address)
+    # The env gets what was set (it draws the rest), the classical laws the parameters in full.
+    ref, low = _baselines(split, seeds, user, progress, n_envs, executor, address, fix)
     if c.name == "passive" and c.controller == "passive" and not c.options:
         df = ref
     else:
-        df = evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": p, **c.env_kwargs}, options=c.options, progress=progress,
+        df = evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": user, **fix, **c.env_kwargs}, options=c.options, progress=progress,
                       n_envs=n_envs, name=c.name, executor=executor, address=address)
     s = score(df, ref, low)
     out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, in_loop=c.in_loop, ranked=c.ranked, **s,
-                      params={k: float(v) for k, v in p.items()}, options=dict(c.options))
+                      params={k: float(v) for k, v in p.items()}, fixed=fixed, episode_draws=episode_draws(df), options=dict(c.options))
     out.episodes_table = with_j(df, ref)
     return out
 
@@ -218,6 +271,13 @@ def model_dirs(root: str) -> list[str]:
 
     return [d for d in sorted(glob.glob(os.path.join(root, "*", "seed*")))
             if os.path.isfile(os.path.join(d, "meta.json")) and any(os.path.isfile(os.path.join(d, f)) for f in ("model.zip", "policy.json"))]
+
+
+def shipped_models_root() -> str | None:
+    """``baselines/models`` of the checkout this package runs from (an editable install, as ``make``
+    sets up), or None when the package is installed elsewhere."""
+    root = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "baselines", "models")
+    return root if os.path.isdir(root) else None
 
 
 def bench_all(split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
@@ -238,20 +298,25 @@ def table(results: Sequence[Mapping[str, Any]]) -> str:
     ranked = sorted((r for r in results if r["ranked"]), key=lambda r: r["j1"])
     refs = [r for r in results if not r["ranked"]]
     lines = ["| rank | controller | J1 peak accel / passive | J2 RMS accel / passive | J3 peak disp / passive | mean peak disp (mm) | "
-             "admissible (within low-friction passive's) | way to the friction floor | episodes |", "|" + "---|" * 9]
+             "stop struck (episodes / contacts) | admissible | way to the friction floor | episodes |", "|" + "---|" * 10]
     for i, r in enumerate(ranked + refs):
         rank = str(i + 1) if r["ranked"] else ("(in-loop reference)" if r["in_loop"] else "(reference)")
         floor = f"{r['floor_reached']:.2f}" if np.isfinite(r.get("floor_reached", np.nan)) else "-"
         lines.append(f"| {rank} | {r['controller']} | {r['j1']:.3f} ± {r['j1_std']:.3f} | {r['j2']:.3f} | {r['j3']:.3f} | "
-                     f"{1000 * r['mean_peak_disp_m']:.1f} | {'yes' if r['admissible'] else 'no'} | {floor} | {r['episodes']} |")
+                     f"{1000 * r['mean_peak_disp_m']:.1f} | {r['stroke_exceeded']} / {r.get('stop_engagements', r['stroke_exceeded'])} | "
+                     f"{'yes' if r['admissible'] else 'no'} | {floor} | {r['episodes']} |")
     if results:
         r0 = results[0]
         lines += ["", f"Split `{r0['split']}`, seeds {r0['seeds']}; displacement limit {1000 * r0['disp_limit_m']:.1f} mm; J means ± std over episodes, "
-                      "each a ratio to the passive system on the same (record, seed) episode."
+                      "each a ratio to the passive system on the same (record, seed) episode. Every episode runs to its end; the deck "
+                      f"that reaches the stroke ({1000 * r0['params']['stroke_limit_m']:.0f} mm) strikes its stop and pays for it in its peaks. "
+                      "Admissible: mean peak displacement within the limit, the stop struck in no more episodes than the passive "
+                      f"system strikes it ({r0.get('passive_stroke_exceeded', 0)} here), no episode diverged."
                       + (f" The friction-reversal floor (fmax g over the passive peak) is J1 = {r0['j1_floor']:.3f} on average; "
                          "'way to the floor' is (1 - J1) / (1 - floor) of the means: 0 is passive, 1 is at the floor." if "j1_floor" in r0 else "")]
     return "\n".join(lines)
 
 
-__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "bench_all", "disp_limit", "floor_reached", "load_spec", "model_dirs",
-           "objective", "paired_ratio", "parse_seeds", "resolve_controller", "score", "select_best", "table", "with_j"]
+__all__ = ["BenchResult", "DEFAULT_SEEDS", "DEFAULT_SPLIT", "EPISODE_KEY", "J_COLUMNS", "admissible", "bench", "bench_all", "disp_limit", "diverged_episodes",
+           "episode_draws", "floor_reached", "load_spec", "model_dirs", "shipped_models_root", "objective", "paired_ratio", "parse_seeds", "resolve_controller", "score", "select_best",
+           "stop_episodes", "table", "with_j"]

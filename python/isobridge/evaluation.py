@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from . import _core
+from .controllers import controller_failed
 from .env import DRAW_KEYS, SlidingBridgeEnv
 from .simulate import summarize
 
@@ -87,9 +88,16 @@ class _Predict:
         return np.asarray(action)
 
 
+def _ours(policy: Any) -> bool:
+    """Whether ``policy`` is isobridge's own code (a classical law, a loaded model), whose errors are
+    about its input; anything else is a user's controller, whose errors are its own."""
+    obj = policy.obj if isinstance(policy, _Predict) else policy
+    return type(obj).__module__.split(".")[0] == "isobridge" or getattr(obj, "__module__", "").split(".")[0] == "isobridge"
+
+
 def evaluate(
     controller: Any,
-    suite: str | Sequence[Any] = "farfield",
+    suite: str | Sequence[Any] = "train",
     seeds: Sequence[int] = (0,),
     env_kwargs: Mapping[str, Any] | None = None,
     options: Mapping[str, Any] | None = None,
@@ -107,8 +115,10 @@ def evaluate(
     trained-model folder, ``"module:attr"`` (see :func:`isobridge.benchmark.load_spec`),
     ``"paper:<Q22>"`` (the paper's law in the physics loop), a callable ``obs (N, d) -> action (N, 1)``,
     or an SB3 model (its deterministic ``predict``).
-    ``env_kwargs`` are ``SlidingBridge-v0`` arguments (ranges, params, ...); ``options`` fix parts of
-    every episode as in ``reset(options=...)``. Columns: ``controller, record_index, seed`` and the
+    ``suite`` is the env's (default ``"train"``, as ``SlidingBridge-v0``'s; the benchmark's episodes
+    are ``"test"``). ``env_kwargs`` are ``SlidingBridge-v0`` arguments (ranges, params, ...); ``options``
+    fix parts of every episode as in ``reset(options=...)``. Every episode runs to its end (a deck
+    that reaches the stroke strikes its stop and goes on), so ``stop_at_stroke=True`` is refused. Columns: ``controller, record_index, seed`` and the
     draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``;
     with ``history=True`` also ``history``: each episode's time histories (control rate, SI).
 
@@ -162,6 +172,9 @@ def _plan(controller: Any, suite: str | Sequence[Any], seeds: Sequence[int], env
     kwargs = dict(env_kwargs or {})
     if "suite" in kwargs:
         raise ValueError("give the suite as evaluate()'s `suite` argument, not in env_kwargs")
+    if kwargs.get("stop_at_stroke"):
+        raise ValueError("evaluate() runs every episode to its end (the deck strikes its stop at the stroke and goes on, paying for it): "
+                         "`stop_at_stroke=True` is for training only")
     if "inloop_q22" in kwargs and q22:
         raise ValueError("give the in-loop Q22 either through the controller name or env_kwargs['inloop_q22'], not both")
     if q22:
@@ -222,7 +235,13 @@ def _run(plan: _Plan, options: Mapping[str, Any] | None, progress: bool, name: s
             actions = np.zeros(width)
             while not done.all():
                 if policy is not None:
-                    a = np.asarray(policy(obs), dtype=np.float64).reshape(-1)
+                    try:
+                        raw = policy(obs)
+                    except (Exception, SystemExit) as e:
+                        if _ours(policy):
+                            raise
+                        raise controller_failed(name or ctrl_name, e) from e  # the controller's own code: not bad input to isobridge
+                    a = np.asarray(raw, dtype=np.float64).reshape(-1)
                     if a.size != width:
                         raise ValueError(f"controller returned {a.size} actions for {width} observations")
                     actions[:] = np.where(done, 0.0, a)

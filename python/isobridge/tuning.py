@@ -34,7 +34,8 @@ Q22_GRID = (0.0, 5.0, 10.0, 20.0, 30.0, 50.0, 70.0, 100.62, 130.0)
 BETA_GRID = tuple(round(float(b), 2) for b in np.arange(0.0, 1.41, 0.1))
 #: The columns of a classical setting's row (a subset of :func:`isobridge.benchmark.score`).
 KEEP = ("j1", "j1_std", "mean_peak_disp_m", "admissible", "stroke_exceeded")
-CRITERION = "lowest mean peak-accel ratio to passive with mean peak disp <= low-friction passive's"
+CRITERION = ("lowest mean peak-accel ratio to passive among admissible settings (mean peak disp <= low-friction "
+             "passive's, the stop struck in no more episodes than passive's, none diverged)")
 
 
 # -- classical gains ------------------------------------------------------------------------------
@@ -66,10 +67,16 @@ def _run_tuner(trainable: Any, settings: list[dict[str, Any]], name: str, storag
 
     from .cluster import connect
 
+    import ray
+
+    started = not ray.is_initialized()
     connect(address)
     # Tune's newer console output prints its trial table whatever the verbosity; the classic reporter at
     # verbose=0 prints nothing (a user's own setting wins).
     os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
+    # Ctrl-C stops the sweep at once (Tune's own handler would wind the trials down and return): the
+    # interrupt reaches the handler below, which takes down the Ray this run started, workers and all.
+    os.environ.setdefault("TUNE_DISABLE_SIGINT_HANDLER", "1")
     tmp = None
     if storage is None:
         tmp = tempfile.mkdtemp(prefix="isobridge-tune-")
@@ -90,14 +97,19 @@ def _run_tuner(trainable: Any, settings: list[dict[str, Any]], name: str, storag
                 raise RuntimeError(f"trial {what} failed: {last[-1] if last else type(r.error).__name__}")
             out.append(r)
         return collect(out) if collect is not None else out
+    except KeyboardInterrupt:
+        if started:
+            ray.shutdown()
+        raise
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
 
 
 def tune_classical(seeds: Sequence[int] = (0, 1, 2), q22_grid: Sequence[float] = Q22_GRID, beta_grid: Sequence[float] = BETA_GRID,
-                   address: str | None = None, storage: str | None = None) -> dict[str, Any]:
-    """The classical gains chosen on the validation split (the dict ``tuning.json`` holds)."""
+                   address: str | None = None, storage: str | None = None, out: str | None = None) -> dict[str, Any]:
+    """The classical gains chosen on the validation split (the dict ``tuning.json`` holds). ``out``:
+    the folder :func:`write_classical` will write to, checked before any trial runs."""
     from ray import tune
 
     from .benchmark import disp_limit, select_best
@@ -111,6 +123,8 @@ def tune_classical(seeds: Sequence[int] = (0, 1, 2), q22_grid: Sequence[float] =
         for v in grid:
             if not (isinstance(v, (int, float)) and np.isfinite(v) and lo <= v <= hi):
                 raise ValueError(f"{name}: {v!r} must be a number within [{lo:g}, {hi:g}]")
+    if out is not None:
+        check_writable_outputs(out, ("tuning.json", "tuning.md"), "--out")
     kw = dict(suite="validation", seeds=seeds, progress=False)
     passive = evaluate("passive", **kw)
     lowfric = evaluate("passive", options=LOW_FRICTION, **kw)
@@ -152,7 +166,34 @@ def installed_path() -> str:
     return os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "tuned_baselines.json")
 
 
+#: The first line of each file the tuning writes: a file found there that does not start so is not
+#: the project's, and is never replaced.
+OWN_HEADERS = {"tuning.md": "# Tuning the classical baselines", "DESIGNS.md": "# Design study:", "tuning.json": '{\n "paper_retuned_q22"'}
+
+
+def check_writable_outputs(folder: str, names: Sequence[str], what: str) -> None:
+    """Refuse, before any work, a ``folder`` that is a file or a link, or that holds one of ``names``
+    that isobridge did not write (its first line is not :data:`OWN_HEADERS`'), or that is a link."""
+    if os.path.islink(folder):
+        raise ValueError(f"{what} {folder}: a symbolic link; give the folder it points to")
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise ValueError(f"{what} {folder}: exists and is not a folder")
+    for name in names:
+        path = os.path.join(folder, name)
+        if os.path.islink(path):
+            raise ValueError(f"{path}: a symbolic link; isobridge writes its own file there, not through a link")
+        if os.path.exists(path):
+            try:
+                with open(path, encoding="utf-8") as f:
+                    head = f.read(len(OWN_HEADERS[name]))
+            except (OSError, UnicodeDecodeError):
+                head = ""
+            if not os.path.isfile(path) or head != OWN_HEADERS[name]:
+                raise ValueError(f"{path}: exists and is not a file isobridge wrote; refusing to replace it (move it, or choose another folder)")
+
+
 def write_classical(t: Mapping[str, Any], out_dir: str, install: bool = False) -> list[str]:
+    check_writable_outputs(out_dir, ("tuning.json", "tuning.md"), "--out")
     os.makedirs(out_dir, exist_ok=True)
     paths = [os.path.join(out_dir, "tuning.json")] + ([installed_path()] if install else [])
     for path in paths:
@@ -205,33 +246,39 @@ def tune_designs(configs: Sequence[str], runs: str, timesteps: int | None = None
     from .env import SlidingBridgeEnv
     from .training import load_hyperparams
 
+    from .training import check_config, check_replaceable
+
+    if timesteps is not None and (isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1):
+        raise ValueError(f"--timesteps must be a whole number >= 1, got {timesteps!r}")
+    check_writable_outputs(runs, ("DESIGNS.md",), "--runs")
     settings = []
     for c in configs:
         if not os.path.isfile(c):
             raise ValueError(f"{c}: no such design file")
         name, algo = design_name(c)
+        if any(s["name"] == name for s in settings):
+            raise ValueError(f"{c}: design {name} is given twice")
         hp = load_hyperparams(algo, c)  # a bad file is named here, not in a worker
         try:
             SlidingBridgeEnv(**hp.get("env_kwargs", {}))
         except (TypeError, ValueError) as e:
             raise ValueError(f"{c}: env_kwargs: {e}") from None
-        dest = os.path.join(runs, name)
-        if os.path.exists(dest) and not overwrite:
-            raise ValueError(f"{dest} exists: pass --overwrite to replace it")
+        check_config(algo, c)  # the learner built from it once, here: a bad setting fails now, in one line
+        check_replaceable(os.path.join(runs, name), overwrite, what="design run")
         with open(c, encoding="utf-8") as f:
             settings.append({"name": name, "algo": algo, "text": f.read()})
-    if timesteps is not None and (isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1):
-        raise ValueError(f"--timesteps must be a whole number >= 1, got {timesteps!r}")
     trainable = tune.with_parameters(_design_trial, timesteps=timesteps, seed=int(seed))
 
     def collect(results: list[Any]) -> list[str]:
+        from .training import _publish
+
         out = []
+        os.makedirs(runs, exist_ok=True)
         for s, r in zip(settings, results):
             dest = os.path.join(runs, s["name"])
-            if os.path.exists(dest):
-                shutil.rmtree(dest)
-            os.makedirs(runs, exist_ok=True)
-            r.checkpoint.to_directory(dest)
+            stage = tempfile.mkdtemp(prefix=f".{s['name']}.partial-", dir=runs)
+            r.checkpoint.to_directory(stage)
+            _publish(stage, dest)  # replaces dest only if it is (still) a run folder isobridge wrote
             out.append(dest)
         return out
 

@@ -410,7 +410,7 @@ def test_train_out_is_never_overwritten_silently_nor_mixed(tmp_path, capsys):
     other = tmp_path / "documents"
     other.mkdir()
     (other / "thesis.tex").write_text("precious")
-    with pytest.raises(ValueError, match="not an isobridge run folder"):
+    with pytest.raises(ValueError, match="not a run folder isobridge wrote"):
         train("ppo", seed=0, timesteps=128, config=cfg, out_dir=other, progress_bar=False, tensorboard=False, overwrite=True)
     assert (other / "thesis.tex").read_text() == "precious"
 

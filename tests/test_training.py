@@ -323,7 +323,7 @@ def test_every_shipped_model_loads_and_evaluates(path):
 # -- the comparison benchmark ---------------------------------------------------------------------
 SUMMARY_COLUMNS = {"controller", "kind", "models", "episodes", "peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m",
                    "abs_residual_mm", "peak_force_pct_w", "saturated_pct", "J1", "J2", "J3", "worst_J1", "worst_J1_record",
-                   "J1_win_pct", "stroke_exceeded", "J1_episode_std", "J1_vs_predictor"}
+                   "J1_win_pct", "stroke_exceeded", "stop_contacts", "admissible", "J1_episode_std", "J1_vs_predictor"}
 
 
 def test_compare_quick_writes_the_documented_tables(tmp_path):

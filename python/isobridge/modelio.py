@@ -23,7 +23,7 @@ import math
 import os
 import re
 import zipfile
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
@@ -102,6 +102,10 @@ def read_normalization(path: str, obs_dim: int | None = None) -> Normalization:
             raise ModelFileError(f"{path}: `{key}` has a non-finite entry")
         arrays.append(a)
     mean, var = arrays
+    big = float(np.finfo(np.float32).max)
+    for key, a in (("obs_mean", mean), ("obs_var", var)):
+        if (np.abs(a) > big).any():
+            raise ModelFileError(f"{path}: `{key}` has an entry beyond float32 ({big:.3g}): the observations are float32")
     if mean.shape != var.shape:
         raise ModelFileError(f"{path}: `obs_mean` has {mean.size} entries, `obs_var` {var.size}")
     if (var < 0).any():
@@ -111,8 +115,11 @@ def read_normalization(path: str, obs_dim: int | None = None) -> Normalization:
     norm_obs = d.get("norm_obs")
     if not isinstance(norm_obs, bool):
         raise ModelFileError(f"{path}: `norm_obs` must be true or false, got {norm_obs!r}")
-    return Normalization(mean, var, _number(d, "count", path, 0.0), _number(d, "clip_obs", path, 0.0),
-                         _number(d, "epsilon", path, 0.0), norm_obs)
+    clip_obs, epsilon = _number(d, "clip_obs", path, 0.0), _number(d, "epsilon", path, 0.0)
+    for key, v in (("clip_obs", clip_obs), ("epsilon", epsilon)):
+        if v > big:
+            raise ModelFileError(f"{path}: `{key}` = {v:g} is beyond float32 ({big:.3g}): the observations are float32")
+    return Normalization(mean, var, _number(d, "count", path, 0.0), clip_obs, epsilon, norm_obs)
 
 
 #: The largest JSON file of a model folder read, bytes.
@@ -343,17 +350,36 @@ def load_sb3(zip_path: str, cls: Any) -> Any:
         raise ModelFileError(f"{zip_path}: could not load as {cls.__name__} ({type(e).__name__}: {' '.join(str(e).split())[:300]})") from None
 
 
-def convert_pickled_normalization(folder: str) -> list[str]:
-    """Rewrite a folder's pickled ``*vecnormalize.pkl`` as ``*normalization.json`` and delete the
+def convert_pickled_normalization(folder: str, verify: Callable[[str], Any] | None = None) -> list[str]:
+    """Rewrite a model folder's pickled ``*vecnormalize.pkl`` as ``*normalization.json`` and delete the
     pickles (one that does not normalize observations is simply removed). This unpickles them: run
-    it only on files from a source you trust. Returns what was written and removed."""
+    it only on files from a source you trust. Returns what was written and removed.
+
+    Everything is checked before the first change: the folder is a folder (not a link), each pickle
+    a regular file (not a link) beside its ``*model.zip``, no ``*normalization.json`` is there already
+    (that one is what isobridge loads: it is never replaced), and every pickle unpickles into
+    finite statistics. The JSON files are then created (never through a link, never over a file),
+    ``verify(zip_path)`` (e.g. loading the model with them) runs for each model, and only then are
+    the pickles removed; if anything fails, the files written are removed again and the folder is
+    as it was."""
     import pickle
 
-    written = []
-    for name in sorted(os.listdir(folder)):
-        if not name.endswith(PICKLED_NORMALIZATION):
-            continue
+    if os.path.islink(folder) or not os.path.isdir(folder):
+        raise ModelFileError(f"{folder}: not a folder (a symbolic link is refused: give the folder it points to)")
+    names = sorted(n for n in os.listdir(folder) if n.endswith(PICKLED_NORMALIZATION))
+    plans: list[tuple[str, str, str, Normalization | None]] = []
+    for name in names:
         src = os.path.join(folder, name)
+        prefix = name[: -len(PICKLED_NORMALIZATION)]
+        zip_path = os.path.join(folder, prefix + "model.zip")
+        dst = os.path.join(folder, prefix + NORMALIZATION)
+        if os.path.islink(src):
+            raise ModelFileError(f"{src}: a symbolic link; nothing converted")
+        if os.path.islink(zip_path) or not os.path.isfile(zip_path):
+            raise ModelFileError(f"{src}: no {prefix}model.zip beside it (a model folder holds the model and its normalization); nothing converted")
+        if os.path.lexists(dst):
+            raise ModelFileError(f"{dst} exists already: it is the normalization isobridge loads, and is never replaced; nothing converted "
+                                 f"(remove {src} yourself if it is stale)")
         regular_file(src, MAX_JSON_BYTES)
         try:
             with open(src, "rb") as f:
@@ -362,19 +388,38 @@ def convert_pickled_normalization(folder: str) -> list[str]:
                 raise ModelFileError("not a VecNormalize")
             norm = Normalization.from_vec_normalize(venv)
         except ModelFileError as e:
-            raise ModelFileError(f"{src}: {e}") from None
+            raise ModelFileError(f"{src}: {e}; nothing converted") from None
         except Exception as e:  # noqa: BLE001 - a pickle can fail in any way
-            raise ModelFileError(f"{src}: not a readable VecNormalize pickle ({type(e).__name__}: {' '.join(str(e).split())[:200]})") from None
-        if norm is not None:  # else it did not normalize observations: nothing to keep
-            if not (np.isfinite(norm.mean).all() and np.isfinite(norm.var).all() and (norm.var >= 0).all()):
-                raise ModelFileError(f"{src}: its statistics are not finite: nothing converted")
-            dst = os.path.join(folder, name[: -len(PICKLED_NORMALIZATION)] + NORMALIZATION)
-            write_normalization(norm, dst)
-            read_normalization(dst)  # written as it will be read, before the pickle goes
-            written.append(dst)
+            raise ModelFileError(f"{src}: not a readable VecNormalize pickle ({type(e).__name__}: {' '.join(str(e).split())[:200]}); nothing converted") from None
+        if norm is not None and not (np.isfinite(norm.mean).all() and np.isfinite(norm.var).all() and (norm.var >= 0).all()):
+            raise ModelFileError(f"{src}: its statistics are not finite: nothing converted")
+        plans.append((src, zip_path, dst, norm))
+    written: list[str] = []
+    try:
+        for _, _, dst, norm in plans:
+            if norm is not None:
+                _write_new(dst, json.dumps(norm.to_json(), indent=1))
+                written.append(dst)
+                read_normalization(dst)  # written as it will be read
+        if verify is not None:
+            for _, zip_path, _, _ in plans:
+                verify(zip_path)
+    except BaseException:
+        for dst in written:
+            os.remove(dst)
+        raise
+    out = list(written)
+    for src, _, _, _ in plans:
         os.remove(src)
-        written.append(f"(removed {src})")
-    return written
+        out.append(f"(removed {src})")
+    return out
+
+
+def _write_new(path: str, text: str) -> None:
+    """Create ``path`` with ``text``: never over an existing file, never through a symbolic link."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o644)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
 
 
 __all__ = ["ModelFileError", "Normalization", "NORMALIZATION", "convert_pickled_normalization", "load_sb3", "read_json",

@@ -69,11 +69,12 @@ import numpy as np
 from . import ENV_ID, __version__, _core
 from .registry import LOW_FRICTION
 from .benchmark import disp_limit, objective, score
+from .configfile import short
 from .draws import DEFAULT_RANGES
 from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name, residual_spec_of
 
 #: Env arguments that shape the training episodes only: validation always runs whole episodes.
-TRAINING_ONLY = ("suite", "window_s", "max_episode_steps")
+TRAINING_ONLY = ("suite", "window_s", "max_episode_steps", "stop_at_stroke")
 #: Keys of the hyperparameter files that ``isobridge train`` reads itself; the rest go to the algorithm.
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads",
                   "noise_type", "noise_std", "residual", "residual_scale", "zero_init_action", "init_log_std")
@@ -94,20 +95,12 @@ def default_config_path(algo: str) -> str:
 
 def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, env_id: str = ENV_ID) -> dict[str, Any]:
     """The hyperparameters of ``algo`` for ``env_id`` from ``config`` (default: the shipped YAML)."""
-    import yaml
+    from .configfile import read_yaml
 
     path = os.fspath(config) if config is not None else default_config_path(algo)
-    if not os.path.isfile(path):
-        raise ValueError(f"--config {path}: no such file")
-    try:
-        with open(path, encoding="utf-8") as f:
-            doc = yaml.safe_load(f)
-    except yaml.YAMLError as e:
-        raise ValueError(f"{path}: not valid YAML: {e}") from None
-    except UnicodeDecodeError as e:
-        raise ValueError(f"{path}: not UTF-8 text (byte {e.start})") from None
+    doc = read_yaml(path)
     if not isinstance(doc, dict) or env_id not in doc:
-        keys = ", ".join(map(str, doc)) if isinstance(doc, dict) else "none"
+        keys = short(", ".join(map(str, doc)), 200) if isinstance(doc, dict) else "none"
         raise ValueError(f"{path}: no section for env id {env_id!r} (sections: {keys})")
     hp = doc[env_id]
     if not isinstance(hp, dict):
@@ -118,7 +111,7 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
         raise ValueError(f"{path}: section {OWN_SECTION!r} must be a mapping")
     for k, v in own.items():
         if k not in OWN_KEYS:
-            raise ValueError(f"{path}: section {OWN_SECTION!r}: unknown key `{k}` (it holds {', '.join(OWN_KEYS)}; "
+            raise ValueError(f"{path}: section {OWN_SECTION!r}: unknown key `{short(k, 40)}` (it holds {', '.join(OWN_KEYS)}; "
                              f"algorithm arguments belong in the {env_id!r} section)")
         if k in hp:
             raise ValueError(f"{path}: `{k}` is given in both the {env_id!r} and the {OWN_SECTION!r} sections")
@@ -132,28 +125,31 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
     for key in ("vec_env_wrapper", "frame_stack", "callback", "monitor_kwargs"):
         if key in hp:
             raise ValueError(f"{path}: `{key}` is a zoo key isobridge train does not build (run the zoo itself for it)")
-    for key in ("n_timesteps", "n_envs"):
+    from .benchmark import MAX_SEEDS
+    from .vector import MAX_NUM_ENVS
+
+    for key, most in (("n_timesteps", 10**13), ("n_envs", MAX_NUM_ENVS)):
         v = hp.get(key)
-        if isinstance(v, float) and v.is_integer():
+        if isinstance(v, float) and v.is_integer() and abs(v) < 2**63:
             hp[key] = int(v)
-        if not isinstance(hp.get(key), int) or hp[key] < 1:
-            raise ValueError(f"{path}: `{key}` must be a whole number >= 1, got {v!r}")
+        if isinstance(hp.get(key), bool) or not isinstance(hp.get(key), int) or not 1 <= hp[key] <= most:
+            raise ValueError(f"{path}: `{key}` must be a whole number in [1, {most:,}], got {short(v)}")
     pk = hp.get("policy_kwargs", {})
     if isinstance(pk, str):  # the zoo's form, "dict(net_arch=[64, 64], activation_fn=nn.Tanh)": read, never evaluated
         pk = hp["policy_kwargs"] = _zoo_policy_kwargs(pk, path)
     if not isinstance(pk, dict):
-        raise ValueError(f"{path}: `policy_kwargs` must be a mapping, got {pk!r}")
+        raise ValueError(f"{path}: `policy_kwargs` must be a mapping, got {short(pk)}")
     act = pk.get("activation_fn")
     if act is not None and act not in ACTIVATIONS:
-        raise ValueError(f"{path}: `policy_kwargs.activation_fn` must be one of {ACTIVATIONS}, got {act!r}")
+        raise ValueError(f"{path}: `policy_kwargs.activation_fn` must be one of {ACTIVATIONS}, got {short(act)}")
     if not isinstance(hp.get("env_kwargs", {}), dict):
         raise ValueError(f"{path}: `env_kwargs` must be a mapping")
     norm = hp.get("normalize", False)
     if not isinstance(norm, (bool, dict)):
-        raise ValueError(f"{path}: `normalize` must be true, false or a mapping of VecNormalize arguments, got {norm!r}")
+        raise ValueError(f"{path}: `normalize` must be true, false or a mapping of VecNormalize arguments, got {short(norm)}")
     seeds = hp.get("eval_seeds", [0])
-    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
-        raise ValueError(f"{path}: `eval_seeds` must be a non-empty list of whole numbers, got {seeds!r}")
+    if not isinstance(seeds, list) or not 0 < len(seeds) <= MAX_SEEDS or not all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds):
+        raise ValueError(f"{path}: `eval_seeds` must be a list of 1 to {MAX_SEEDS:,} whole numbers, got {short(seeds)}")
     hp["_source"] = path
     return hp
 
@@ -174,32 +170,13 @@ def zoo_layout(hp: Mapping[str, Any]) -> dict[str, Any]:
 def _zoo_policy_kwargs(text: str, path: str) -> dict[str, Any]:
     """``policy_kwargs`` written as the zoo writes it, ``dict(key=value, ...)`` with literal values and
     ``nn.<Activation>`` names, read without evaluating it (a file must not run code)."""
-    import ast
+    from .configfile import literal_call
 
-    names = {"nn.Tanh": "tanh", "nn.ReLU": "relu", "nn.ELU": "elu", "nn.LeakyReLU": "leaky_relu"}
-    bad = ValueError(f"{path}: `policy_kwargs` {text!r}: a string must be dict(key=value, ...) with literal values "
-                     f"and activation_fn one of {', '.join(names)} (it is read, not evaluated)")
-    try:
-        node = ast.parse(text.strip(), mode="eval").body
-    except SyntaxError:
-        raise bad from None
-    if not (isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "dict" and not node.args):
-        raise bad
-    out: dict[str, Any] = {}
-    for kw in node.keywords:
-        if kw.arg is None:
-            raise bad
-        if kw.arg == "activation_fn":
-            name = ast.unparse(kw.value)
-            if name not in names:
-                raise bad
-            out[kw.arg] = names[name]
-            continue
-        try:
-            out[kw.arg] = ast.literal_eval(kw.value)
-        except ValueError:
-            raise bad from None
-    return out
+    return literal_call(text, f"{path}: `policy_kwargs`", ZOO_ACTIVATIONS)
+
+
+#: The activation names a zoo ``policy_kwargs`` string may use, and isobridge's names for them.
+ZOO_ACTIVATIONS = {"nn.Tanh": "tanh", "nn.ReLU": "relu", "nn.ELU": "elu", "nn.LeakyReLU": "leaky_relu"}
 
 
 def _git_revision() -> str:
@@ -305,43 +282,85 @@ def _plain_json(v: Any) -> Any:
     return v
 
 
-def _claim_out(out: str, overwrite: bool) -> str:
-    """A fresh staging folder beside ``out``; the run is written there and moved into place at the
-    end, so ``out`` never holds files of two runs. An existing ``out`` is refused unless
-    ``overwrite``, and even then only if it looks like a run folder."""
-    if not out or not out.strip():
-        raise ValueError("--out: empty path")
+#: The file that marks a folder as a run isobridge wrote (``isobridge train``, ``tune designs``, the
+#: shipped models): ``--overwrite`` replaces such a folder and nothing else.
+RUN_MARKER = ".isobridge-run"
+RUN_FORMAT = "isobridge-run/1"
+
+
+def write_run_marker(folder: str, algo: str, seed: int) -> None:
+    """Mark ``folder`` as a run folder of isobridge's (see :data:`RUN_MARKER`)."""
+    with open(os.path.join(folder, RUN_MARKER), "x") as f:
+        json.dump({"format": RUN_FORMAT, "algo": algo, "seed": int(seed)}, f)
+        f.write("\n")
+
+
+def is_run_folder(folder: str) -> bool:
+    """Whether ``folder`` is a real folder (not a link) holding isobridge's run marker (a regular
+    file, not a link, of the marker's format)."""
+    marker = os.path.join(folder, RUN_MARKER)
+    if os.path.islink(folder) or not os.path.isdir(folder) or os.path.islink(marker) or not os.path.isfile(marker):
+        return False
+    try:
+        with open(marker, encoding="utf-8") as f:
+            d = json.loads(f.read(4096))
+    except (OSError, ValueError):
+        return False
+    return isinstance(d, dict) and d.get("format") == RUN_FORMAT
+
+
+def check_replaceable(out: str, overwrite: bool, what: str = "--out") -> None:
+    """Refuse ``out`` unless it does not exist, is an empty folder, or (with ``overwrite``) is a run
+    folder isobridge wrote (:func:`is_run_folder`); never a link, never the current folder or one above it."""
+    if not out or not str(out).strip():
+        raise ValueError(f"{what}: empty path")
     if os.path.islink(out):
-        raise ValueError(f"--out {out}: a symbolic link; give the folder it points to")
-    out = os.path.normpath(out)
+        raise ValueError(f"{what} {out}: a symbolic link; give the folder it points to")
     here = os.path.realpath(os.getcwd())
     target = os.path.realpath(out)
     if here == target or here.startswith(target.rstrip(os.sep) + os.sep) or target == os.sep:
-        raise ValueError(f"--out {out}: the current folder or one above it; give a folder of its own for the run")
-    if os.path.exists(out):
-        if not os.path.isdir(out):
-            raise ValueError(f"--out {out}: exists and is not a folder")
-        if os.listdir(out):
-            if not overwrite:
-                raise ValueError(f"--out {out}: exists (a previous run?); pass --overwrite to replace it, or choose another folder")
-            if not any(os.path.exists(os.path.join(out, f)) for f in ("meta.json", "model.zip", "config.yml")):
-                raise ValueError(f"--out {out}: not an isobridge run folder (no meta.json, model.zip or config.yml); refusing to replace it")
+        raise ValueError(f"{what} {out}: the current folder or one above it; give a folder of its own for the run")
+    if not os.path.exists(out):
+        return
+    if not os.path.isdir(out):
+        raise ValueError(f"{what} {out}: exists and is not a folder")
+    if not os.listdir(out):
+        return
+    if not overwrite:
+        raise ValueError(f"{what} {out}: exists (a previous run?); pass --overwrite to replace it, or choose another folder")
+    if not is_run_folder(out):
+        raise ValueError(f"{what} {out}: not a run folder isobridge wrote (it has no {RUN_MARKER} marker); refusing to replace it")
+
+
+def _claim_out(out: str, overwrite: bool) -> str:
+    """A fresh staging folder beside ``out``; the run is written there and moved into place at the
+    end, so ``out`` never holds files of two runs. An existing ``out`` is refused unless
+    ``overwrite``, and even then unless it is a run folder isobridge wrote (:data:`RUN_MARKER`)."""
+    import tempfile
+
+    check_replaceable(out, overwrite)
+    out = os.path.normpath(out)
     parent = os.path.dirname(out) or "."
     os.makedirs(parent, exist_ok=True)
-    stage = os.path.join(parent, f".{os.path.basename(out)}.partial-{os.getpid()}")
-    if os.path.exists(stage):
-        shutil.rmtree(stage)
-    os.makedirs(stage)
-    return stage
+    return tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.partial-", dir=parent)
 
 
 def _publish(stage: str, out: str) -> None:
-    """Replace ``out`` by the finished run in ``stage``."""
+    """Replace ``out`` by the finished run in ``stage``; the old ``out`` only if it is still a run
+    folder isobridge wrote (checked again: the run may have taken hours)."""
+    import tempfile
+
     out = os.path.normpath(out)
     old = None
-    if os.path.exists(out):
-        old = os.path.join(os.path.dirname(out) or ".", f".{os.path.basename(out)}.old-{os.getpid()}")
-        os.rename(out, old)
+    if os.path.lexists(out):
+        if os.path.isdir(out) and not os.path.islink(out) and not os.listdir(out):
+            os.rmdir(out)
+        elif is_run_folder(out):
+            old = tempfile.mkdtemp(prefix=f".{os.path.basename(out)}.old-", dir=os.path.dirname(out) or ".")
+            os.rename(out, old)  # onto the empty folder: atomic
+        else:
+            raise ValueError(f"{out} changed while the run went on and is no longer a run folder isobridge wrote: the finished run "
+                             f"is in {stage}")
     os.rename(stage, out)
     if old is not None:
         shutil.rmtree(old)
@@ -419,21 +438,12 @@ def train(
         raise ValueError(f"--algo must be one of {ALGOS + SEARCH_ALGOS}, got {algo!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**31:
         raise ValueError(f"--seed must be a whole number in [0, 2**31), got {seed!r}")
-    hp = load_hyperparams(algo, config)
-    source = hp.pop("_source")
-    resolved = copy.deepcopy(hp)
-    if timesteps is not None:
-        if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
-            raise ValueError(f"--timesteps must be a whole number >= 1, got {timesteps!r}")
-        resolved["n_timesteps"] = timesteps
+    resolved, source = _resolve(algo, config, timesteps)
     n_timesteps = resolved["n_timesteps"]
     n_envs = resolved["n_envs"]
-    # The draws default to isobridge.draws; the resolved ranges are recorded with the model (config.yml).
-    env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in DEFAULT_RANGES.items()}, **resolved.get("env_kwargs", {})}
-    env_kwargs.setdefault("suite", "train")
-    resolved["env_kwargs"] = env_kwargs
     final_out = os.fspath(out_dir) if out_dir is not None else os.path.join("runs", algo, f"seed{seed}")
     out = _claim_out(final_out, overwrite)
+    write_run_marker(out, algo, seed)
     try:
         if algo in SEARCH_ALGOS:
             from .search import search_into
@@ -451,10 +461,9 @@ def train(
     return meta
 
 
-def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source: str, n_timesteps: int, n_envs: int,
-                progress_bar: bool, tensorboard: bool, cmdline: Sequence[str] | None) -> dict[str, Any]:
-    import yaml
-    import stable_baselines3 as sb3
+def _build_learner(algo: str, seed: int, resolved: dict[str, Any], source: str, n_envs: int, tb_dir: str | None) -> tuple[Any, ...]:
+    """The SB3 learner of ``resolved`` (a resolved hyperparameter section) on its batch env:
+    ``(model, venv, raw, residual_spec, base, normalize, cls)``; errors name ``source``."""
     import torch
     from stable_baselines3.common.noise import NormalActionNoise
     from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
@@ -465,23 +474,16 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     from .sb3 import ResidualActionVecEnv, make_vec_env
 
     env_kwargs = resolved["env_kwargs"]
-    eval_freq = int(resolved.get("eval_freq", max(n_timesteps // 10, 1)))
-    eval_seeds = list(resolved.get("eval_seeds", [0]))
-    threads = int(resolved.get("torch_threads", 1))
     algo_kwargs = {k: v for k, v in resolved.items() if k not in ISOBRIDGE_KEYS}
     policy = resolved.get("policy")
     if "policy_kwargs" in algo_kwargs:
         algo_kwargs["policy_kwargs"] = _policy_kwargs(algo_kwargs["policy_kwargs"])
-
-    revision = _git_revision()  # at the start: the code this run imported
-    from .sb3 import set_torch_threads
-
-    threads = set_torch_threads(threads) or torch.get_num_threads()  # ISOBRIDGE_TORCH_THREADS overrides
     set_random_seed(seed)
-    t0 = time.time()
     try:
         raw = make_vec_env(n_envs, seed=ENV_SEED_STRIDE * seed, torch_threads=None, **env_kwargs)
     except TypeError as e:
+        raise ValueError(f"{source}: env_kwargs: {e}") from None
+    except ValueError as e:
         raise ValueError(f"{source}: env_kwargs: {e}") from None
     residual = resolved.get("residual")
     if residual is None and "residual_scale" in resolved:
@@ -504,17 +506,16 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         if not issubclass(cls, OffPolicyAlgorithm):
             raise ValueError(f"{source}: `noise_type` / `noise_std` are for the off-policy learners (SAC, TD3, TQC), not {algo}")
         if noise != "normal" or isinstance(std, bool) or not isinstance(std, (int, float)) or not (std >= 0 and math.isfinite(std)):
-            raise ValueError(f"{source}: action noise is `noise_type: normal` with `noise_std: <number >= 0>`, got {noise!r} / {std!r}")
+            raise ValueError(f"{source}: action noise is `noise_type: normal` with `noise_std: <number >= 0>`, got {short(noise)} / {short(std)}")
         algo_kwargs["action_noise"] = NormalActionNoise(np.zeros(1), np.full(1, float(std)))
     if policy is None:
         policy = mlp_policy_name(cls)
     try:
-        model = cls(policy, venv, seed=seed, device="cpu", verbose=0,
-                    tensorboard_log=os.path.join(out, "tb") if tensorboard else None, **algo_kwargs)
+        model = cls(policy, venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb_dir, **algo_kwargs)
     except TypeError as e:
-        raise ValueError(f"{source}: a hyperparameter {algo.upper()} does not take: {e}") from None
-    except (AssertionError, ValueError) as e:  # SB3 checks its arguments with asserts
-        raise ValueError(f"{source}: a hyperparameter {algo.upper()} refuses: {' '.join(str(e).split()) or type(e).__name__}") from None
+        raise ValueError(f"{source}: a hyperparameter {algo.upper()} does not take: {' '.join(str(e).split())[:300]}") from None
+    except (AssertionError, ValueError, KeyError) as e:  # SB3 checks its arguments with asserts
+        raise ValueError(f"{source}: a hyperparameter {algo.upper()} refuses: {' '.join(str(e).split())[:300] or type(e).__name__}") from None
     if resolved.get("zero_init_action", False):
         _zero_action_layer(model)
     if "init_log_std" in resolved:
@@ -522,10 +523,66 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         # SAC's and TQC's actors without gSDE have a log-std layer; with gSDE it is a parameter.
         log_std = getattr(getattr(model, "actor", None), "log_std", None)
         if not isinstance(log_std, torch.nn.Linear) or isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ValueError(f"{source}: `init_log_std` is a number, for SAC or TQC without use_sde only (got {v!r} with {algo})")
+            raise ValueError(f"{source}: `init_log_std` is a number, for SAC or TQC without use_sde only (got {short(v)} with {algo})")
         with torch.no_grad():
             model.actor.log_std.weight.zero_()
             model.actor.log_std.bias.fill_(float(v))
+    return model, venv, raw, residual_spec, base, norm, cls
+
+
+def _resolve(algo: str, config: str | os.PathLike[str] | None, timesteps: int | None) -> tuple[dict[str, Any], str]:
+    """The hyperparameters of ``algo`` from ``config`` with the budget and the draws' defaults
+    resolved, as a run records them; and the file they came from."""
+    hp = load_hyperparams(algo, config)
+    source = hp.pop("_source")
+    resolved = copy.deepcopy(hp)
+    if timesteps is not None:
+        if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
+            raise ValueError(f"--timesteps must be a whole number >= 1, got {timesteps!r}")
+        resolved["n_timesteps"] = timesteps
+    # The draws default to isobridge.draws; the resolved ranges are recorded with the model (config.yml).
+    env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in DEFAULT_RANGES.items()}, **resolved.get("env_kwargs", {})}
+    env_kwargs.setdefault("suite", "train")
+    resolved["env_kwargs"] = env_kwargs
+    return resolved, source
+
+
+def check_config(algo: str, config: str | os.PathLike[str] | None = None) -> None:
+    """Build what ``isobridge train --algo algo --config config`` would train, and nothing more: every
+    setting is checked now (a bad learning rate, an argument the learner does not take), so a sweep
+    fails before its first trial, in one line naming the file."""
+    resolved, source = _resolve(algo, config, None)
+    if algo in SEARCH_ALGOS:
+        from .env import SlidingBridgeEnv
+        from .search import _check
+
+        _check(resolved, source)
+        kwargs = {k: v for k, v in resolved["env_kwargs"].items() if k not in ("reward_weights",)}
+        try:
+            SlidingBridgeEnv(**kwargs)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{source}: env_kwargs: {e}") from None
+        return
+    model, venv, *_ = _build_learner(algo, 0, resolved, source, int(resolved["n_envs"]), None)
+    venv.close()
+    del model
+
+
+def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source: str, n_timesteps: int, n_envs: int,
+                progress_bar: bool, tensorboard: bool, cmdline: Sequence[str] | None) -> dict[str, Any]:
+    import yaml
+    import stable_baselines3 as sb3
+    import torch
+
+    env_kwargs = resolved["env_kwargs"]
+    eval_freq = int(resolved.get("eval_freq", max(n_timesteps // 10, 1)))
+    eval_seeds = list(resolved.get("eval_seeds", [0]))
+    revision = _git_revision()  # at the start: the code this run imported
+    from .sb3 import set_torch_threads
+
+    threads = set_torch_threads(int(resolved.get("torch_threads", 1))) or torch.get_num_threads()  # ISOBRIDGE_TORCH_THREADS overrides
+    t0 = time.time()
+    model, venv, raw, residual_spec, base, norm, cls = _build_learner(algo, seed, resolved, source, n_envs, os.path.join(out, "tb") if tensorboard else None)
     n_pending = int(raw.observation_space.shape[0]) - _core.OBS_MEASURED
     tracker = ValidationTracker(env_kwargs, eval_seeds, n_pending)
     callback = _make_callback(tracker, venv, out, eval_freq, base, residual_spec, t0)
@@ -598,4 +655,5 @@ def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str, left_ke
     fig.savefig(path)
 
 
-__all__ = ["ENV_SEED_STRIDE", "load_hyperparams", "plot_curve", "train", "zoo_layout"]
+__all__ = ["ENV_SEED_STRIDE", "RUN_MARKER", "check_config", "check_replaceable", "is_run_folder", "load_hyperparams", "plot_curve", "train", "write_run_marker",
+           "zoo_layout"]

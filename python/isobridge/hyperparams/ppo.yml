@@ -16,7 +16,8 @@ isobridge/SlidingBridge-v0:
     # The episode draws (PGA, friction, actuator) are the env's defaults: isobridge.draws.
     # The return carries the benchmark's criteria: each rise of the episode's peak acceleration and
     # displacement is paid (peak_*), plus a light displacement cost and the acceleration jumps the
-    # policy's own command changes cause (command_rate). Ending past the stroke costs 1 per step left.
+    # policy's own command changes cause (command_rate). A deck that reaches the stroke strikes its stop
+    # and the episode runs on: the impact is paid by the peak terms (termination_per_step charges divergence).
     reward_weights: {accel: 0.0, disp: 1.0, force: 0.0, peak_accel: 300, peak_disp: 100, command_rate: 300,
                      termination_per_step: 1.0}
   # Learn a correction to the tuned delay-compensated classical law, starting exactly at it.

@@ -27,13 +27,14 @@ def test_registered_and_check_env_passes():
     check_env(make(render_mode="rgb_array").unwrapped)
 
 
-def test_default_suite_is_fema_farfield():
+def test_default_suite_is_the_training_split():
     env = gym.make(isobridge.ENV_ID)
-    assert env.unwrapped.suite_name == "farfield"
-    assert len(env.unwrapped.motions) == 44
+    assert env.unwrapped.suite_name == "train"
+    assert len(env.unwrapped.motions) == 60 + 24  # FEMA P695 records of nine earthquakes and the synthetic motions
     obs, info = env.reset(seed=0)
-    assert info["record"].startswith("fema:farfield:")
+    assert info["record"].startswith(("fema:", "synthetic:train:"))
     assert 0.2 <= info["pga_g"] <= 0.6
+    assert gym.make(isobridge.ENV_ID, suite="farfield").unwrapped.suite_name == "farfield"  # every other suite by name
 
 
 def rollout(env, seed, actions=None, n=300):
@@ -147,7 +148,7 @@ def test_truncation_at_record_plus_tail_and_metrics_in_info():
 
 
 def test_stroke_termination_is_penalized_and_finite():
-    env = make(params={"stroke_limit_m": 0.005}, pga_g=0.6)
+    env = make(params={"stroke_limit_m": 0.005}, pga_g=0.6, stop_at_stroke=True)
     env.reset(seed=1)
     while True:
         obs, r, term, trunc, info = env.step(np.ones(1, np.float32))
@@ -159,7 +160,7 @@ def test_stroke_termination_is_penalized_and_finite():
 
 
 def test_stop_at_stroke_off_keeps_the_episode_and_the_flag():
-    env = make(params={"stroke_limit_m": 0.005, "tail_s": 0.0}, pga_g=0.6, stop_at_stroke=False)
+    env = make(params={"stroke_limit_m": 0.005, "tail_s": 0.0}, pga_g=0.6)  # off by default: the deck strikes its stop and goes on
     env.reset(seed=1)
     seen = False
     while True:

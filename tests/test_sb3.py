@@ -68,7 +68,7 @@ def test_the_fused_step_equals_the_gymnasium_vector_step(limit):
 
     n = 6
     suite = [isobridge.synthetic(s, duration_s=d, rise_s=0.2, strong_end_s=0.6) for s, d in enumerate((0.8, 1.3))]
-    kw = dict(suite=suite, params={"tail_s": 0.2, "stroke_limit_m": 0.02}, max_episode_steps=limit)
+    kw = dict(suite=suite, params={"tail_s": 0.2, "stroke_limit_m": 0.02}, max_episode_steps=limit, stop_at_stroke=True)
     sb = make_vec_env(n, seed=3, **kw)
     gv = SlidingBridgeVectorEnv(num_envs=n, autoreset_mode=AutoresetMode.SAME_STEP, **kw)
     obs = sb.reset()

@@ -47,13 +47,14 @@ def test_the_population_gives_each_candidate_its_own_rows():
 def test_a_short_search_writes_a_folder_that_loads_and_benches(tmp_path, capsys):
     hp = load_hyperparams("cma")
     hp.pop("_source")
-    hp.update(n_timesteps=1, n_envs=2, seeds_per_generation=1, popsize=4, eval_seeds=[0])
+    hp.update(n_timesteps=200_000, n_envs=2, seeds_per_generation=1, popsize=4, eval_seeds=[0])
     hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 0.0})
     cfg = tmp_path / "cma.yml"
     cfg.write_text(yaml.safe_dump({ENV_ID: hp}))
     out = tmp_path / "run"
     meta = train("cma", seed=0, config=cfg, out_dir=out, progress_bar=False)
-    assert meta["algo"] == "cma" and meta["generations"] == 1 and meta["timesteps_done"] > 0
+    # Whole generations within the budget: never more steps than it gives.
+    assert meta["algo"] == "cma" and meta["generations"] >= 1 and 0 < meta["timesteps_done"] <= 200_000
     for f in ("policy.json", "final_policy.json", "meta.json", "config.yml", "cmdline.txt", "curve.csv", "curve.png"):
         assert (out / f).is_file(), f
     pol = load_model(out)
@@ -102,7 +103,7 @@ def test_the_mlp_family_starts_at_its_base_and_acts_per_row():
 def test_a_short_mlp_search_loads_as_its_family(tmp_path):
     hp = load_hyperparams("cma")
     hp.pop("_source")
-    hp.update(n_timesteps=1, n_envs=2, seeds_per_generation=1, popsize=4, eval_seeds=[0], family="mlp-residual", hidden=3, hidden_sigma=0.2)
+    hp.update(n_timesteps=200_000, n_envs=2, seeds_per_generation=1, popsize=4, eval_seeds=[0], family="mlp-residual", hidden=3, hidden_sigma=0.2)
     hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 0.0})
     cfg = tmp_path / "cma.yml"
     cfg.write_text(yaml.safe_dump({ENV_ID: hp}))

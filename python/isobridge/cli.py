@@ -38,11 +38,11 @@ from typing import Any, Sequence
 
 from .registry import REGISTRY
 from .policies import ALGOS, SEARCH_ALGOS
-from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
+from .controllers import PAPER_Q22_DEFAULT, ControllerError, paper_gain_kg
 from .motions import MAX_PGA_G, UNITS, resolve
 from .suites import suite as load_suite
 from .params import default_params, make_params
-from .env import NO_RANDOMIZATION, equivalent_delay_s
+from .env import NO_RANDOMIZATION, equivalent_delay_s, fixed_draws, with_drawn_df
 from .simulate import CONTROLLERS, simulate
 
 
@@ -185,7 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     pb.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter's default (repeatable)")
     pb.add_argument("--json", action="store_true", help="print JSON (default: a table)")
     pb.add_argument("--no-progress", action="store_true", help="no progress bar")
-    pb.add_argument("--models", default="baselines/models", help="with --all: the folder of <algo>/seed<S>/ trained models (default baselines/models)")
+    pb.add_argument("--models", default=None, help="with --all: the folder of <algo>/seed<S>/ trained models (default: baselines/models here, "
+                                                   "else the shipped models of the checkout isobridge runs from)")
     pb.add_argument("--ray", nargs="?", const=True, default=False, metavar="ADDRESS",
                     help="shard the episodes over Ray: the cluster at ADDRESS (ray start --head prints it), or without one a local Ray "
                          "started here; the numbers are the local run's")
@@ -213,7 +214,8 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--algo", required=True, choices=ALGOS + SEARCH_ALGOS,
                     help="an SB3 learner (tqc and ppo_lstm, RecurrentPPO, from sb3-contrib), or cma: direct policy search (isobridge.search)")
     pt.add_argument("--seed", type=_seed, default=0)
-    pt.add_argument("--timesteps", type=int, default=None, help="training budget in env steps (default: the config's n_timesteps)")
+    pt.add_argument("--timesteps", type=int, default=None, help="training budget in env steps (default: the config's n_timesteps); "
+                                                                "cma runs whole generations within it, SB3 rounds it up to whole rollouts")
     pt.add_argument("--config", default=None, help="hyperparameter YAML, keyed by env id (default: the shipped one for --algo)")
     pt.add_argument("--out", default=None, help="output directory (default runs/<algo>/seed<S>)")
     pt.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -329,7 +331,8 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     from .benchmark import resolve_controller
     from .evaluation import evaluate
 
-    params = make_params(_set_pairs(args.set))
+    overrides = _set_pairs(args.set)
+    params = make_params(with_drawn_df(overrides) if args.randomize else overrides)
     # The classical laws decode observations and scale commands with the episode's parameters.
     ctrl = controller(args.controller, args.q22, params) if args.q22 is not None else resolve_controller(args.controller, params=params)
     m = resolve(args.record, dt=args.dt, max_pga_g=args.max_pga, unit=args.unit)
@@ -340,6 +343,8 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     kwargs: dict[str, Any] = dict(pga_g=None, params=params, **ctrl.env_kwargs)
     if not args.randomize:
         kwargs.update(NO_RANDOMIZATION)
+    else:  # the env draws what was not set; a drawn parameter given with --set is fixed at its value
+        kwargs.update(params=overrides, **fixed_draws(overrides))
     row = evaluate(ctrl.controller, suite=[m], seeds=[args.seed], env_kwargs=kwargs, options=ctrl.options,
                    n_envs=1, progress=False, name=ctrl.name).iloc[0].to_dict()
     drawn = ("fmax", "df", "delay_s", "servo_freq_hz", "servo_damping_ratio")
@@ -365,11 +370,11 @@ def cmd_bench(args: argparse.Namespace) -> None:
     where: dict[str, Any] = {}
     if args.ray is not False:
         where = dict(executor="ray", address=None if args.ray is True else args.ray)
+    if args.models is not None and not args.all:
+        raise CliError("--models goes with --all (one controller is --controller DIR)")
     if args.all:
-        import os
-
         results = bench_all(split=args.split, seeds=args.seeds, params=_set_pairs(args.set),
-                            models_root=args.models if os.path.isdir(args.models) else None, progress=not args.no_progress, **where)
+                            models_root=_models_root(args.models), progress=not args.no_progress, **where)
         print(json.dumps([dict(r) for r in results], indent=2) if args.json else table(results))
         return
     r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress, **where)
@@ -381,12 +386,34 @@ def cmd_bench(args: argparse.Namespace) -> None:
             print(f"{k:<20} {v:.6g}" if isinstance(v, float) else f"{k:<20} {v}")
 
 
+def _models_root(given: str | None) -> str | None:
+    """The folder ``bench --all`` takes its trained models from: ``given`` (which must hold some), or
+    ``baselines/models`` in the current folder, or the shipped models of the checkout this package
+    runs from; None (with a note on stderr) when there are none."""
+    import os
+
+    from .benchmark import model_dirs, shipped_models_root
+
+    if given is not None:
+        if not os.path.isdir(given):
+            raise CliError(f"--models {given}: no such folder")
+        if not model_dirs(given):
+            raise CliError(f"--models {given}: no trained models in it (folders <algo>/seed<S>/ holding meta.json and model.zip or policy.json)")
+        return given
+    for root in ("baselines/models", shipped_models_root()):
+        if root is not None and os.path.isdir(root) and model_dirs(root):
+            return root
+    print("isobridge: note: no trained models found (no baselines/models here or beside the package): ranking the registered "
+          "controllers only; --models DIR adds yours", file=sys.stderr)
+    return None
+
+
 def cmd_tune(args: argparse.Namespace) -> None:
     from . import tuning
 
     if args.what == "classical":
         t = tuning.tune_classical(args.seeds, args.q22 or tuning.Q22_GRID, args.beta or tuning.BETA_GRID, address=args.ray,
-                                  storage=args.storage)
+                                  storage=args.storage, out=args.out)
         paths = tuning.write_classical(t, args.out, install=args.install)
         print(tuning.classical_markdown(t))
         print("wrote " + ", ".join(paths))
@@ -409,6 +436,10 @@ def cmd_train(args: argparse.Namespace) -> None:
     meta = train(args.algo, seed=args.seed, timesteps=args.timesteps, config=args.config, out_dir=args.out,
                  progress_bar=not args.no_progress, tensorboard=not args.no_tensorboard, cmdline=argv, overwrite=args.overwrite)
     kept = meta["kept_checkpoint"]
+    done, budget = int(meta["timesteps_done"]), int(meta["n_timesteps"])
+    if done > budget:  # SB3 stops at the end of the rollout (or training round) that reaches the budget
+        print(f"isobridge: note: {done:,} env steps for a budget of {budget:,}: stable-baselines3 collects whole rollouts "
+              f"(n_steps x n_envs) and stops at the end of the one that reaches the budget", file=sys.stderr)
     print(f"trained {args.algo} seed {args.seed}: {meta['timesteps_done']} steps in {meta['wall_time_s']:.0f} s; "
           f"kept the checkpoint at {kept.get('timesteps')} steps: validation peak accel / passive "
           f"{kept.get('val_peak_accel_ratio', float('nan')):.3f}, peak disp {1000 * kept.get('val_peak_disp_m', float('nan')):.1f} mm "
@@ -423,10 +454,10 @@ def cmd_convert_model(args: argparse.Namespace) -> None:
 
     if not os.path.isdir(args.folder):
         raise CliError(f"{args.folder}: not a folder")
-    written = convert_pickled_normalization(args.folder)
+    # Everything is checked, and the converted folder loads without unpickling, before a pickle goes.
+    written = convert_pickled_normalization(args.folder, verify=load_model)
     if not written:
         raise CliError(f"{args.folder}: no *vecnormalize.pkl to convert")
-    load_model(args.folder)  # the converted folder loads without unpickling
     for w in written:
         print(w if w.startswith("(") else f"wrote {w}")
 
@@ -445,23 +476,48 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.argv = argv
         {"params": cmd_params, "simulate": cmd_simulate, "compare": cmd_compare, "evaluate": cmd_evaluate,
          "bench": cmd_bench, "tune": cmd_tune, "train": cmd_train, "convert-model": cmd_convert_model}[args.command](args)
+        sys.stdout.flush()  # here, so that a closed pipe is met inside the handlers below, not at exit
+    except BrokenPipeError:  # output piped to `head` or `true`: stop quietly (and flush nothing more at exit)
+        _quiet_stdout()
+        return 0
+    except ControllerError as e:  # the user's controller failed: its error, not bad input
+        if os.environ.get("ISOBRIDGE_DEBUG"):
+            raise
+        print(f"isobridge: error: {_one_line(str(e))} (ISOBRIDGE_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
     except (CliError, ValueError, OSError, RuntimeError) as e:
-        msg = " ".join(str(e).split())
-        print(f"isobridge: error: {msg}", file=sys.stderr)
+        if os.environ.get("ISOBRIDGE_DEBUG"):
+            raise
+        print(f"isobridge: error: {_one_line(str(e)) or type(e).__name__}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("isobridge: interrupted", file=sys.stderr)
         return 130
-    except BrokenPipeError:  # output piped to `head`: stop quietly (and flush nothing more at exit)
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return 0
-    except Exception as e:  # noqa: BLE001 - anything else (a user's controller, a bug): one line, not a traceback
+    except MemoryError:
+        print("isobridge: error: out of memory", file=sys.stderr)
+        return 1
+    except Exception as e:  # noqa: BLE001 - anything else (a bug): one line, not a traceback
         if os.environ.get("ISOBRIDGE_DEBUG"):
             raise
-        msg = " ".join(str(e).split())[:500]
-        print(f"isobridge: error: {type(e).__name__}: {msg} (ISOBRIDGE_DEBUG=1 shows the traceback)", file=sys.stderr)
+        print(f"isobridge: error: {type(e).__name__}: {_one_line(str(e))} (ISOBRIDGE_DEBUG=1 shows the traceback)", file=sys.stderr)
         return 1
     return 0
+
+
+def _one_line(text: str, limit: int = 800) -> str:
+    """A message as one line of at most ``limit`` characters (a message can quote a whole input)."""
+    msg = " ".join(text[: 4 * limit].split())
+    return msg if len(msg) <= limit else msg[: limit - 3] + "..."
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null, so that the interpreter's flush at exit does not fail again."""
+    import os
+
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except OSError:
+        pass
 
 
 if __name__ == "__main__":

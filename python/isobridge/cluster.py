@@ -53,13 +53,16 @@ def connect(address: str | None = None) -> Any:
 
 
 def _probe(address: str, timeout_s: float = 5.0) -> None:
-    """Refuse, at once, a ``host:port`` where nothing listens: Ray itself would retry for minutes.
-    (``auto`` and ``ray://`` client addresses are left to Ray.)"""
+    """Refuse, at once, a ``host:port`` or ``ray://host:port`` (Ray Client) where nothing listens: Ray
+    itself would retry for half a minute or more. (``auto`` and other schemes are left to Ray.)"""
     import socket
 
-    if address == "auto" or "://" in address:
+    if address == "auto":
         return
-    host, sep, port = address.rpartition(":")
+    scheme, sep, rest = address.partition("://")
+    if sep and scheme != "ray":
+        return  # another client scheme: left to Ray
+    host, sep, port = (rest if sep else address).rpartition(":")
     if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
         raise ValueError(f"--ray {address!r}: expected HOST:PORT (as `ray start --head` prints it), 'auto' or ray://HOST:PORT")
     try:

@@ -26,6 +26,18 @@ import numpy as np
 from . import _core
 from .params import G, OBS, default_params
 
+class ControllerError(Exception):
+    """A controller of the user's (a ``module:attr``, a callable, a model's ``predict``) raised while
+    it was built or asked for actions. Not a ValueError: the input to isobridge was fine, the
+    controller's own code failed. The original exception is the ``__cause__``."""
+
+
+def controller_failed(name: str, e: BaseException) -> ControllerError:
+    """The :class:`ControllerError` for controller ``name`` having raised ``e``."""
+    msg = " ".join(str(e).split()) or "(no message)"
+    return ControllerError(f"controller {name!r} raised {type(e).__name__}: {msg}")
+
+
 #: The paper's Q(2,2): passive and the three tested gains; the default is Table 1's (exported by the core).
 PAPER_Q22 = tuple(_core.PAPER_Q22)
 PAPER_Q22_DEFAULT: float = _core.PAPER_Q22_DEFAULT

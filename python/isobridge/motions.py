@@ -183,6 +183,7 @@ class MotionView:
                              f"(0 to {self.duration:g} s) and have a length > 0")
         n = self.stop - self.start
         i0 = int(round(start_s / self.dt))
+        length_s = min(float(length_s), self.duration)  # to the end at most (and a huge length stays a number of samples)
         i1 = min(n, max(i0 + 1, i0 + int(round(length_s / self.dt))))
         i0 = min(i0, i1 - 1)
         name = f"{self.name} [{i0 * self.dt:.2f}-{i1 * self.dt:.2f} s]"

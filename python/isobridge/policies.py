@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from .configfile import short
 from .modelio import NORMALIZATION, PICKLED_NORMALIZATION, ModelFileError, load_sb3, read_json, read_normalization
 
 #: The SB3 learners ``isobridge train`` runs, by rl-baselines3-zoo's names, and where each class lives:
@@ -127,9 +128,9 @@ def read_meta(folder: str) -> dict[str, Any]:
     for key, kind in (("seed", int), ("n_pending", int), ("normalize_obs", bool), ("env_kwargs", dict)):
         v = meta.get(key)
         if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
-            raise ModelFileError(f"{meta_path}: `{key}` must be {kind.__name__}, got {v!r}")
+            raise ModelFileError(f"{meta_path}: `{key}` must be {kind.__name__}, got {short(v)}")
     if meta.get("residual") is not None and not isinstance(meta["residual"], dict):
-        raise ModelFileError(f"{meta_path}: `residual` must be a mapping or null, got {meta['residual']!r}")
+        raise ModelFileError(f"{meta_path}: `residual` must be a mapping or null, got {short(meta['residual'])}")
     return meta
 
 
@@ -181,7 +182,7 @@ def load_model(path: str | os.PathLike[str]) -> Any:
         raise ModelFileError(f"{meta_path}: says the model was trained on normalized observations, but {norm_path} is missing")
     scale = spec.get("scale", 1.0) if isinstance(spec, dict) else 1.0
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
-        raise ModelFileError(f"{meta_path}: residual.scale must be a number in (0, 1], got {scale!r}")
+        raise ModelFileError(f"{meta_path}: residual.scale must be a number in (0, 1], got {short(scale)}")
     return LearnedPolicy(model, normalizer, meta, os.fspath(path), base, float(scale))
 
 
@@ -194,9 +195,9 @@ def residual_spec_of(residual: Any, source: str, scale: Any = 1.0) -> dict[str, 
 
     bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
     if residual not in bases:
-        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {residual!r}")
+        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {short(residual)}")
     if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
-        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {scale!r}")
+        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {short(scale)}")
     return {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
 
 
@@ -210,17 +211,17 @@ def residual_base(spec: Any, where: str = "residual") -> Any | None:
     from .controllers import StiffnessPredictor, from_spec
 
     if not isinstance(spec, dict):
-        raise ValueError(f"{where}: `residual` must be a mapping, got {spec!r}")
+        raise ValueError(f"{where}: `residual` must be a mapping, got {short(spec)}")
     if "law" in spec:
         try:
             return from_spec(spec)
         except (KeyError, TypeError, ValueError) as e:
-            raise ValueError(f"{where}: `residual` {spec!r}: {e}") from None
+            raise ValueError(f"{where}: `residual` {short(spec)}: {e}") from None
     if spec.get("controller") != "predictor" or not isinstance(spec.get("beta"), (int, float)):
-        raise ValueError(f"{where}: `residual` must name a classical law ({{law: ..., ...}}) or be {{controller: predictor, beta: <number>}}, got {spec!r}")
+        raise ValueError(f"{where}: `residual` must name a classical law ({{law: ..., ...}}) or be {{controller: predictor, beta: <number>}}, got {short(spec)}")
     beta = float(spec["beta"])
     if not (math.isfinite(beta) and 0 <= beta <= 100):
-        raise ValueError(f"{where}: residual.beta must be a finite number within [0, 100], got {spec['beta']!r}")
+        raise ValueError(f"{where}: residual.beta must be a finite number within [0, 100], got {short(spec['beta'])}")
     return StiffnessPredictor(beta)
 
 

@@ -42,7 +42,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .controllers import PAPER_Q22_DEFAULT, PaperLaw, StiffnessPredictor
+from .controllers import PAPER_Q22_DEFAULT, PaperLaw, StiffnessPredictor, controller_failed
 
 LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
 #: The ideal actuator of the paper's analytical model (Table 2): no delay, no servo loop, no lag, a
@@ -159,7 +159,10 @@ def load_spec(spec: str) -> Any:
             raise ValueError(f"controller {spec!r}: module {mod_name!r} has no attribute {attr!r}")
         obj = getattr(obj, part)
     if inspect.isclass(obj) or (callable(obj) and not hasattr(obj, "predict") and _takes_no_arguments(obj)):
-        obj = obj()
+        try:
+            obj = obj()
+        except (Exception, SystemExit) as e:  # the user's factory failed (or tried to exit): say whose it was
+            raise controller_failed(spec, e) from e
     if not (hasattr(obj, "predict") or callable(obj)):
         raise ValueError(f"controller {spec!r} is neither an obs -> action callable nor has predict()")
     return obj
@@ -173,13 +176,29 @@ def _takes_no_arguments(f: Callable[..., Any]) -> bool:
     return all(p.default is not p.empty or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params)
 
 
+def in_loop_paper(spec: str) -> Controller:
+    """``paper:<Q22>``: the paper's law at that Q22 in the physics loop, on the episode's actuator (not
+    sampled like the table's computer: a reference, listed and not ranked)."""
+    text = spec.partition(":")[2]
+    try:
+        q = float(text)
+    except ValueError:
+        raise ValueError(f"controller {spec!r}: expected paper:<Q22>, Q22 a number") from None
+    if not np.isfinite(q) or q < 0:
+        raise ValueError(f"controller {spec!r}: Q22 must be a finite number >= 0")
+    return Controller(spec, f"paper:{q:g}", description=f"eq. (14), Q22 = {q:g}, in the physics loop, through the episode's actuator",
+                      q22=q, in_loop=True, ranked=False)
+
+
 def resolve_controller(spec: Any, params: Mapping[str, float] | None = None) -> Any:
     """A :class:`isobridge.registry.Controller` for a registered name, a trained-model folder or
     ``model.zip``, ``module:attr``, or a controller object (callable or with ``predict``)."""
     if isinstance(spec, Controller):
         return spec
     if isinstance(spec, str):
-        if ":" in spec and not os.path.exists(spec) and not spec.startswith("paper:"):
+        if spec.startswith("paper:") and not os.path.exists(spec):
+            return in_loop_paper(spec)
+        if ":" in spec and not os.path.exists(spec):
             obj = load_spec(spec)
             return Controller(spec, obj, description=f"user controller {spec}")
         return controller(spec, params=params)
@@ -188,4 +207,4 @@ def resolve_controller(spec: Any, params: Mapping[str, float] | None = None) -> 
     raise ValueError(f"controller {spec!r}: expected a registered name, a model folder, module:attr or a controller object")
 
 
-__all__ = ["load_spec", "resolve_controller", "BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]
+__all__ = ["in_loop_paper", "load_spec", "resolve_controller", "BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]

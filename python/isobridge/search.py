@@ -33,6 +33,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 
 from . import _core
+from .configfile import short
 
 POLICY_FILE = "policy.json"
 FORMAT = "isobridge-search-policy/1"
@@ -113,9 +114,9 @@ def family_of(name: Any, hidden: Any = None, where: str = "family") -> Family:
         return Family()
     if name == "mlp-residual":
         if isinstance(hidden, bool) or not isinstance(hidden, int) or not 1 <= hidden <= MAX_HIDDEN:
-            raise ValueError(f"{where}: `hidden` must be a whole number of units in [1, {MAX_HIDDEN}], got {hidden!r}")
+            raise ValueError(f"{where}: `hidden` must be a whole number of units in [1, {MAX_HIDDEN}], got {short(hidden)}")
         return MlpFamily(hidden)
-    raise ValueError(f"{where}: `family` must be one of {', '.join(FAMILIES)}, got {name!r}")
+    raise ValueError(f"{where}: `family` must be one of {', '.join(FAMILIES)}, got {short(name)}")
 
 
 def _base(spec: Mapping[str, Any] | None) -> Any:
@@ -220,13 +221,17 @@ def _check(hp: Mapping[str, Any], source: str) -> Family:
     for key, lo in (("popsize", 4), ("seeds_per_generation", 1)):
         v = hp.get(key)
         if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise ValueError(f"{source}: `{key}` must be a whole number >= {lo}, got {v!r}")
+            raise ValueError(f"{source}: `{key}` must be a whole number >= {lo}, got {short(v)}")
+    from .vector import MAX_NUM_ENVS
+
+    if hp["popsize"] * hp["n_envs"] > MAX_NUM_ENVS:
+        raise ValueError(f"{source}: `popsize` x `n_envs` = {hp['popsize'] * hp['n_envs']:,} rows in one wave: at most {MAX_NUM_ENVS:,}")
     if hp["n_envs"] % hp["seeds_per_generation"]:
         raise ValueError(f"{source}: `n_envs` (episodes per candidate per generation) must be a multiple of `seeds_per_generation`")
     for key in ("sigma0", "hidden_sigma"):
         s = hp.get(key, HIDDEN_SIGMA if key == "hidden_sigma" else None)
         if isinstance(s, bool) or not isinstance(s, (int, float)) or not 0 < s <= 1:
-            raise ValueError(f"{source}: `{key}` must be a number in (0, 1], got {s!r}")
+            raise ValueError(f"{source}: `{key}` must be a number in (0, 1], got {short(s)}")
     if "hidden_sigma" in hp and hp.get("family") != "mlp-residual":
         raise ValueError(f"{source}: `hidden_sigma` is for the mlp-residual family only")
     return family_of(hp.get("family", "linear-residual"), hp.get("hidden"), source)
@@ -269,7 +274,6 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     sigma0 = float(hp["sigma0"])
     x0, spread = family.start(_core.OBS_MEASURED + n_pending, sigma0, float(hp.get("hidden_sigma", HIDDEN_SIGMA)), np.random.default_rng([seed, 1]))
     es = cma.CMAEvolutionStrategy(x0, sigma0, {"popsize": lam, "seed": seed + 1, "verbose": -9, "CMA_stds": spread / sigma0})
-    tracker = ValidationTracker(hp["env_kwargs"], hp.get("eval_seeds", [0]), n_pending)
     eval_freq = int(hp.get("eval_freq", max(hp["n_timesteps"] // 10, 1)))
     rows: list[dict[str, Any]] = []
     best: dict[str, Any] | None = None
@@ -296,12 +300,35 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
             print(f"  gen {gen:4d}  steps {steps:>11,}  val J1 {v['val_peak_accel_ratio']:.4f}  disp {v['val_peak_disp_m'] / v['val_disp_limit_m']:.3f} of limit"
                   f"{'  kept' if better else ''}", file=sys.stderr, flush=True)
 
-    while steps < hp["n_timesteps"]:
+    from .params import make_params
+
+    p = make_params(env_kwargs.get("params"))
+    window = env_kwargs.get("window_s")
+
+    def episode_steps(m: Any) -> int:
+        """At most the control steps of an episode on ``m`` (it runs to its end; one step more for a
+        window's rounding to the record's samples)."""
+        seconds = (min(float(window), m.duration) if window is not None else m.duration) + p["tail_s"]
+        return max(1, int(np.ceil(seconds / p["control_dt_s"] - 1e-9))) + (window is not None)
+
+    def draw() -> tuple[list[Any], list[int], int]:
+        """The next generation's records and seeds, and the env steps it takes (candidates and baselines)."""
+        pick = [motions[i] for i in rng.choice(len(motions), size=min(per_seed, len(motions)), replace=False)]
+        seeds = [int(s) for s in rng.integers(0, 2**31, size=hp["seeds_per_generation"])]
+        return pick, seeds, (lam + 2) * len(seeds) * sum(episode_steps(m) for m in pick)
+
+    # The budget is honoured: a generation runs only if it fits in what is left (the validation
+    # episodes are not counted, as SB3's evaluations are not).
+    pick, seeds, cost = draw()
+    if cost > hp["n_timesteps"]:
+        raise ValueError(f"{source}: a budget of {hp['n_timesteps']:,} env steps is less than one generation of the search: {lam} candidates "
+                         f"and the 2 passive baselines on {len(pick) * len(seeds)} episodes take {cost:,} steps here; give at least that "
+                         "(--timesteps), or fewer episodes (n_envs) or candidates (popsize)")
+    tracker = ValidationTracker(hp["env_kwargs"], hp.get("eval_seeds", [0]), n_pending)
+    while steps + cost <= hp["n_timesteps"]:
         if steps >= next_eval:
             validate()
             next_eval = steps + eval_freq
-        pick = [motions[i] for i in rng.choice(len(motions), size=min(per_seed, len(motions)), replace=False)]
-        seeds = [int(s) for s in rng.integers(0, 2**31, size=hp["seeds_per_generation"])]
         passive = evaluate("passive", suite=pick, seeds=seeds, env_kwargs=kw, progress=False)
         lowfric = evaluate("passive", suite=pick, seeds=seeds, env_kwargs=kw, options=LOW_FRICTION, progress=False)
         cands = es.ask()
@@ -315,6 +342,7 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
         gen += 1
         candidate_steps += int(df.steps.sum())
         steps += int(df.steps.sum() + passive.steps.sum() + lowfric.steps.sum())
+        pick, seeds, cost = draw()
     validate()
     if best is None:  # a run too short for any candidate: keep its end
         rows[-1]["kept"] = True

@@ -23,6 +23,8 @@ from .env import DRAW_KEYS, INFO_SIGNALS, SlidingBridgeEnv
 from .simulate import summarize
 
 SIGNAL_KEYS = tuple(INFO_SIGNALS.values())  # the columns of Batch.signals, as info keys
+#: The most rows one vector env may have.
+MAX_NUM_ENVS = 1_000_000
 
 
 def _check_max_episode_steps(value: Any) -> None:
@@ -51,6 +53,9 @@ class SlidingBridgeVectorEnv(VectorEnv):
                  render_mode: str | None = None, max_episode_steps: int | None = None, **env_kwargs: Any):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
+        if num_envs > MAX_NUM_ENVS:
+            raise ValueError(f"num_envs = {num_envs}: at most {MAX_NUM_ENVS:,} rows (each holds about 7 KiB in Rust and a Python "
+                             "row object; 100,000 rows took 685 MB and a 27 s reset)")
         _check_max_episode_steps(max_episode_steps)
         try:
             self.autoreset_mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)

@@ -20,6 +20,8 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 import numpy as np
 
+from .configfile import short
+
 #: The wrapper's dotted name, as it appears in ``env_wrapper`` of the hyperparameter files.
 RESIDUAL_WRAPPER = "isobridge.wrappers.ResidualAction"
 
@@ -75,10 +77,10 @@ def residual_of_wrapper(entry: Any, source: str) -> tuple[str, float]:
     else:
         name, kwargs = None, None
     if name != RESIDUAL_WRAPPER:
-        raise ValueError(f"{source}: `env_wrapper` may hold only {RESIDUAL_WRAPPER} for isobridge train, got {entry!r}")
+        raise ValueError(f"{source}: `env_wrapper` may hold only {RESIDUAL_WRAPPER} for isobridge train, got {short(entry)}")
     kwargs = {} if kwargs is None else kwargs
     if not isinstance(kwargs, dict) or set(kwargs) - {"base", "scale"}:
-        raise ValueError(f"{source}: {RESIDUAL_WRAPPER} takes `base` and `scale`, got {kwargs!r}")
+        raise ValueError(f"{source}: {RESIDUAL_WRAPPER} takes `base` and `scale`, got {short(kwargs)}")
     return kwargs.get("base", "predictor"), kwargs.get("scale", 1.0)
 
 

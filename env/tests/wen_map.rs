@@ -36,7 +36,7 @@ fn coarse_steps_meet_the_converged_reference_and_converge() {
     // pulses at 0.54 g and at 1.0 g. The reference: RK4 on eq. (3) at 10 us.
     let law = |p: &BridgeParams| Controller::paper(100.62, 1.0, p.weight_n).unwrap();
     // Without the stop: at 1.0 g the passive deck slides past the stroke, and this measures the Wen
-    // map's sliding alone (tests/restraint.rs measures the scheme on the same pulse with the stop).
+    // map's sliding alone (tests/restraint/mod.rs measures the scheme on the same pulse with the stop).
     let cal = BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::default() };
     let ideal = BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..cal.clone() };
     for (name, pga) in [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 1.0)] {

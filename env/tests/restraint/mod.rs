@@ -4,7 +4,7 @@
 
 use isobridge_env::*;
 
-mod common;
+use super::common;
 
 /// A frictionless deck with a negligible spring (1000 s period), the ideal actuator and a short stroke.
 fn coasting(stroke: f64, beta: f64, dt: f64) -> BridgeParams {

@@ -337,7 +337,7 @@ def test_ctrl_c_on_tune_takes_its_ray_down(tmp_path):
                           "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
 
     def ours() -> list[str]:
-        ps = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout.splitlines()
+        ps = subprocess.run(["ps", "-ww", "-eo", "pid,args"], capture_output=True, text=True).stdout.splitlines()
         return [line for line in ps if str(ray_tmp) in line and "ps -eo" not in line]
 
     deadline = time.time() + 120

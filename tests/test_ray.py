@@ -105,16 +105,17 @@ def test_a_two_trial_tune_writes_the_tuning_tables(local_ray, tmp_path):
     from isobridge.controllers import StiffnessPredictor
     from isobridge.registry import LOW_FRICTION
 
-    t = tuning.tune_classical(seeds=[0], q22_grid=[100.62], beta_grid=[0.8])
+    # one setting of each law that is admissible on the validation split (tuning.md): the choice is it
+    t = tuning.tune_classical(seeds=[0], q22_grid=[5.0], beta_grid=[0.1])
     paths = tuning.write_classical(t, str(tmp_path))
     assert sorted(p.rsplit("/", 1)[1] for p in paths) == ["tuning.json", "tuning.md"]
-    assert json.loads((tmp_path / "tuning.json").read_text())["predictor_beta"] == 0.8
+    assert json.loads((tmp_path / "tuning.json").read_text())["predictor_beta"] == 0.1
     md = (tmp_path / "tuning.md").read_text()
-    assert "| predictor, beta | 0.8 |" in md and "| paper, Q22 | 100.62 |" in md
+    assert "| predictor, beta | 0.1 |" in md and "| paper, Q22 | 5 |" in md
     # a trial's numbers are the local evaluation's
     kw = dict(suite="validation", seeds=[0], progress=False)
     passive, low = isobridge.evaluate("passive", **kw), isobridge.evaluate("passive", options=LOW_FRICTION, **kw)
-    s = score(isobridge.evaluate(StiffnessPredictor(0.8), **kw), passive, low)
+    s = score(isobridge.evaluate(StiffnessPredictor(0.1), **kw), passive, low)
     assert t["predictor_grid"][0]["j1"] == s["j1"] and t["predictor_grid"][0]["mean_peak_disp_m"] == s["mean_peak_disp_m"]
 
 
@@ -141,14 +142,16 @@ def test_cli_bench_ray_and_tune_designs(tmp_path):
     for name in ("ZE_ppo", "CA_cma"):
         doc = yaml.safe_load((ROOT / "baselines" / "designs" / f"{name}.yml").read_text())
         hp = doc[ENV_ID]
-        hp.update(n_envs=2, eval_seeds=[0]) if name.endswith("ppo") else hp.update(eval_seeds=[0])
+        hp.update(n_envs=2, eval_seeds=[0])
         if name.endswith("ppo"):
             hp.update(n_steps=64, batch_size=64, n_epochs=1)
-        hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 1.0})
+        else:  # the search honours its budget in whole generations: a small one (4 candidates, 2 episodes)
+            hp.update(popsize=4, seeds_per_generation=1, eval_freq=1000)
+        hp["env_kwargs"] = dict(hp["env_kwargs"], params={"tail_s": 1.0}, window_s=5.0)
         f = tmp_path / f"T{name}.yml"
         f.write_text(f"# Design T{name}: {name} shrunk for a test.\n" + yaml.safe_dump(doc))
         designs.append(str(f))
-    r = _cli("tune", "designs", *designs, "--timesteps", "128", "--runs", str(tmp_path / "runs"))
+    r = _cli("tune", "designs", *designs, "--timesteps", "8000", "--runs", str(tmp_path / "runs"))
     assert r.returncode == 0, r.stderr[-3000:]
     for name in ("TZE_ppo", "TCA_cma"):
         run = tmp_path / "runs" / name

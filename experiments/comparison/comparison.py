@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from importlib import resources
 import math
 import os
 import sys
@@ -222,8 +223,23 @@ def moved_markdown(summary: pd.DataFrame, before_path: str) -> list[str]:
             "episode goes on (docs/MODEL.md); the impact is in its peaks, and a controller that strikes the stop more often than the "
             "passive system does is not admissible. 'Before' is the saved summary of the last run under the old rule "
             "(`before_restraint/summary.csv`), on the same episodes and models.", "",
+            *retuned_lines(os.path.join(os.path.dirname(before_path), "tuned_baselines.json")),
             f"- The order of the ranked contenders is {'unchanged' if same else 'changed'}: before "
             + ", ".join(order_before) + "; now " + ", ".join(order_now) + ".", "", *lines]
+
+
+def retuned_lines(before_tuning: str) -> list[str]:
+    """One line on how the classical gains moved when they were re-tuned under the new admissibility
+    rule (the saved tuning of the old rule against the package's); [] without the saved file."""
+    if not os.path.isfile(before_tuning):
+        return []
+    with open(before_tuning) as f:
+        old = json.load(f)
+    new = json.loads(resources.files("isobridge").joinpath("data/tuned_baselines.json").read_text())
+    moves = [f"{label} {old[key]:g} -> {new[key]:g}" if old[key] != new[key] else f"{label} {new[key]:g} (unchanged)"
+             for key, label in (("paper_retuned_q22", "paper-retuned Q22"), ("predictor_beta", "predictor beta"))]
+    return ["- The classical gains were re-tuned on the validation split under the new rule (`tuning.md`; before: "
+            "`before_restraint/tuned_baselines.json`): " + ", ".join(moves) + ".", ""]
 
 
 def by_suite_markdown(df: pd.DataFrame) -> str:

@@ -111,7 +111,7 @@ def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, en
         raise ValueError(f"{path}: section {OWN_SECTION!r} must be a mapping")
     for k, v in own.items():
         if k not in OWN_KEYS:
-            raise ValueError(f"{path}: section {OWN_SECTION!r}: unknown key `{short(k, 40)}` (it holds {', '.join(OWN_KEYS)}; "
+            raise ValueError(f"{path}: section {OWN_SECTION!r}: unknown key `{k if isinstance(k, str) and len(k) <= 40 else short(k, 40)}` (it holds {', '.join(OWN_KEYS)}; "
                              f"algorithm arguments belong in the {env_id!r} section)")
         if k in hp:
             raise ValueError(f"{path}: `{k}` is given in both the {env_id!r} and the {OWN_SECTION!r} sections")

@@ -19,10 +19,11 @@ $(STAMPS)/tools: | $(PY)
 	$(PY) -m pip install -q "maturin>=1.5,<2"
 	@mkdir -p $(STAMPS) && touch $@
 
-# maturin develop builds the extension in release mode and installs the package (editable: the
-# Python sources are used in place) with its dependencies and the test extras.
+# maturin develop builds the extension with the `dist` profile (Cargo.toml: fat LTO, as users get it)
+# and installs the package (editable: the Python sources are used in place) with its dependencies
+# and the test extras.
 $(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
-	$(VENV)/bin/maturin develop --release -q -E test
+	$(VENV)/bin/maturin develop --profile dist -q -E test
 	@touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
@@ -40,8 +41,9 @@ lint:
 test-rust:
 	cargo test --release -p isobridge-env
 
+# The tests' Rust examples reuse the Rust tests' build (the release profile).
 test-python: setup
-	$(PY) -m pytest -q
+	ISOBRIDGE_CARGO_PROFILE=release $(PY) -m pytest -q
 
 stubtest: setup
 	$(PY) -m mypy.stubtest isobridge._core
@@ -70,7 +72,7 @@ tune: setup
 
 # Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
 bench: setup
-	cargo build -q --release -p isobridge-env --example bench_batch
+	cargo build -q --profile dist -p isobridge-env --example bench_batch
 	$(PY) experiments/benchmarks/bench_vector.py --update-readme
 	$(PY) experiments/benchmarks/bench_accuracy.py --update-readme
 	$(PY) experiments/benchmarks/bench_ceiling.py --update-readme

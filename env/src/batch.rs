@@ -118,6 +118,55 @@ unsafe fn step_groups_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> [[Ste
     step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }, WIDE_RETAKE_LANES>(eps, actions)
 }
 
+/// Each lane-group kernel the batch chooses from, by itself, so that a test can hold every one this
+/// processor runs to what each row computes alone (a kernel the processor lacks: `None`). They are
+/// the batch's own compiled kernels: a test that instantiated `step_groups` at these widths itself
+/// would compile the whole inlined step again per width, for minutes.
+#[doc(hidden)]
+pub mod kernels {
+    use super::*;
+
+    /// `CHUNK_ROWS` rows as `GROUPS` groups of `LANES`, portable code (the fallback).
+    pub fn chunk_portable(eps: &mut [&mut Episode], actions: &[f64]) -> Vec<StepResult> {
+        step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions).as_flattened().to_vec()
+    }
+
+    /// As [`chunk_portable`], in AVX2 code.
+    pub fn chunk_avx2(eps: &mut [&mut Episode], actions: &[f64]) -> Option<Vec<StepResult>> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above).
+            return Some(unsafe { step_groups_avx2(eps, actions) }.as_flattened().to_vec());
+        }
+        let _ = (eps, actions);
+        None
+    }
+
+    /// `CHUNK_ROWS` rows as groups of [`WIDE_LANES`], in AVX-512 code.
+    pub fn chunk_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> Option<Vec<StepResult>> {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
+            return Some(unsafe { step_groups_avx512(eps, actions) }.as_flattened().to_vec());
+        }
+        let _ = (eps, actions);
+        None
+    }
+
+    /// `TASK_ROWS` rows as one group of [`TASK_LANES`], in AVX-512 code.
+    pub fn task_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> Option<Vec<StepResult>> {
+        #[cfg(target_arch = "x86_64")]
+        if has_avx512() {
+            let mut results = vec![StepResult::default(); TASK_ROWS];
+            // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
+            unsafe { step_task_avx512(eps, actions, &mut results) };
+            return Some(results);
+        }
+        let _ = (eps, actions);
+        None
+    }
+}
+
 /// Whether the processor has AVX-512 F, DQ and VL (the wide lane groups).
 fn has_avx512() -> bool {
     #[cfg(target_arch = "x86_64")]

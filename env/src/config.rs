@@ -49,8 +49,9 @@ impl Default for RewardWeights {
     }
 }
 
-/// Episode-level options besides the physics.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// Episode-level options besides the physics (default: the default observation and reward, the
+/// episode runs on at the stroke, no history).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EpisodeConfig {
     pub obs: ObsConfig,
@@ -60,12 +61,6 @@ pub struct EpisodeConfig {
     pub stop_at_stroke: bool,
     /// Record time histories at the control rate (default: false).
     pub record_history: bool,
-}
-
-impl Default for EpisodeConfig {
-    fn default() -> Self {
-        EpisodeConfig { obs: ObsConfig::default(), reward: RewardWeights::default(), stop_at_stroke: false, record_history: false }
-    }
 }
 
 impl EpisodeConfig {

@@ -129,36 +129,47 @@ fn lock_step_chunks_compute_what_each_row_computes_alone() {
 
 #[test]
 fn every_lane_width_computes_what_each_row_computes_alone() {
-    // The batch steps rows as four groups of four lanes in lock-step (AVX2; retakes one lane at a
-    // time), where the processor has AVX-512 as two groups of eight (a chunk, retakes one at a
-    // time) or a whole task as one group of 32; the groups of four can also gather their retakes
-    // four at a time across the chunk (`step_groups`'s `R`, used until stop 38). Each, called
-    // directly (portable code, whatever this processor has), must compute every row bit for bit as
-    // it computes alone.
+    // The batch steps rows as four groups of four lanes in lock-step (portable code, or AVX2), or,
+    // where the processor has AVX-512, as two groups of eight (a chunk) or a whole task as one group
+    // of 32. Every kernel this processor runs, each called by itself (the batch's own compiled
+    // kernels, `batch::kernels`), must compute every row bit for bit as it computes alone.
     let records = [record("RSN1244_CHICHI_CHY101-N.AT2", 0.8), record("RSN77_SFERN_PUL164.AT2", 0.5)];
     let (params, gain) = four_loops(1.0);
     let n = batch::TASK_ROWS;
     assert_eq!((batch::TASK_LANES, n % batch::CHUNK_ROWS), (n, 0));
     let make = |i: usize| Episode::new(params[i % 4].clone(), records[(i / 4) % 2].clone(), gain, EpisodeConfig::default(), i as u64).unwrap();
+    type Kernel = fn(&mut [&mut Episode], &[f64]) -> Option<Vec<StepResult>>;
+    let kernels: [(&str, usize, Kernel); 4] = [
+        ("four, portable", batch::CHUNK_ROWS, |e, a| Some(batch::kernels::chunk_portable(e, a))),
+        ("four, AVX2", batch::CHUNK_ROWS, batch::kernels::chunk_avx2),
+        ("eight, AVX-512", batch::CHUNK_ROWS, batch::kernels::chunk_avx512),
+        ("32, AVX-512", batch::TASK_ROWS, batch::kernels::task_avx512),
+    ];
     let mut alone: Vec<Episode> = (0..n).map(make).collect();
-    let (mut four, mut eight, mut whole): (Vec<Episode>, Vec<Episode>, Vec<Episode>) = ((0..n).map(make).collect(), (0..n).map(make).collect(), (0..n).map(make).collect());
-    let mut gathered: Vec<Episode> = (0..n).map(make).collect();
-    let c = batch::CHUNK_ROWS;
+    let mut copies: Vec<Vec<Episode>> = kernels.iter().map(|_| (0..n).map(make).collect()).collect();
+    let mut ran = [false; 4];
     let mut k = 0u32;
     while !alone.iter().any(|e| e.is_done()) {
         let actions: Vec<f64> = (0..n).map(|i| 0.3 * (0.53 * f64::from(k) + i as f64).sin() + 0.2 * (3.1 * f64::from(k)).cos()).collect();
-        let (mut r4, mut r4g, mut r8) = (Vec::new(), Vec::new(), Vec::new());
-        for q in 0..n / c {
-            let rows = q * c..(q + 1) * c;
-            r4.extend(episode::step_groups::<4, 4, { batch::RETAKE_LANES }>(&mut four[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows.clone()]).into_iter().flatten());
-            r4g.extend(episode::step_groups::<4, 4, 4>(&mut gathered[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows.clone()]).into_iter().flatten());
-            r8.extend(episode::step_groups::<8, 2, { batch::WIDE_RETAKE_LANES }>(&mut eight[rows.clone()].iter_mut().collect::<Vec<_>>(), &actions[rows]).into_iter().flatten());
+        let mut results: Vec<Option<Vec<StepResult>>> = Vec::new();
+        for ((_, rows, kernel), eps) in kernels.iter().zip(copies.iter_mut()) {
+            let mut got = Vec::new();
+            for q in 0..n / rows {
+                let span = q * rows..(q + 1) * rows;
+                match kernel(&mut eps[span.clone()].iter_mut().collect::<Vec<_>>(), &actions[span]) {
+                    Some(r) => got.extend(r),
+                    None => break,
+                }
+            }
+            results.push((got.len() == n).then_some(got));
         }
-        let [r32] = episode::step_groups::<{ batch::TASK_LANES }, 1, { batch::WIDE_RETAKE_LANES }>(&mut whole.iter_mut().collect::<Vec<_>>(), &actions);
         for (i, e) in alone.iter_mut().enumerate() {
             let r = e.step(actions[i]).unwrap();
-            for (what, got, ep) in [("four", &r4[i], &four[i]), ("four, retakes gathered", &r4g[i], &gathered[i]), ("eight", &r8[i], &eight[i]), ("32", &r32[i], &whole[i])] {
-                assert_eq!(r.reward.to_bits(), got.reward.to_bits(), "{what} lanes: row {i} step {k}");
+            for (w, ((what, _, _), got)) in kernels.iter().zip(&results).enumerate() {
+                let Some(got) = got else { continue };
+                ran[w] = true;
+                let ep = &copies[w][i];
+                assert_eq!(r.reward.to_bits(), got[i].reward.to_bits(), "{what} lanes: row {i} step {k}");
                 assert_eq!(e.state(), ep.state(), "{what} lanes: row {i} step {k}");
                 assert_eq!(seen(e), seen(ep), "{what} lanes: row {i} step {k}");
             }
@@ -166,9 +177,14 @@ fn every_lane_width_computes_what_each_row_computes_alone() {
         k += 1;
     }
     assert!(k > 1000, "only {k} steps");
-    for (i, e) in alone.iter().enumerate() {
-        for (what, ep) in [("four", &four[i]), ("four, retakes gathered", &gathered[i]), ("eight", &eight[i]), ("32", &whole[i])] {
-            assert_eq!(e.metrics(), ep.metrics(), "{what} lanes: row {i}");
+    assert!(ran[0], "the portable kernel always runs");
+    for (w, (what, _, _)) in kernels.iter().enumerate() {
+        if !ran[w] {
+            eprintln!("{what}: this processor lacks it, not checked here");
+            continue;
+        }
+        for (i, e) in alone.iter().enumerate() {
+            assert_eq!(e.metrics(), copies[w][i].metrics(), "{what} lanes: row {i}");
         }
     }
 }
@@ -204,10 +220,12 @@ fn a_delay_between_step_boundaries_is_simulated_as_given() {
 
 #[test]
 fn energy_balances_and_rest_stays_at_rest() {
-    // Without the stop, as above (the pulse drives the passive deck past the stroke).
+    // Without the stop, as above (the pulse drives the deck past the stroke; the stop's contacts
+    // under the map balance to their own order, tests/restraint/mod.rs).
     let m = record("RSN1086_NORTHR_SYL_032.AT2", 1.0);
-    let cal = exact(&BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::default() }, 2e-3);
-    for (p, q22) in [(cal.clone(), 0.0), (cal.clone(), 100.62), (exact(&BridgeParams::analytical(), 2e-3), 100.62)] {
+    let free = |p: BridgeParams| exact(&BridgeParams { stop_stiffness_n_per_m: 0.0, ..p }, 2e-3);
+    let cal = free(BridgeParams::default());
+    for (p, q22) in [(cal.clone(), 0.0), (cal.clone(), 100.62), (free(BridgeParams::analytical()), 100.62)] {
         let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
         assert!(r.energy.friction > 0.0 && r.energy.input > 0.0);
         assert!(r.energy_balance_error < 1e-6, "q22 {q22}: balance error {}", r.energy_balance_error);

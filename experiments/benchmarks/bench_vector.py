@@ -37,7 +37,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_benchmark  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
-EXAMPLES = ROOT / "target" / "release" / "examples"
+#: The Cargo profile the Rust examples are built with: `dist`, the extension's own (fat LTO, one
+#: codegen unit), so that the raw loops are timed as the extension is built; the tests set
+#: ISOBRIDGE_CARGO_PROFILE=release to reuse their own build (they time nothing).
+PROFILE = os.environ.get("ISOBRIDGE_CARGO_PROFILE", "dist")
+EXAMPLES = ROOT / "target" / PROFILE / "examples"
 RUST_BENCH = EXAMPLES / "bench_batch"
 #: The exact Wen map at 1 ms and 2 ms (issue 14; see bench_accuracy.py).
 EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
@@ -48,7 +52,7 @@ def ensure_examples(*names: str) -> None:
     """Build the Rust examples ``names`` (``env/examples``) from the current sources into
     ``EXAMPLES``: cargo does nothing when they are up to date, and a binary left from older sources
     would time old code."""
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "isobridge-env", *[a for n in names for a in ("--example", n)]], cwd=ROOT, check=True)
+    subprocess.run(["cargo", "build", "--profile", PROFILE, "-q", "-p", "isobridge-env", *[a for n in names for a in ("--example", n)]], cwd=ROOT, check=True)
 
 
 def ensure_rust_bench() -> None:

@@ -34,20 +34,26 @@ def write_csv(path: str | os.PathLike[str], rows: Sequence[Mapping[str, Any]]) -
 __all__ = ["GM", "ROOT", "SHARED", "write_csv"]
 
 
+#: The pages whose generated sections the benchmarks rewrite: the README's headline table, the
+#: speed page's accuracy and ceiling tables.
+GENERATED_PAGES = (ROOT / "README.md", ROOT / "docs" / "SPEED.md")
+
+
 def update_readme_section(marker: str, md: str) -> None:
-    """Replace the README's text between ``<!-- {marker}:start -->`` and ``<!-- {marker}:end -->``
-    with ``md`` (the benchmarks' generated tables)."""
-    readme = ROOT / "README.md"
-    text = readme.read_text()
+    """Replace the text between ``<!-- {marker}:start -->`` and ``<!-- {marker}:end -->`` with ``md``
+    (the benchmarks' generated tables), in whichever of :data:`GENERATED_PAGES` holds the markers."""
     start, end = f"<!-- {marker}:start -->", f"<!-- {marker}:end -->"
-    if start not in text or end not in text:
-        raise SystemExit(f"README.md has no {start} / {end} markers")
-    readme.write_text(re.sub(f"({re.escape(start)}\n).*?({re.escape(end)})", lambda mt: mt.group(1) + md + mt.group(2), text, flags=re.S))
+    for page in GENERATED_PAGES:
+        text = page.read_text()
+        if start in text and end in text:
+            page.write_text(re.sub(f"({re.escape(start)}\n).*?({re.escape(end)})", lambda mt: mt.group(1) + md + mt.group(2), text, flags=re.S))
+            return
+    raise SystemExit(f"no page holds the {start} / {end} markers ({', '.join(str(p.relative_to(ROOT)) for p in GENERATED_PAGES)})")
 
 
 def write_benchmark(out: str | os.PathLike[str], stem: str, title: str, res: Mapping[str, Any], md: str, readme_marker: str | None = None) -> None:
     """A benchmark's results: ``<stem>.json`` and ``<stem>.md`` (headed ``# title``) in ``out``, the
-    README's section ``readme_marker`` rewritten when given, and the JSON on standard output."""
+    generated section ``readme_marker`` (README or docs/SPEED.md) rewritten when given, and the JSON on standard output."""
     path = Path(out)
     path.mkdir(parents=True, exist_ok=True)
     (path / f"{stem}.json").write_text(json.dumps(res, indent=2) + "\n")

@@ -239,7 +239,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
-    ap.add_argument("--update-readme", action="store_true", help="rewrite the README's section between <!-- accuracy:start --> and <!-- accuracy:end -->")
+    ap.add_argument("--update-readme", action="store_true", help="rewrite docs/SPEED.md's section between <!-- accuracy:start --> and <!-- accuracy:end -->")
     args = ap.parse_args()
     ensure_rust_bench()
     quick = args.quick

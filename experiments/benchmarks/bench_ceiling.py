@@ -27,8 +27,8 @@ and separately over the plain one.
 
 The prototype's bound (5) is measured where the first is assembled: its rows are the benchmark's
 (distinct records and scales, stuck and sliding, through the delayed actuator), where the physics of
-a kept step costs about twice what ``bench_physics`` times on its fast synthetic motion (README,
-stop 40). Its least puts every retake substep on four full lanes at a kept step's
+a kept step costs about twice what ``bench_physics`` times on its fast synthetic motion (docs/SPEED.md,
+the structure-of-arrays prototype). Its least puts every retake substep on four full lanes at a kept step's
 physics cost (``with_physics_no_retakes`` less the floor's loop) and adds nothing for gathering them.
 
 Beside it, the same bound for issue 14's other unmet target, the env's share of SB3 PPO's frame
@@ -156,7 +156,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default=str(ROOT / "experiments/results/benchmarks"))
-    ap.add_argument("--update-readme", action="store_true", help="rewrite the README's section between <!-- ceiling:start --> and <!-- ceiling:end -->")
+    ap.add_argument("--update-readme", action="store_true", help="rewrite docs/SPEED.md's section between <!-- ceiling:start --> and <!-- ceiling:end -->")
     args = ap.parse_args()
     ensure_examples("bench_physics", "bench_floor")
     seconds, repeats, n = (0.3, 1, 64) if args.quick else (args.seconds, args.repeats, 1024)

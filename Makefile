@@ -27,7 +27,7 @@ $(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
 	@touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
-# randomization, seeds 0-4), ranked, through `isobridge bench` (2 min 10 s measured in a fresh clone on 2 cores in issue 14's stop 25, nothing else running; 1 min 51 s in an earlier stop; 12 min beside a training run).
+# randomization, seeds 0-4), ranked, through `isobridge bench` (about 2 min measured in a fresh clone on 2 cores with nothing else running; 12 min beside a training run).
 run: setup
 	$(VENV)/bin/isobridge bench --all
 

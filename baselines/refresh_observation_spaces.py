@@ -1,6 +1,6 @@
 """Rewrite the observation space saved in shipped SB3 model zips as the env builds it today.
 
-Issue 13 bounded the delay channel by what the env can draw (0.561 instead of 100). SB3's own
+The env bounds the delay channel by what the env can draw (0.561 instead of 100). SB3's own
 ``Model.load(path, env=...)`` compares the saved space with the env's and refuses a model saved
 before that. This rewrites only the ``observation_space`` entry of each zip's ``data``: the space of
 the env the model was trained in (``meta.json``'s ``env_kwargs`` and ``n_pending``). Every other

@@ -186,7 +186,7 @@ def test_careful_numpy_script_computes_what_the_plain_one_does(gm_dir):
 
 
 def test_accuracy_benchmark_script_runs(tmp_path):
-    """bench_accuracy.py (issue 14) in its quick form: every contender's errors and rates are there,
+    """bench_accuracy.py in its quick form: every contender's errors and rates are there,
     the exact map at 2 ms is within 0.1 % of the reference, and the user's plain NumPy script is
     within a few percent (it is the same model, integrated crudely)."""
     import json
@@ -207,11 +207,11 @@ def test_accuracy_benchmark_script_runs(tmp_path):
     assert res["threads"]["speedup"]["median"] > 0
     if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2:  # the ceiling needs two cores to pin to, as the script does
         assert res["threads"]["two_processes"]["median"] > 0 and res["threads"]["of_ceiling"]["median"] > 0
-    assert "Target (issue 14)" in (tmp_path / "accuracy.md").read_text()
+    assert "Target: >= 30x" in (tmp_path / "accuracy.md").read_text()
 
 
 def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
-    """bench_ceiling.py (issue 14) in its quick form: every part is measured, the ceiling lies above
+    """bench_ceiling.py in its quick form: every part is measured, the ceiling lies above
     what make_vec makes now (it is the least every part could cost), the floor kernel times each of
     its cases, and it refuses a bad argument by name."""
     import json

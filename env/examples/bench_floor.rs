@@ -1,4 +1,4 @@
-//! The floor of a structure-of-arrays engine (issue 14): what a row's per-step work would cost at
+//! The floor of a structure-of-arrays engine: what a row's per-step work would cost at
 //! the least, with every row's state, delay lines and accumulators kept in arrays over the rows, four
 //! rows to a vector, first with a stand-in for the physics, then with the engine's own physics.
 //!

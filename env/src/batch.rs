@@ -30,9 +30,9 @@ pub const GROUPS: usize = 4;
 pub const CHUNK_ROWS: usize = LANES * GROUPS;
 
 /// Lanes the exact map's retakes of a lock-step chunk of `LANES`-wide groups run on (see
-/// [`step_groups`]): one, each retaking lane alone, as on AVX-512 ([`WIDE_RETAKE_LANES`]). Issue
-/// 14's third stop gathered them four at a time across the chunk's groups (+12 % bridge-s/s at 2 ms
-/// against each group retaking on all its lanes). Lane by lane against four at a time (stop 38: the
+/// [`step_groups`]): one, each retaking lane alone, as on AVX-512 ([`WIDE_RETAKE_LANES`]). An
+/// earlier form gathered them four at a time across the chunk's groups (+12 % bridge-s/s at 2 ms
+/// against each group retaking on all its lanes). Lane by lane against four at a time (the
 /// raw loop, N = 1024, distinct rows, one pinned thread, alternately, the same work): 2 ms 1.035x
 /// (14 pairs, 14 wins, 1.02-1.09x), 1 ms 0.986x (9 pairs, 2 wins); callgrind counts 2 % more
 /// instructions at 2 ms, so the gain is the idle lanes' time, not fewer instructions. At 2 ms a
@@ -62,10 +62,10 @@ pub const TASK_ROWS: usize = 2 * CHUNK_ROWS;
 
 /// Lanes of the one lane group a whole task runs as where the processor has AVX-512: `TASK_ROWS`,
 /// four 512-bit registers per quantity. Against four groups of [`WIDE_LANES`] in lock-step
-/// (alternately; the raw loop, N = 1024, distinct rows; issue 14's stop 27): on one pinned thread
+/// (alternately; the raw loop, N = 1024, distinct rows): on one pinned thread
 /// +11 % bridge-s/s at 1 ms (6 pairs, 5 wins, 0.90-1.18x) and +6 % at 2 ms (6 pairs, 6 wins,
 /// 1.03-1.09x; a first set of 6 read 0.96x, 2 wins, 0.94-1.34x); on two threads +14 % at 1 ms
-/// and +6 % at 2 ms (4 pairs each, all wins). Stop 26 had read +2.5 % and +3 % (7 pairs each).
+/// and +6 % at 2 ms (4 pairs each, all wins). An earlier set had read +2.5 % and +3 % (7 pairs each).
 pub const TASK_LANES: usize = TASK_ROWS;
 
 /// Step LANES compatible episodes together, with AVX2 code where the processor has it. The

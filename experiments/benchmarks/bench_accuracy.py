@@ -1,4 +1,4 @@
-"""Accuracy per cost: isobridge against the plain NumPy script a user would write (issue 14).
+"""Accuracy per cost: isobridge against the plain NumPy script a user would write.
 
 Measured in one run, printed as JSON, written to experiments/results/benchmarks/accuracy.{json,md}:
 
@@ -228,7 +228,7 @@ def table(res: dict[str, Any]) -> str:
         judged.append((c["over_numpy"][f"make_vec exact map {step}"]["median"], worst, step))
     held = [j for j in judged if j[1] <= 1e-3]
     x, worst, step = max(held) if held else max(judged)
-    out.append(f"\nTarget (issue 14): >= 30x the (faster) NumPy script at N = 1024 within 0.1 % of the reference. Measured (the fastest contender within 0.1 %, the exact map at {step}): "
+    out.append(f"\nTarget: >= 30x the (faster) NumPy script at N = 1024 within 0.1 % of the reference. Measured (the fastest contender within 0.1 %, the exact map at {step}): "
                f"{x:.1f}x, worst error {worst:.3%}: {'met' if x >= 30 and worst <= 1e-3 else 'NOT met'}.")
     return "\n".join(out) + "\n"
 

@@ -1,10 +1,10 @@
-"""The ceiling of the exact map's scheme against the NumPy scripts (issue 14): how fast ``make_vec``
+"""The ceiling of the exact map's scheme against the NumPy scripts: how fast ``make_vec``
 could be at 2 ms if everything around the physics cost its measured floor.
 
 Measured in one run, round by round (a shared machine's load drifts), at N = 1024:
 
 1. the two NumPy scripts' bridge-seconds per second (``plain_numpy.py``, plain and careful), the
-   denominator of issue 14's 30x;
+   denominator of the 30x target;
 2. ``make_vec`` at 2 ms split into its Rust step (``Batch.step``) and its Python layer (the resets'
    Python side and the step's bookkeeping), per batch step of 1024 rows and 10 ms;
 3. the physics alone (``env/examples/bench_physics``: the exact map's 2 ms step on four AVX2 lanes, no
@@ -19,7 +19,7 @@ Measured in one run, round by round (a shared machine's load drifts), at N = 102
 
 The ceiling adds the least each part could cost: the physics of a kept step, the retakes' substeps at
 the same cost each (as if every retake ran on four full lanes; the fraction retaken and the mean
-substeps are stop 32's count, ``RETAKEN`` and ``RETAKE_SUBSTEPS``), the floor of the per-row path,
+substeps are an instrumented build's count, ``RETAKEN`` and ``RETAKE_SUBSTEPS``), the floor of the per-row path,
 and a perfect 2x from two threads; with the Python layer as measured, and with it free. Every
 part of it is optimistic, so the ceiling is an upper bound on what this scheme can reach through
 ``make_vec`` on this machine. Each round's ceiling is over the faster NumPy script of that round,
@@ -31,7 +31,7 @@ a kept step costs about twice what ``bench_physics`` times on its fast synthetic
 the structure-of-arrays prototype). Its least puts every retake substep on four full lanes at a kept step's
 physics cost (``with_physics_no_retakes`` less the floor's loop) and adds nothing for gathering them.
 
-Beside it, the same bound for issue 14's other unmet target, the env's share of SB3 PPO's frame
+Beside it, the same bound for the other unmet target, the env's share of SB3 PPO's frame
 time at 16 envs by default (RK4 at 0.1 ms): PPO's own time per vector step (``bench_vector``'s PPO
 runs, the env timed inside them), against the least the env's step could cost: 16 rows x 100
 substeps of the RK4 step alone (``bench_physics rk4``) plus the per-row floor at 0.1 ms
@@ -62,13 +62,13 @@ from bench_vector import EXACT_MAP_2MS, EXAMPLES, bench_ppo, ensure_examples, ma
 
 # The raw loop's records (bench_accuracy's threads line and the pairs of docs/SPEED_HISTORY.md).
 FLOOR_RECORDS = ["RSN1086_NORTHR_SYL_032.AT2", "RSN1111_KOBE_NIS000.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN77_SFERN_PUL164.AT2"]
-# Issue 14, stop 32 (an instrumented build, the raw loop at 2 ms, N = 1024, distinct rows): the
+# An instrumented build ( the raw loop at 2 ms, N = 1024, distinct rows): the
 # share of row-steps retaken and their mean substeps.
 RETAKEN = 0.143
 RETAKE_SUBSTEPS = 2.6
 SUBSTEPS_PER_CONTROL_STEP = 5  # 10 ms of 2 ms physics steps
 TARGET = 30.0
-# Issue 14's PPO share: SB3 PPO at 16 envs, the default (RK4 at 0.1 ms: 100 substeps a step).
+# The PPO share: SB3 PPO at 16 envs, the default (RK4 at 0.1 ms: 100 substeps a step).
 PPO_ENVS = 16
 DEFAULT_SUBSTEPS = 100
 PPO_TARGET = 0.05
@@ -246,7 +246,7 @@ def table(res: dict[str, Any]) -> str:
         f"| the faster of the two | {cell('make_vec_over_best')}x | {cell('ceiling_over_best')}x | {cell('ceiling_over_best_free_python')}x | {TARGET:.0f}x |",
         f"| the plain one | - | {cell('ceiling_over_plain')}x | {cell('ceiling_over_plain_free_python')}x | {TARGET:.0f}x |",
         "",
-        f"The ceiling: a kept step's physics, the retakes' substeps at that cost each ({res['retaken']:.1%} of row-steps retaken as {res['retake_substeps']} substeps, stop 32's count), the per-row floor and a perfect 2x from two threads.",
+        f"The ceiling: a kept step's physics, the retakes' substeps at that cost each ({res['retaken']:.1%} of row-steps retaken as {res['retake_substeps']} substeps, an instrumented build's count), the per-row floor and a perfect 2x from two threads.",
         "",
         "The structure-of-arrays prototype (bench_floor's `with_physics`: the per-row path in arrays over the rows, with the engine's own physics and retakes on the benchmark's rows), ns per row-step of one core:",
         "",

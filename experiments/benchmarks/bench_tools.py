@@ -34,7 +34,7 @@ def spread(xs: list[float]) -> dict[str, float]:
 
 
 def matplotlib_frame(env: Any) -> np.ndarray:
-    """The env's former renderer (before issue 13), what a user would write with matplotlib: the
+    """The env's former renderer (before the Rust renderer), what a user would write with matplotlib: the
     three time histories on a fresh figure each frame."""
     import matplotlib
 

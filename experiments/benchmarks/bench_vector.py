@@ -43,7 +43,7 @@ RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G
 PROFILE = os.environ.get("ISOBRIDGE_CARGO_PROFILE", "dist")
 EXAMPLES = ROOT / "target" / PROFILE / "examples"
 RUST_BENCH = EXAMPLES / "bench_batch"
-#: The exact Wen map at 1 ms and 2 ms (issue 14; see bench_accuracy.py).
+#: The exact Wen map at 1 ms and 2 ms (see bench_accuracy.py).
 EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 
@@ -308,7 +308,7 @@ def bench_ppo(timesteps: int, n_envs: int, repeats: int, params: dict[str, float
     # the env's reset and step, timed within each run (a ratio of one run's own times, so the load of a
     # shared machine largely cancels). ``env_cost_fraction``: 1 - frames/s against a zero-cost VecEnv,
     # alternately; it also counts what the env costs PPO's own work (caches it leaves cold), but as the
-    # difference of two noisy runs its per-pair spread is wide (stop 28: -12.9 % to 32.3 %).
+    # difference of two noisy runs its per-pair spread is wide (one run read -12.9 % to 32.3 %).
     return {"timesteps": timesteps, "n_envs": n_envs, "repeats": repeats, "isobridge_fps": statistics.median(fps["isobridge"]),
             "zero_cost_fps": statistics.median(fps["zero_cost"]), "env_cost_fraction": statistics.median(costs), "env_cost_range": spread(costs),
             "env_time_fraction": statistics.median(inside), "env_time_range": spread(inside)}
@@ -351,8 +351,8 @@ def table(res: dict[str, Any]) -> str:
             lines.append(f"With the exact Wen map at {over['physics_dt_s'] * 1e3:g} ms (`params={over}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
                          f"the env's cost {p['env_cost_fraction']:.1%} (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}), "
                          f"its time inside the runs **{p['env_time_fraction']:.1%}** [{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}].")
-    lines.append("\nTargets (issue 3): >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
-                 ">= 1.8x from 1 to 2 threads; env <= 5 % of PPO's frame time (judged on its time inside the runs). Issue 14: <= 8 KiB per environment; the env <= 5 % of PPO's frame time at 16 envs.")
+    lines.append("\nTargets: >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "
+                 ">= 1.8x from 1 to 2 threads; env <= 5 % of PPO's frame time (judged on its time inside the runs); <= 8 KiB per environment; the env <= 5 % of PPO's frame time at 16 envs.")
     t = res["targets"]
     lines.append("Met: " + ", ".join(f"{k} {'yes' if v['met'] else 'NO'} ({v['value']})" for k, v in t.items()) + ".")
     return "\n".join(lines) + "\n"

@@ -14,7 +14,7 @@ speed at N = 1024, and its accuracy against the converged reference. ``PlainNump
 deliberately plain: one loop over time, whole-array operations inside, as most would first write it.
 ``CarefulNumpyBridges`` is the same equations and the same scheme written as a careful NumPy user
 would: the record read incrementally, in-place ufuncs into preallocated arrays, constants folded.
-Its results agree with the plain script's to rounding (tested), and it ran 1.7x as fast (stop 34), so
+Its results agree with the plain script's to rounding (tested), and it ran 1.7x as fast, so
 the benchmark holds isobridge against the faster of the two.
 """
 

@@ -17,7 +17,7 @@ Writes into ``experiments/results/comparison/`` (or ``--out``):
 - ``floor.csv``: per model, J1, the friction-reversal floor and the way to it, under the calibrated
   actuator and under the pure delay (every ranked contender run again with ``PURE_DELAY``);
 - ``bars.png``, ``time_history.png``; ``RESULTS.md``: who wins where, from the numbers above, and
-  whether the learned-policy target (issue 12: J1 <= 0.90 x the best classical law's) is met.
+  whether the learned-policy target (J1 <= 0.90 x the best classical law's) is met.
 
 J criteria, per episode and then averaged (benchmark style, relative to the passive system on the same
 episode): J1 peak |deck accel|, J2 RMS deck accel, J3 peak |displacement|; J4 is the peak force as a
@@ -67,7 +67,7 @@ HISTORY_PGA = 0.5
 #: The pure-delay variant (docs/MODEL.md): no servo loop, the spring real; the identified delay
 #: drawn per episode is then a transport delay.
 PURE_DELAY = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
-#: The learned-policy target of issue 12: J1 at most this times the best classical law's.
+#: The learned-policy target: J1 at most this times the best classical law's.
 TARGET_FACTOR = 0.90
 
 METRICS = {  # column -> (header, scale)
@@ -351,7 +351,7 @@ def _delays() -> str:
 
 
 def target_lines(df: pd.DataFrame, summary: pd.DataFrame, per_model: pd.DataFrame) -> list[str]:
-    """Issue 12's target, decided from the numbers: the best shipped learned model's J1 at most
+    """The learned-policy target, decided from the numbers: the best shipped learned model's J1 at most
     TARGET_FACTOR x the best classical law's, with a mean peak displacement within the low-friction
     passive system's; and, if missed, by how much and where the friction-reversal floor lies."""
     s = summary.set_index("controller")
@@ -498,7 +498,7 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "table's computer ran the paper's law: sampled every 10 ms from the measured signals, its command held over the period. "
         "The peak force includes the virtual spring's, which the actuator carries for every controller (passive's is the spring alone).",
         "",
-        "The learned models were trained on this actuator (the calibrated default of issue 9). PPO's and SAC's settings are those the "
+        "The learned models were trained on this actuator (the calibrated default). PPO's and SAC's settings are those the "
         "design study chose under the former pure-delay actuator (`experiments/results/designs/`; its rows since then are marked "
         "\"calibrated actuator\"); RecurrentPPO's are PPO's with an LSTM; the search's were set on the validation split "
         "(`baselines/README.md`).",

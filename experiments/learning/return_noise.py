@@ -1,5 +1,5 @@
 """Why policy-gradient learners drift from the classical law: the signal in the training return
-against its noise (issue 12).
+against its noise.
 
 PPO and SAC see a policy's quality only through the return of the episodes it meets. This script
 runs two policies on the *same* training episodes (train split, the default randomization, one

@@ -88,7 +88,7 @@ class SlidingBridgeVectorEnv(VectorEnv):
         self._terminated, self._truncated, self._diverged, self._stroke = self._flags
         self._skip = np.zeros(n, dtype=bool)
         # A boolean row mask's bytes compared with this is a test for any True entry without a NumPy
-        # reduction (1.3-4 us each at 16 envs, measured in issue 14's stop 29; see _any).
+        # reduction (1.3-4 us each at 16 envs, measured; see _any).
         self._none_true = bytes(n)
         self._signals = np.zeros((n, _core.N_SIGNALS))
         self._autoreset = np.zeros(n, dtype=bool)

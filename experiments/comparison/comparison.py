@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from importlib import resources
 import math
 import os
 import sys
@@ -50,7 +49,7 @@ import numpy as np
 import pandas as pd
 
 import isobridge
-from isobridge.registry import BASELINE_NAMES, baseline, controller
+from isobridge.registry import BASELINE_NAMES, baseline, controller, tuned
 from isobridge.benchmark import admissible, disp_limit, floor_reached, model_dirs as finished_runs, paired_ratio, with_j
 from isobridge.draws import DEFAULT_RANGES, NO_RANDOMIZATION, describe
 from isobridge.evaluation import evaluate
@@ -235,7 +234,7 @@ def retuned_lines(before_tuning: str) -> list[str]:
         return []
     with open(before_tuning) as f:
         old = json.load(f)
-    new = json.loads(resources.files("isobridge").joinpath("data/tuned_baselines.json").read_text())
+    new = tuned()
     moves = [f"{label} {old[key]:g} -> {new[key]:g}" if old[key] != new[key] else f"{label} {new[key]:g} (unchanged)"
              for key, label in (("paper_retuned_q22", "paper-retuned Q22"), ("predictor_beta", "predictor beta"))]
     return ["- The classical gains were re-tuned on the validation split under the new rule (`tuning.md`; before: "

@@ -338,7 +338,7 @@ def test_ctrl_c_on_tune_takes_its_ray_down(tmp_path):
 
     def ours() -> list[str]:
         ps = subprocess.run(["ps", "-ww", "-eo", "pid,args"], capture_output=True, text=True).stdout.splitlines()
-        return [line for line in ps if str(ray_tmp) in line and "ps -eo" not in line]
+        return [line for line in ps if str(ray_tmp) in line and "ps -ww -eo" not in line]
 
     deadline = time.time() + 120
     while time.time() < deadline and not [line for line in ours() if "raylet" in line or "ray::" in line or "default_worker" in line]:

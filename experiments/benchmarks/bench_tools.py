@@ -149,7 +149,7 @@ def bench_zoo_vecenv(timesteps: int, repeats: int) -> dict[str, Any]:
     algo["policy_kwargs"] = _policy_kwargs(hp["policy_kwargs"])
     env_kwargs = dict(hp["env_kwargs"])
     n = hp["n_envs"]
-    from isobridge.policies import residual_spec_of
+    from isobridge.registry import residual_spec_of
 
     spec = residual_spec_of(hp["residual"], "ppo.yml", hp["residual_scale"])
 

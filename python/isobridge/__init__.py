@@ -5,13 +5,13 @@ Importing the package registers ``isobridge/SlidingBridge-v0``.
 
 from gymnasium.envs.registration import register, registry
 
+from ._version import __version__
 from .controllers import PAPER_Q22, Passive, PaperLaw, paper_gain_kg
+from .env import ENV_ID
 from .motions import Motion, MotionView, artificial, fema, fema_ids, fema_suite, read_at2, read_table, resolve, synthetic
 from .params import default_params, make_params
 from .simulate import simulate
 from .suites import SUITES, suite
-
-__version__ = "0.1.0"
 
 
 def __getattr__(name: str):  # lazy: pandas is only imported when evaluation is used
@@ -25,7 +25,6 @@ def __getattr__(name: str):  # lazy: pandas is only imported when evaluation is 
         return bench
     raise AttributeError(f"module 'isobridge' has no attribute {name!r}")
 
-ENV_ID = "isobridge/SlidingBridge-v0"
 
 if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="isobridge.env:SlidingBridgeEnv", vector_entry_point="isobridge.vector:SlidingBridgeVectorEnv")

@@ -125,7 +125,7 @@ def _seed(s: str) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="isobridge", description="Sliding-isolated bridge with hybrid control (Rust core).")
-    from . import __version__
+    from ._version import __version__
 
     p.add_argument("--version", action="version", version=f"isobridge {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -80,14 +80,14 @@ def map_tasks(fn: Callable[..., Any], calls: Sequence[tuple[Any, ...]], address:
               desc: str = "", weights: Sequence[int] | None = None) -> list[Any]:
     """``[fn(*args) for args in calls]``, each call a Ray task on one CPU; results in ``calls``' order.
     ``weights`` (default 1 each) advance the progress bar as the tasks finish."""
-    from .evaluation import _progress
+    from .episodes import progress_bar
 
     ray = connect(address)
     remote = ray.remote(num_cpus=1, runtime_env={"env_vars": TASK_ENV})(fn)
     refs = [remote.remote(*args) for args in calls]
     index = {r: i for i, r in enumerate(refs)}
     w = list(weights) if weights is not None else [1] * len(refs)
-    bar = _progress(sum(w), progress, desc)
+    bar = progress_bar(sum(w), progress, desc)
     out: list[Any] = [None] * len(refs)
     pending = list(refs)
     warned = False
@@ -121,9 +121,9 @@ def shards(n_jobs: int, width: int, n: int) -> list[list[int]]:
 
 def _shard(controller: Any, suite: Any, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None, options: Mapping[str, Any] | None,
            n_envs: int, name: str | None, history: bool, active: Sequence[int]) -> pd.DataFrame:
-    from .evaluation import _plan, _run
+    from .episodes import plan, run
 
-    return _run(_plan(controller, suite, seeds, env_kwargs, n_envs, history), options, False, name, history, active=active)
+    return run(plan(controller, suite, seeds, env_kwargs, n_envs, history), options, False, name, history, active=active)
 
 
 def evaluate_sharded(controller: Any, suite: Any, seeds: Sequence[int], env_kwargs: Mapping[str, Any] | None,
@@ -131,7 +131,7 @@ def evaluate_sharded(controller: Any, suite: Any, seeds: Sequence[int], env_kwar
                      address: str | None, n_jobs: int) -> pd.DataFrame:
     """:func:`isobridge.evaluate` with ``executor="ray"`` of its ``n_jobs`` episodes (its arguments
     already checked there). Each shard steps the waves of the local run with only its own rows
-    active (see ``evaluation._run``)."""
+    active (see :func:`isobridge.episodes.run`)."""
     ray = connect(address)
     parts = shards(n_jobs, min(n_envs, n_jobs), SHARDS_PER_CPU * cluster_cpus(ray))
     calls = [(controller, suite, [int(s) for s in seeds], env_kwargs, options, n_envs, name, history, part) for part in parts]

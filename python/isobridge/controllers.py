@@ -19,11 +19,14 @@ The classical laws can cancel the static force of the inclined bearings, ``W sin
 from __future__ import annotations
 
 import json
+import math
 from typing import Any, Mapping
 
 import numpy as np
 
-from . import _core
+import isobridge._core as _core
+
+from .configfile import short
 from .params import G, OBS, default_params
 
 class ControllerError(Exception):
@@ -159,3 +162,25 @@ def from_spec(spec: Mapping[str, Any]) -> "PaperLaw | StiffnessPredictor":
     if law == "predictor":
         return StiffnessPredictor(float(spec["beta"]))
     raise ValueError(f"unknown classical law {law!r} in {dict(spec)!r}: expected 'paper' or 'predictor'")
+
+
+def residual_base(spec: Any, where: str = "residual") -> Any | None:
+    """The classical controller a residual policy adds to: ``None``, or the registered name it was
+    built from with the law's constants frozen (``{"controller": name, "law": ..., ..., "scale": s}``,
+    stored with the model, so later re-tuning does not change it; the correction is ``scale`` times
+    the policy's action, default 1). The former form ``{"controller": "predictor", "beta": b}`` loads too."""
+    if spec is None:
+        return None
+    if not isinstance(spec, dict):
+        raise ValueError(f"{where}: `residual` must be a mapping, got {short(spec)}")
+    if "law" in spec:
+        try:
+            return from_spec(spec)
+        except (KeyError, TypeError, ValueError) as e:
+            raise ValueError(f"{where}: `residual` {short(spec)}: {e}") from None
+    if spec.get("controller") != "predictor" or not isinstance(spec.get("beta"), (int, float)):
+        raise ValueError(f"{where}: `residual` must name a classical law ({{law: ..., ...}}) or be {{controller: predictor, beta: <number>}}, got {short(spec)}")
+    beta = float(spec["beta"])
+    if not (math.isfinite(beta) and 0 <= beta <= 100):
+        raise ValueError(f"{where}: residual.beta must be a finite number within [0, 100], got {short(spec['beta'])}")
+    return StiffnessPredictor(beta)

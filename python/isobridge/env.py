@@ -10,12 +10,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import _core
+import isobridge._core as _core
+
 from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, MotionView, resolve
 from .suites import suite as load_suite
 from .params import G, default_params, is_real, make_params, params_json
 from .simulate import summarize
+
+#: The environment's id in gymnasium's registry (and Ray's: :mod:`isobridge.rllib`).
+ENV_ID = "isobridge/SlidingBridge-v0"
 
 Range = tuple[float, float]
 

@@ -27,6 +27,8 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from .configfile import short
+
 NORMALIZATION = "normalization.json"
 FORMAT = "isobridge-normalization/1"
 PICKLED_NORMALIZATION = "vecnormalize.pkl"
@@ -291,6 +293,51 @@ def _constant(entry: Mapping[str, Any]) -> float:
     m = re.search(r"ConstantSchedule\(val=([-+0-9.eE]+)\)", str(entry.get("value_schedule", "")))
     return float(m.group(1)) if m else 0.0
 
+#: The SB3 learners ``isobridge train`` runs, by rl-baselines3-zoo's names, and where each class lives:
+#: ``tqc`` and ``ppo_lstm`` (RecurrentPPO) come from sb3-contrib.
+_CLASSES = {"ppo": ("stable_baselines3", "PPO"), "sac": ("stable_baselines3", "SAC"), "td3": ("stable_baselines3", "TD3"),
+            "tqc": ("sb3_contrib", "TQC"), "ppo_lstm": ("sb3_contrib", "RecurrentPPO")}
+ALGOS = tuple(_CLASSES)
+#: Learners that search policy parameters directly on the batch engine (isobridge.search).
+SEARCH_ALGOS = ("cma",)
+
+
+def algo_class(algo: str) -> Any:
+    """The SB3 class that trains and loads ``algo`` (one of :data:`ALGOS`)."""
+    import importlib
+
+    if algo not in _CLASSES:
+        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
+    package, name = _CLASSES[algo]
+    try:
+        return getattr(importlib.import_module(package), name)
+    except ImportError as e:  # pragma: no cover - optional dependency
+        raise RuntimeError(f"{algo} needs {package.replace('_', '-')}: pip install 'isobridge[sb3]'") from e
+
+def read_meta(folder: str) -> dict[str, Any]:
+    """A model folder's ``meta.json`` ({} when there is none), its fields checked."""
+    meta_path = os.path.join(folder, "meta.json")
+    if not os.path.exists(meta_path):
+        return {}
+    meta = read_json(meta_path, allow_nan=True)  # a record: NaN (no episode finished) is a fact
+    if not isinstance(meta, dict):
+        raise ModelFileError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
+    algo = meta.get("algo")
+    if algo is not None and algo not in ALGOS + SEARCH_ALGOS:
+        raise ModelFileError(f"{meta_path}: `algo` must be one of {', '.join(ALGOS + SEARCH_ALGOS)}, got {algo!r}")
+    for key, kind in (("seed", int), ("n_pending", int), ("normalize_obs", bool), ("env_kwargs", dict)):
+        v = meta.get(key)
+        if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
+            raise ModelFileError(f"{meta_path}: `{key}` must be {kind.__name__}, got {short(v)}")
+    if meta.get("residual") is not None and not isinstance(meta["residual"], dict):
+        raise ModelFileError(f"{meta_path}: `residual` must be a mapping or null, got {short(meta['residual'])}")
+    return meta
+
+
+def mlp_policy_name(cls: Any) -> str:
+    """The multilayer-perceptron policy of an SB3 class (``MlpLstmPolicy`` for RecurrentPPO)."""
+    return "MlpLstmPolicy" if "MlpLstmPolicy" in cls.policy_aliases else "MlpPolicy"
+
 
 def safe_objects(zip_path: str, cls: Any) -> dict[str, Any]:
     """Replacements for every pickled entry of ``model.zip``'s ``data`` (SB3's ``custom_objects``),
@@ -304,8 +351,6 @@ def safe_objects(zip_path: str, cls: Any) -> dict[str, Any]:
             continue
         where = f"{zip_path}: data.{key}"
         if key == "policy_class":
-            from .policies import mlp_policy_name
-
             policy = cls.policy_aliases[mlp_policy_name(cls)]
             if entry.get("__module__") != policy.__module__:
                 raise ModelFileError(f"{where}: a policy from {entry.get('__module__')!r}; {cls.__name__}'s {policy.__name__} is from {policy.__module__}")
@@ -326,14 +371,14 @@ def safe_objects(zip_path: str, cls: Any) -> dict[str, Any]:
         if key not in objects:
             raise ModelFileError(f"{zip_path}: data has no {key}")
     # The spaces of this environment: a deck force in [-1, 1], 6 measured signals and the past commands.
-    from . import _core
+    from ._core import MAX_PENDING, OBS_MEASURED
 
     act, obs = objects["action_space"], objects["observation_space"]
     if act.shape != (1,) or not (np.all(act.low == -1.0) and np.all(act.high == 1.0)):
         raise ModelFileError(f"{zip_path}: the model's action space is {act}; isobridge's is one force in [-1, 1]")
-    if not _core.OBS_MEASURED <= obs.shape[0] <= _core.OBS_MEASURED + _core.MAX_PENDING:
+    if not OBS_MEASURED <= obs.shape[0] <= OBS_MEASURED + MAX_PENDING:
         raise ModelFileError(f"{zip_path}: the model takes {obs.shape[0]} observations; isobridge's are "
-                             f"{_core.OBS_MEASURED} to {_core.OBS_MEASURED + _core.MAX_PENDING} wide")
+                             f"{OBS_MEASURED} to {OBS_MEASURED + MAX_PENDING} wide")
     if "policy_class" not in objects:
         raise ModelFileError(f"{zip_path}: data has no policy_class")
     return objects

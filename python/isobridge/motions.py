@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+import isobridge._core as _core
+
 from .params import G, check_seed, is_real
 
 FEMA_SUITES = ("farfield", "nearfield")

@@ -11,7 +11,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import _core
+import isobridge._core as _core
 
 #: Units, exported by the core (``env/src/units.rs``): standard gravity m/s^2, the inch m, the pound-force N.
 G: float = _core.G

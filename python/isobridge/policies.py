@@ -12,41 +12,19 @@ nothing is unpickled (see :mod:`isobridge.modelio`).
 
 from __future__ import annotations
 
-import math
 import os
 from typing import Any
 
 import numpy as np
 
-from . import _core
+import isobridge._core as _core
+
 from .configfile import short
-from .modelio import NORMALIZATION, PICKLED_NORMALIZATION, ModelFileError, load_sb3, read_json, read_normalization
+from .controllers import residual_base
+from .modelio import (ALGOS, NORMALIZATION, PICKLED_NORMALIZATION, SEARCH_ALGOS, ModelFileError, algo_class, load_sb3, mlp_policy_name,
+                      read_meta, read_normalization)
+from .searchpolicy import load_policy
 
-#: The SB3 learners ``isobridge train`` runs, by rl-baselines3-zoo's names, and where each class lives:
-#: ``tqc`` and ``ppo_lstm`` (RecurrentPPO) come from sb3-contrib.
-_CLASSES = {"ppo": ("stable_baselines3", "PPO"), "sac": ("stable_baselines3", "SAC"), "td3": ("stable_baselines3", "TD3"),
-            "tqc": ("sb3_contrib", "TQC"), "ppo_lstm": ("sb3_contrib", "RecurrentPPO")}
-ALGOS = tuple(_CLASSES)
-#: Learners that search policy parameters directly on the batch engine (isobridge.search).
-SEARCH_ALGOS = ("cma",)
-
-
-def algo_class(algo: str) -> Any:
-    """The SB3 class that trains and loads ``algo`` (one of :data:`ALGOS`)."""
-    import importlib
-
-    if algo not in _CLASSES:
-        raise ValueError(f"algo must be one of {ALGOS}, got {algo!r}")
-    package, name = _CLASSES[algo]
-    try:
-        return getattr(importlib.import_module(package), name)
-    except ImportError as e:  # pragma: no cover - optional dependency
-        raise RuntimeError(f"{algo} needs {package.replace('_', '-')}: pip install 'isobridge[sb3]'") from e
-
-
-def mlp_policy_name(cls: Any) -> str:
-    """The multilayer-perceptron policy of an SB3 class (``MlpLstmPolicy`` for RecurrentPPO)."""
-    return "MlpLstmPolicy" if "MlpLstmPolicy" in cls.policy_aliases else "MlpPolicy"
 
 
 class LearnedPolicy:
@@ -114,24 +92,6 @@ def _model_files(path: str) -> tuple[str, str]:
     return d, zip_path
 
 
-def read_meta(folder: str) -> dict[str, Any]:
-    """A model folder's ``meta.json`` ({} when there is none), its fields checked."""
-    meta_path = os.path.join(folder, "meta.json")
-    if not os.path.exists(meta_path):
-        return {}
-    meta = read_json(meta_path, allow_nan=True)  # a record: NaN (no episode finished) is a fact
-    if not isinstance(meta, dict):
-        raise ModelFileError(f"{meta_path}: expected a JSON object, got {type(meta).__name__}")
-    algo = meta.get("algo")
-    if algo is not None and algo not in ALGOS + SEARCH_ALGOS:
-        raise ModelFileError(f"{meta_path}: `algo` must be one of {', '.join(ALGOS + SEARCH_ALGOS)}, got {algo!r}")
-    for key, kind in (("seed", int), ("n_pending", int), ("normalize_obs", bool), ("env_kwargs", dict)):
-        v = meta.get(key)
-        if v is not None and (not isinstance(v, kind) or (kind is int and isinstance(v, bool))):
-            raise ModelFileError(f"{meta_path}: `{key}` must be {kind.__name__}, got {short(v)}")
-    if meta.get("residual") is not None and not isinstance(meta["residual"], dict):
-        raise ModelFileError(f"{meta_path}: `residual` must be a mapping or null, got {short(meta['residual'])}")
-    return meta
 
 
 def load_model(path: str | os.PathLike[str]) -> Any:
@@ -145,8 +105,6 @@ def load_model(path: str | os.PathLike[str]) -> Any:
     elif os.path.basename(p).endswith("policy.json") and os.path.isfile(p):
         search = (os.path.dirname(p) or ".", os.path.basename(p))
     if search is not None:
-        from .search import load_policy
-
         return load_policy(*search)
     d, zip_path = _model_files(p)
     meta_path = os.path.join(d, "meta.json")
@@ -186,43 +144,8 @@ def load_model(path: str | os.PathLike[str]) -> Any:
     return LearnedPolicy(model, normalizer, meta, os.fspath(path), base, float(scale))
 
 
-def residual_spec_of(residual: Any, source: str, scale: Any = 1.0) -> dict[str, Any] | None:
-    """The classical base a residual policy is trained on, by its registered name (None: none),
-    with the law's constants frozen and the correction's ``scale``: what ``meta.json`` stores."""
-    if residual is None:
-        return None
-    from .registry import REGISTRY, baseline
-
-    bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
-    if residual not in bases:
-        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {short(residual)}")
-    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
-        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {short(scale)}")
-    return {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
 
 
-def residual_base(spec: Any, where: str = "residual") -> Any | None:
-    """The classical controller a residual policy adds to: ``None``, or the registered name it was
-    built from with the law's constants frozen (``{"controller": name, "law": ..., ..., "scale": s}``,
-    stored with the model, so later re-tuning does not change it; the correction is ``scale`` times
-    the policy's action, default 1). The former form ``{"controller": "predictor", "beta": b}`` loads too."""
-    if spec is None:
-        return None
-    from .controllers import StiffnessPredictor, from_spec
-
-    if not isinstance(spec, dict):
-        raise ValueError(f"{where}: `residual` must be a mapping, got {short(spec)}")
-    if "law" in spec:
-        try:
-            return from_spec(spec)
-        except (KeyError, TypeError, ValueError) as e:
-            raise ValueError(f"{where}: `residual` {short(spec)}: {e}") from None
-    if spec.get("controller") != "predictor" or not isinstance(spec.get("beta"), (int, float)):
-        raise ValueError(f"{where}: `residual` must name a classical law ({{law: ..., ...}}) or be {{controller: predictor, beta: <number>}}, got {short(spec)}")
-    beta = float(spec["beta"])
-    if not (math.isfinite(beta) and 0 <= beta <= 100):
-        raise ValueError(f"{where}: residual.beta must be a finite number within [0, 100], got {short(spec['beta'])}")
-    return StiffnessPredictor(beta)
 
 
-__all__ = ["ALGOS", "SEARCH_ALGOS", "LearnedPolicy", "algo_class", "mlp_policy_name", "ModelFileError", "load_model", "read_meta", "residual_base", "residual_spec_of"]
+__all__ = ["ALGOS", "SEARCH_ALGOS", "LearnedPolicy", "algo_class", "mlp_policy_name", "ModelFileError", "load_model", "read_meta", "residual_base"]

@@ -42,6 +42,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
+from .configfile import short
 from .controllers import PAPER_Q22_DEFAULT, PaperLaw, StiffnessPredictor, controller_failed
 
 LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
@@ -207,4 +208,17 @@ def resolve_controller(spec: Any, params: Mapping[str, float] | None = None) -> 
     raise ValueError(f"controller {spec!r}: expected a registered name, a model folder, module:attr or a controller object")
 
 
-__all__ = ["in_loop_paper", "load_spec", "resolve_controller", "BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]
+def residual_spec_of(residual: Any, source: str, scale: Any = 1.0) -> dict[str, Any] | None:
+    """The classical base a residual policy is trained on, by its registered name (None: none),
+    with the law's constants frozen and the correction's ``scale``: what ``meta.json`` stores."""
+    if residual is None:
+        return None
+    bases = [n for n in REGISTRY if hasattr(baseline(n).controller, "spec")]
+    if residual not in bases:
+        raise ValueError(f"{source}: `residual` must be a registered sampled classical law ({', '.join(bases)}) or absent, got {short(residual)}")
+    if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not 0 < scale <= 1:
+        raise ValueError(f"{source}: `residual_scale` must be a number in (0, 1], got {short(scale)}")
+    return {"controller": residual, **baseline(residual).controller.spec(), "scale": float(scale)}
+
+
+__all__ = ["in_loop_paper", "residual_spec_of", "load_spec", "resolve_controller", "BASELINE_NAMES", "IDEAL_ACTUATOR", "LOW_FRICTION", "PURE_DELAY", "REGISTRY", "Controller", "baseline", "controller", "tuned"]

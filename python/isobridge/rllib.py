@@ -26,7 +26,7 @@ from __future__ import annotations
 import warnings
 from typing import Any, Mapping
 
-from . import ENV_ID
+from .env import ENV_ID
 
 
 def env_creator(env_config: Mapping[str, Any]) -> Any:

@@ -7,7 +7,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from . import _core
+import isobridge._core as _core
+
 from .controllers import PAPER_Q22_DEFAULT, paper_gain_kg
 from .motions import MAX_PGA_G, Motion, resolve
 from .params import G, INCH, check_seed, make_params, params_json

@@ -51,14 +51,12 @@ the curve's starting point but is never kept. The test split is never touched.
 from __future__ import annotations
 
 import copy
-import csv
 import json
 import math
 import os
 import platform
 import shlex
 import shutil
-import subprocess
 import sys
 import time
 from importlib import resources
@@ -66,15 +64,16 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from . import ENV_ID, __version__, _core
-from .registry import LOW_FRICTION
-from .benchmark import disp_limit, objective, score
+import isobridge._core as _core
+
+from ._version import __version__
 from .configfile import short
 from .draws import DEFAULT_RANGES
-from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name, residual_spec_of
+from .env import ENV_ID
+from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name
+from .registry import residual_spec_of
+from .runs import ENV_SEED_STRIDE, ValidationTracker, git_revision, plain_json, plot_curve, write_curve
 
-#: Env arguments that shape the training episodes only: validation always runs whole episodes.
-TRAINING_ONLY = ("suite", "window_s", "max_episode_steps", "stop_at_stroke")
 #: Keys of the hyperparameter files that ``isobridge train`` reads itself; the rest go to the algorithm.
 ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", "eval_freq", "eval_seeds", "torch_threads",
                   "noise_type", "noise_std", "residual", "residual_scale", "zero_init_action", "init_log_std")
@@ -83,8 +82,6 @@ ISOBRIDGE_KEYS = ("n_timesteps", "n_envs", "policy", "normalize", "env_kwargs", 
 OWN_SECTION = "isobridge"
 OWN_KEYS = ("eval_freq", "eval_seeds", "torch_threads", "residual", "residual_scale", "zero_init_action", "init_log_std")
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu")
-#: Row i of the training env of seed s is seeded ENV_SEED_STRIDE * s + i: seeds never share episodes.
-ENV_SEED_STRIDE = 10_000
 
 
 def default_config_path(algo: str) -> str:
@@ -179,20 +176,6 @@ def _zoo_policy_kwargs(text: str, path: str) -> dict[str, Any]:
 ZOO_ACTIVATIONS = {"nn.Tanh": "tanh", "nn.ReLU": "relu", "nn.ELU": "elu", "nn.LeakyReLU": "leaky_relu"}
 
 
-def _git_revision() -> str:
-    """HEAD, with ``-dirty`` when tracked files differ from it. The shipped models' folder is left out:
-    ``baselines/train_all.py`` rewrites it while it trains, which says nothing about the code."""
-    here = os.path.dirname(os.path.abspath(__file__))
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=10)
-        if rev.returncode != 0:
-            return "unknown (not a git checkout)"
-        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here, capture_output=True, text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)baselines/models"],
-                               cwd=top or here, capture_output=True, text=True, timeout=10)
-        return rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown (git not available)"
 
 
 def _policy_kwargs(pk: Mapping[str, Any]) -> dict[str, Any]:
@@ -204,36 +187,6 @@ def _policy_kwargs(pk: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-class ValidationTracker:
-    """Evaluates policies on the validation split against the passive systems on the same episodes."""
-
-    def __init__(self, env_kwargs: Mapping[str, Any], seeds: Sequence[int], n_pending: int):
-        from .evaluation import evaluate
-
-        # Whole validation episodes, whatever windows or time limit the training episodes had.
-        self.kwargs = {k: v for k, v in env_kwargs.items() if k not in TRAINING_ONLY}
-        self.kwargs["n_pending"] = n_pending
-        self.seeds = list(seeds)
-        self.passive = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
-        self.lowfric = evaluate("passive", suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, options=LOW_FRICTION, progress=False)
-        self.disp_limit_m = disp_limit(self.lowfric, self.passive)
-
-    def __call__(self, policy: Any) -> dict[str, float]:
-        from .evaluation import evaluate
-
-        df = evaluate(policy, suite="validation", seeds=self.seeds, env_kwargs=self.kwargs, progress=False)
-        s = score(df, self.passive, self.lowfric)
-        return {
-            "val_peak_accel_ratio": s["j1"],
-            "val_peak_accel_ratio_max": s["j1_max"],
-            "val_rms_accel_ratio": s["j2"],
-            "val_peak_accel_g": s["mean_peak_accel_g"],
-            "val_peak_disp_m": s["mean_peak_disp_m"],
-            "val_disp_limit_m": s["disp_limit_m"],
-            "val_stroke_exceeded": s["stroke_exceeded"],
-            "val_admissible": s["admissible"],
-            "val_objective": objective(s),
-        }
 
 
 def _zero_action_layer(model: Any) -> None:
@@ -251,11 +204,6 @@ def _zero_action_layer(model: Any) -> None:
         model.actor_target.load_state_dict(model.actor.state_dict())
 
 
-def _write_curve(rows: Sequence[Mapping[str, Any]], out_dir: str) -> None:
-    with open(os.path.join(out_dir, "curve.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
 
 
 def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
@@ -270,16 +218,6 @@ def _save_pair(model: Any, venv: Any, out_dir: str, prefix: str) -> None:
         write_normalization(norm, os.path.join(out_dir, f"{prefix}{NORMALIZATION}"))
 
 
-def _plain_json(v: Any) -> Any:
-    """``v`` with every non-finite float as null: strict JSON (a NaN means "no value" here, e.g. a
-    mean return before any episode finished)."""
-    if isinstance(v, dict):
-        return {k: _plain_json(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_plain_json(x) for x in v]
-    if isinstance(v, float) and not np.isfinite(v):
-        return None
-    return v
 
 
 #: The file that marks a folder as a run isobridge wrote (``isobridge train``, ``tune designs``, the
@@ -398,7 +336,7 @@ def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_fre
             for k, val in v.items():
                 self.logger.record(f"validation/{k[4:]}", float(val))
             self.rows.append(row)
-            _write_curve(self.rows, out_dir)  # as it goes, so a long run can be watched
+            write_curve(self.rows, out_dir)  # as it goes, so a long run can be watched
 
         def _on_step(self) -> bool:
             if self.first_step is None:
@@ -415,7 +353,7 @@ def _make_callback(tracker: ValidationTracker, venv: Any, out_dir: str, eval_fre
                 self.rows[-1]["kept"] = True
                 self.best = self.rows[-1]
                 _save_pair(self.model, venv, out_dir, "")
-                _write_curve(self.rows, out_dir)
+                write_curve(self.rows, out_dir)
 
     return ValidationCallback()
 
@@ -577,7 +515,7 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     env_kwargs = resolved["env_kwargs"]
     eval_freq = int(resolved.get("eval_freq", max(n_timesteps // 10, 1)))
     eval_seeds = list(resolved.get("eval_seeds", [0]))
-    revision = _git_revision()  # at the start: the code this run imported
+    revision = git_revision()  # at the start: the code this run imported
     from .sb3 import set_torch_threads
 
     threads = set_torch_threads(int(resolved.get("torch_threads", 1))) or torch.get_num_threads()  # ISOBRIDGE_TORCH_THREADS overrides
@@ -595,7 +533,7 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
     with open(os.path.join(out, "cmdline.txt"), "w") as f:
         f.write(shlex.join(cmdline if cmdline is not None else sys.argv) + "\n")
     rows = callback.rows
-    _write_curve(rows, out)
+    write_curve(rows, out)
     plot_curve(rows, os.path.join(out, "curve.png"), f"{algo.upper()} seed {seed}")
     meta = {
         "algo": algo,
@@ -618,7 +556,7 @@ def _train_into(out: str, algo: str, seed: int, resolved: dict[str, Any], source
         "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine(), "torch_threads": threads},
     }
     with open(os.path.join(out, "meta.json"), "w") as f:
-        json.dump(_plain_json(meta), f, indent=2, allow_nan=False)
+        json.dump(plain_json(meta), f, indent=2, allow_nan=False)
     return meta
 
 
@@ -628,31 +566,6 @@ def _contrib_version() -> str:
     return str(sb3_contrib.__version__)
 
 
-def plot_curve(rows: Sequence[Mapping[str, Any]], path: str, title: str, left_key: str = "train_ep_return_mean",
-               left_label: str = "training episode return (mean of last 100)") -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib.figure import Figure
-
-    t = np.array([r["timesteps"] for r in rows], dtype=float)
-    fig = Figure(figsize=(8, 3.2), dpi=110)
-    ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(t, [r[left_key] for r in rows], marker=".")
-    ax1.set_xlabel("env steps")
-    ax1.set_ylabel(left_label)
-    ax2.plot(t, [r["val_peak_accel_ratio"] for r in rows], marker=".", label="peak accel / passive")
-    ax2.plot(t, [r["val_peak_disp_m"] / r["val_disp_limit_m"] for r in rows], marker=".", label="peak disp / low-friction passive")
-    kept = [i for i, r in enumerate(rows) if r["kept"]]
-    if kept:
-        ax2.axvline(t[kept[-1]], color="0.6", ls=":", label="kept checkpoint")
-    ax2.axhline(1.0, color="k", lw=0.6)
-    ax2.set_xlabel("env steps")
-    ax2.set_ylabel("validation ratio")
-    ax2.legend(fontsize=7)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path)
 
 
 __all__ = ["ENV_SEED_STRIDE", "RUN_MARKER", "check_config", "check_replaceable", "is_run_folder", "load_hyperparams", "plot_curve", "train", "write_run_marker",

@@ -18,7 +18,8 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import _core
+import isobridge._core as _core
+
 from .env import DRAW_KEYS, INFO_SIGNALS, SlidingBridgeEnv
 from .simulate import summarize
 

@@ -30,7 +30,8 @@ class ResidualAction(gym.Wrapper[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     """Add a classical base law's command to the agent's action (see the module doc)."""
 
     def __init__(self, env: gym.Env, base: str = "predictor", scale: float = 1.0):
-        from .policies import residual_base, residual_spec_of
+        from .controllers import residual_base
+        from .registry import residual_spec_of
 
         super().__init__(env)
         self.spec_ = residual_spec_of(base, RESIDUAL_WRAPPER, scale)

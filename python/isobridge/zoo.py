@@ -34,7 +34,7 @@ from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 
-from . import ENV_ID
+from .env import ENV_ID
 
 #: Wrappers the batch can stand for: gymnasium's own checks, SB3's Monitor and the residual base.
 _PASSIVE = ("OrderEnforcing", "PassiveEnvChecker", "Monitor", "ResidualAction")

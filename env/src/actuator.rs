@@ -9,7 +9,7 @@
 //! ```
 //!
 //! The transport delay is a [`DelayLine`] at physics-step resolution; the loop and the lag are states
-//! integrated by the same RK4 substep as the deck ([`crate::physics`]), so the lanes stay bit-identical
+//! integrated by the same RK4 substep as the deck (the physics module), so the lanes stay bit-identical
 //! and the actuator's work `int u v` enters the energy balance. The accelerometers' low-pass filter
 //! (second-order Butterworth, `accel_filter_hz`) is integrated there too.
 //!
@@ -18,7 +18,7 @@
 
 use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
-use crate::physics::{DriveLanes, ModelLanes, StateLanes};
+use crate::model::{DriveLanes, ModelLanes, StateLanes};
 
 /// The actuator's force on the deck and the rates of its states at one RK stage, L environments.
 #[derive(Clone, Copy, Debug)]
@@ -115,21 +115,9 @@ pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: La
     ForceLanes { force: u, saturated, servo_force_rate: dsf, servo_rate_rate: dsr, lag_rate: df }
 }
 
-pub use crate::params::BUTTERWORTH_DAMPING;
 
 /// Band over which [`equivalent_delay_s`] fits the phase slope, Hz (the paper's white-noise test).
 pub const IDENTIFICATION_BAND_HZ: (f64, f64) = (0.5, 5.0);
-
-/// Coefficients `(w^2, 2 zeta w)` of a second-order system of natural frequency `freq_hz`; `(0, 0)`
-/// for `freq_hz = 0` (the stage is off).
-pub fn second_order(freq_hz: f64, zeta: f64) -> (f64, f64) {
-    if freq_hz > 0.0 {
-        let w = 2.0 * std::f64::consts::PI * freq_hz;
-        (w * w, 2.0 * zeta * w)
-    } else {
-        (0.0, 0.0)
-    }
-}
 
 /// Phase of the command-to-force response at angular frequency `w` (rad/s), radians, continuous in
 /// `w` (no wrapping): the zero-order hold of the control period (`-w T/2`), the transport delay, the

@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use crate::physics::Energy;
+use crate::model::Energy;
 
 /// Time histories sampled at the end of every control period.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

@@ -44,7 +44,7 @@ pub const MAX_PENDING: usize = 10_000;
 /// delay / `delay_scale_s`. Pending commands follow (most recent first).
 pub const OBS_FIELDS: [&str; OBS_MEASURED] = ["abs_accel_g", "rel_disp_stroke", "rel_vel_scaled", "ground_accel_g", "control_force_limit", "equivalent_delay_scaled"];
 
-/// Names of [`crate::episode::Episode::signals`], SI: time s, abs_accel m/s^2, rel_disp m, rel_vel m/s,
+/// Names of an episode's signals (`Episode::signals`), SI: time s, abs_accel m/s^2, rel_disp m, rel_vel m/s,
 /// ground_accel m/s^2, control_force N, friction_force N, wen_y.
 pub const SIGNALS: [&str; N_SIGNALS] = ["time", "abs_accel", "rel_disp", "rel_vel", "ground_accel", "control_force", "friction_force", "wen_y"];
 pub const N_SIGNALS: usize = 8;

@@ -2,7 +2,7 @@
 //!
 //! [`BridgeParams`] is plain data: serde-serializable, with [`Default`] giving the shake-table bridge
 //! of Nagarajaiah, Riley & Reinhorn (1993), and [`BridgeParams::validate`] returning an error that names
-//! the offending field. Derived constants used in the hot loop live in [`crate::physics::Model`].
+//! the offending field. The constants the hot loop derives from them are the model module's `Model`.
 
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -46,7 +46,7 @@ pub struct BridgeParams {
     /// (default: 0.0088, calibrated; see docs/MODEL.md). Rounded to the nearest multiple of
     /// `physics_dt_s`. The paper's 48 ms is the *equivalent* delay of the whole chain (this delay, the
     /// servo loop, the lag and the computer's zero-order hold), as a white-noise test identifies it:
-    /// see [`crate::actuator::equivalent_delay_s`].
+    /// see `equivalent_delay_s` in the actuator module.
     pub delay_s: f64,
     /// Natural frequency of the second-order servo / force loop that follows the transport delay, Hz
     /// (default: 8.0, calibrated). 0 disables the loop: the force is then the delayed
@@ -71,9 +71,9 @@ pub struct BridgeParams {
     /// How the Wen variable `y` is advanced. 0: eq. (3) is integrated by RK4 with the rest, which its
     /// stiffness holds to steps of about `1.4 Y / |v|` (0.1 ms). 1: `y` comes from its exact map along
     /// the displacement ([`crate::wen`]) at every RK4 stage, RK4 integrates the rest, and a step whose
-    /// velocity changes sign is retaken in substeps of at most [`crate::physics::REVERSAL_SUBSTEP_S`]
+    /// velocity changes sign is retaken in substeps of at most `REVERSAL_SUBSTEP_S`
     /// (the path of `x` must be monotone within a substep), one that crosses the steep part of
-    /// friction's notch near `v = 0` in 2 or more ([`crate::physics::retake_substeps`]); steps of
+    /// friction's notch near `v = 0` in 2 or more (the physics module's retakes); steps of
     /// 1-2 ms then hold the metrics within 0.1 % (default: 0).
     pub wen_map: f64,
     /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).

@@ -64,7 +64,7 @@ fn main() {
     if files.is_empty() {
         refuse("no record given");
     }
-    let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| refuse(&e.to_string())))).collect();
+    let records: Vec<Arc<GroundMotion>> = files.iter().map(|p| Arc::new(records::read_at2(Path::new(p), records::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| refuse(&e.to_string())))).collect();
     let golden = 0.5 * (1.0 + 5f64.sqrt());
     let view = |i: usize| {
         let r = &records[i % records.len()];

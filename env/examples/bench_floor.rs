@@ -43,7 +43,8 @@
 use std::path::Path;
 use std::time::Instant;
 
-use isobridge_env::ground::{self, GroundMotion};
+use isobridge_env::ground::GroundMotion;
+use isobridge_env::records;
 use isobridge_env::lanes::Lanes;
 use isobridge_env::physics::{self, DriveLanes, Model, ModelLanes, State, StateLanes};
 use isobridge_env::{units, BridgeParams};
@@ -594,7 +595,7 @@ fn main() {
     let records: Vec<GroundMotion> = files
         .iter()
         .map(|p| {
-            ground::read_at2(Path::new(p), ground::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| {
+            records::read_at2(Path::new(p), records::DEFAULT_MAX_PGA_G).unwrap_or_else(|e| {
                 eprintln!("{usage}: {e}");
                 std::process::exit(2)
             })

@@ -15,7 +15,7 @@ fn shared() -> PathBuf {
 }
 
 fn pacoima_050() -> GroundMotion {
-    ground::read_at2(&shared().join("ground_motions/RSN77_SFERN_PUL164.AT2"), ground::DEFAULT_MAX_PGA_G).unwrap().scaled_to_pga(0.540).unwrap()
+    records::read_at2(&shared().join("ground_motions/RSN77_SFERN_PUL164.AT2"), records::DEFAULT_MAX_PGA_G).unwrap().scaled_to_pga(0.540).unwrap()
 }
 
 /// Split one CSV line, honouring double quotes.
@@ -42,7 +42,7 @@ fn every_at2_matches_the_manifest() {
     let mut n = 0;
     for line in lines.filter(|l| !l.trim().is_empty()) {
         let f = csv_fields(line);
-        let m = ground::read_at2(&dir.join(&f[col("file")]), ground::DEFAULT_MAX_PGA_G).unwrap();
+        let m = records::read_at2(&dir.join(&f[col("file")]), records::DEFAULT_MAX_PGA_G).unwrap();
         let npts: usize = f[col("npts")].parse().unwrap();
         let dt: f64 = f[col("dt_s")].parse().unwrap();
         let pga: f64 = f[col("pga_g")].parse().unwrap();

@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 
-use isobridge_env::ground::{parse_at2, parse_table, DEFAULT_MAX_PGA_G, MAX_DURATION_S};
+use isobridge_env::ground::MAX_DURATION_S;
+use isobridge_env::records::{parse_at2, parse_table, DEFAULT_MAX_PGA_G};
 
 /// A small deterministic generator (SplitMix64) so the mutations are the same on every run.
 struct Mix(u64);

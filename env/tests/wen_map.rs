@@ -14,7 +14,7 @@ fn record(name: &str, pga_g: f64) -> GroundMotion {
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared"))
         .join("ground_motions")
         .join(name);
-    ground::read_at2(&p, ground::DEFAULT_MAX_PGA_G).unwrap().scaled_to_pga(pga_g).unwrap()
+    records::read_at2(&p, records::DEFAULT_MAX_PGA_G).unwrap().scaled_to_pga(pga_g).unwrap()
 }
 
 fn exact(p: &BridgeParams, dt: f64) -> BridgeParams {

@@ -7,7 +7,8 @@
 
 use rayon::prelude::*;
 
-use crate::episode::{step_groups, step_lanes, Episode, StepResult, N_SIGNALS};
+use crate::episode::{Episode, StepResult, N_SIGNALS};
+use crate::lockstep::{step_groups, step_lanes};
 
 /// Batches of at most this many rows are stepped on the calling thread (tunable by measurement:
 /// `SEQUENTIAL_ROWS`; see experiments/benchmarks).

@@ -4,6 +4,8 @@
 //!
 //! Pure Rust, no Python. Modules, one job each:
 //! - [`params`]: physical and numerical parameters (SI), defaults and validation;
+//! - [`model`]: the hot loop's data: constants derived from the parameters, the integrated state,
+//!   the outputs, each also over L environments;
 //! - [`physics`]: the equations of motion and the one RK4 substep everything calls, written over
 //!   [`lanes::Lanes`] so one env and a vector of four run the same code, bit for bit;
 //! - [`lanes`]: L f64 values in lock-step (vectorizable), and the exp they share;
@@ -11,13 +13,15 @@
 //! - [`actuator`]: the actuator chain (transport delay line, servo loop, lag, limit, saturation), its
 //!   frequency response and equivalent delay;
 //! - [`controller`]: passive and the paper's absolute-acceleration law (eq. 14);
-//! - [`ground`]: ground-motion records, AT2 / CSV readers, scaling;
+//! - [`ground`]: ground-motion records, their checks, scaling and shared views;
+//! - [`records`]: the record files' readers (PEER AT2, CSV / text);
 //! - [`synthetic`]: seeded Clough-Penzien motions (the paper's artificial motion);
 //! - [`config`]: the episode's options (observation scaling, reward weights, ends, history);
 //! - [`observation`]: the sensors' readings and their encoding as the observation;
 //! - [`metrics`]: the accumulators, the episode summary and the time histories;
 //! - [`reward`]: the instantaneous cost and the peak terms;
-//! - [`episode`]: an episode = record + tail, the loop that steps it per control period.
+//! - [`episode`]: an episode = record + tail, its state between control periods, its sensors and summary;
+//! - [`lockstep`]: the control period's loop, for one episode or lane groups of them in lock-step.
 
 pub mod actuator;
 pub mod batch;
@@ -26,11 +30,14 @@ pub mod controller;
 pub mod episode;
 pub mod ground;
 pub mod lanes;
+pub mod lockstep;
 pub mod metrics;
+pub mod model;
 pub mod observation;
 pub mod params;
 pub mod physics;
 pub mod prefetch;
+pub mod records;
 pub mod reward;
 pub mod synthetic;
 pub mod units;

@@ -76,16 +76,10 @@ fn step_group(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult;
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return unsafe { step_group_avx2(eps, actions) };
+            return unsafe { lane_kernels::group_avx2(eps, actions) };
         }
     }
-    step_lanes::<LANES>(eps, actions)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn step_group_avx2(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
-    step_lanes::<LANES>(eps, actions)
+    lane_kernels::group_portable(eps, actions)
 }
 
 /// Step `CHUNK_ROWS` compatible episodes in lock-step into `results` (one per row): as `GROUPS`
@@ -97,26 +91,96 @@ fn step_groups_chunk(eps: &mut [&mut Episode], actions: &[f64], results: &mut [S
     {
         if has_avx512() {
             // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
-            return results.copy_from_slice(unsafe { step_groups_avx512(eps, actions) }.as_flattened());
+            return results.copy_from_slice(unsafe { lane_kernels::chunk_avx512(eps, actions) }.as_flattened());
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return results.copy_from_slice(unsafe { step_groups_avx2(eps, actions) }.as_flattened());
+            return results.copy_from_slice(unsafe { lane_kernels::chunk_avx2(eps, actions) }.as_flattened());
         }
     }
-    results.copy_from_slice(step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions).as_flattened());
+    results.copy_from_slice(lane_kernels::chunk_portable(eps, actions).as_flattened());
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn step_groups_avx2(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
-    step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions)
-}
+/// The compiled lane-group kernels: each is the whole control step inlined at one width and
+/// instruction set, so each is a large function. Each stands in a module of its own, which makes it
+/// a codegen unit of its own: the compiler optimizes them in parallel (together in one unit they
+/// took the library's build about 7 minutes of one core).
+mod lane_kernels {
+    use super::*;
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-unsafe fn step_groups_avx512(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; WIDE_LANES]; CHUNK_ROWS / WIDE_LANES] {
-    step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }, WIDE_RETAKE_LANES>(eps, actions)
+    pub mod group_portable {
+        use super::*;
+
+        /// `LANES` rows as one group, portable code.
+        #[inline(never)]
+        pub fn kernel(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+            step_lanes::<LANES>(eps, actions)
+        }
+    }
+    pub use group_portable::kernel as group_portable;
+
+    #[cfg(target_arch = "x86_64")]
+    pub mod group_avx2 {
+        use super::*;
+
+        /// `LANES` rows as one group, AVX2 code.
+        #[target_feature(enable = "avx2")]
+        pub unsafe fn kernel(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+            step_lanes::<LANES>(eps, actions)
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    pub use group_avx2::kernel as group_avx2;
+
+    pub mod chunk_portable {
+        use super::*;
+
+        /// `CHUNK_ROWS` rows as `GROUPS` groups of `LANES`, portable code.
+        #[inline(never)]
+        pub fn kernel(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
+            step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions)
+        }
+    }
+    pub use chunk_portable::kernel as chunk_portable;
+
+    #[cfg(target_arch = "x86_64")]
+    pub mod chunk_avx2 {
+        use super::*;
+
+        /// As [`super::chunk_portable`], AVX2 code.
+        #[target_feature(enable = "avx2")]
+        pub unsafe fn kernel(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; LANES]; GROUPS] {
+            step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions)
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    pub use chunk_avx2::kernel as chunk_avx2;
+
+    #[cfg(target_arch = "x86_64")]
+    pub mod chunk_avx512 {
+        use super::*;
+
+        /// `CHUNK_ROWS` rows as groups of [`WIDE_LANES`], AVX-512 code.
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+        pub unsafe fn kernel(eps: &mut [&mut Episode], actions: &[f64]) -> [[StepResult; WIDE_LANES]; CHUNK_ROWS / WIDE_LANES] {
+            step_groups::<WIDE_LANES, { CHUNK_ROWS / WIDE_LANES }, WIDE_RETAKE_LANES>(eps, actions)
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    pub use chunk_avx512::kernel as chunk_avx512;
+
+    #[cfg(target_arch = "x86_64")]
+    pub mod task_avx512 {
+        use super::*;
+
+        /// `TASK_ROWS` rows as one group of [`TASK_LANES`] into `results`, AVX-512 code.
+        #[target_feature(enable = "avx512f,avx512dq,avx512vl")]
+        pub unsafe fn kernel(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
+            results.copy_from_slice(step_groups::<TASK_LANES, 1, WIDE_RETAKE_LANES>(eps, actions).as_flattened());
+        }
+    }
+    #[cfg(target_arch = "x86_64")]
+    pub use task_avx512::kernel as task_avx512;
 }
 
 /// Each lane-group kernel the batch chooses from, by itself, so that a test can hold every one this
@@ -129,7 +193,7 @@ pub mod kernels {
 
     /// `CHUNK_ROWS` rows as `GROUPS` groups of `LANES`, portable code (the fallback).
     pub fn chunk_portable(eps: &mut [&mut Episode], actions: &[f64]) -> Vec<StepResult> {
-        step_groups::<LANES, GROUPS, RETAKE_LANES>(eps, actions).as_flattened().to_vec()
+        lane_kernels::chunk_portable(eps, actions).as_flattened().to_vec()
     }
 
     /// As [`chunk_portable`], in AVX2 code.
@@ -137,7 +201,7 @@ pub mod kernels {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the processor supports AVX2 (checked just above).
-            return Some(unsafe { step_groups_avx2(eps, actions) }.as_flattened().to_vec());
+            return Some(unsafe { lane_kernels::chunk_avx2(eps, actions) }.as_flattened().to_vec());
         }
         let _ = (eps, actions);
         None
@@ -148,7 +212,7 @@ pub mod kernels {
         #[cfg(target_arch = "x86_64")]
         if has_avx512() {
             // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
-            return Some(unsafe { step_groups_avx512(eps, actions) }.as_flattened().to_vec());
+            return Some(unsafe { lane_kernels::chunk_avx512(eps, actions) }.as_flattened().to_vec());
         }
         let _ = (eps, actions);
         None
@@ -160,7 +224,7 @@ pub mod kernels {
         if has_avx512() {
             let mut results = vec![StepResult::default(); TASK_ROWS];
             // SAFETY: the processor supports AVX-512F, DQ and VL (checked just above).
-            unsafe { step_task_avx512(eps, actions, &mut results) };
+            unsafe { lane_kernels::task_avx512(eps, actions, &mut results) };
             return Some(results);
         }
         let _ = (eps, actions);
@@ -178,14 +242,6 @@ fn has_avx512() -> bool {
     {
         false
     }
-}
-
-/// Step `TASK_ROWS` compatible episodes together into `results` as one group of [`TASK_LANES`].
-/// Only where the processor has AVX-512 F, DQ and VL ([`has_avx512`]).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,avx512dq,avx512vl")]
-unsafe fn step_task_avx512(eps: &mut [&mut Episode], actions: &[f64], results: &mut [StepResult]) {
-    results.copy_from_slice(step_groups::<TASK_LANES, 1, WIDE_RETAKE_LANES>(eps, actions).as_flattened());
 }
 
 /// Outputs of one batch step, one entry (or `obs_size`, or `N_SIGNALS`, entries) per row.
@@ -331,7 +387,7 @@ fn step_task(rows: &mut [Option<Episode>], out: ChunkOut<'_>, acts: &[f64], sk: 
         // SAFETY: the processor supports AVX-512F, DQ and VL (has_avx512, checked just above).
         #[cfg(target_arch = "x86_64")]
         unsafe {
-            step_task_avx512(&mut eps, acts, &mut results)
+            lane_kernels::task_avx512(&mut eps, acts, &mut results)
         };
         #[cfg(not(target_arch = "x86_64"))]
         unreachable!("has_avx512 is false off x86_64 ({} rows)", eps.len());

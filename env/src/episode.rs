@@ -58,8 +58,12 @@ pub struct Episode {
     pub(crate) step_index: usize,
     pub(crate) action: f64,
     pub(crate) ext_line: DelayLine,
-    /// The *measured* deck acceleration at physics-step boundaries (for the delayed in-loop law).
+    /// The *measured* deck acceleration at physics-step boundaries (for the delayed in-loop law);
+    /// under the exact map, unfiltered, each step's mean instead.
     pub(crate) acc_line: DelayLine,
+    /// Under the exact map, unfiltered: the deck acceleration at each step's start (the delayed
+    /// law's boundary values, beside the means in `acc_line`).
+    pub(crate) acc_points: DelayLine,
     /// The relative displacement at physics-step boundaries (for the delayed virtual spring).
     pub(crate) x_line: DelayLine,
     pub(crate) actions: DelayLine,
@@ -144,6 +148,7 @@ impl Episode {
             // One push more for a fractional delay, read between two pushes.
             ext_line: DelayLine::new(n_delay + 1),
             acc_line: DelayLine::new(n_delay + 1),
+            acc_points: DelayLine::new(n_delay + 1),
             x_line: DelayLine::new(n_delay + 1),
             actions: DelayLine::new(config.obs.n_pending),
             left_cmd: 0.0,
@@ -209,6 +214,7 @@ impl Episode {
         self.actions.prefetch();
         if self.gain > 0.0 {
             self.acc_line.prefetch();
+            self.acc_points.prefetch();
         }
         if self.model.virtual_stiffness > 0.0 {
             self.x_line.prefetch();

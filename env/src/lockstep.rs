@@ -4,6 +4,7 @@
 
 use std::mem::MaybeUninit;
 
+use crate::actuator::DelayLine;
 use crate::controller;
 use crate::episode::{Episode, StepResult};
 use crate::lanes::Lanes;
@@ -207,10 +208,21 @@ impl<const L: usize> Group<L> {
                     } else {
                         // The true z'' has cusps far narrower than a step at velocity reversals; the
                         // line holds each step's mean (its exact impulse, from the RK4 stages), and the
-                        // delayed command is the mean over the delayed step, so the impulse the law
-                        // gives is the impulse it saw. Newest: the mean over step j - 1.
-                        let a = if phi == 0.0 { e.acc_line.get(n - 1) } else { (1.0 - phi) * e.acc_line.get(n - 1) + phi * e.acc_line.get(n) };
-                        u = [-e.gain * a; 3];
+                        // delayed command's impulse over the step is the mean over the delayed step,
+                        // so the impulse the law gives is the impulse it saw. Newest: the mean over
+                        // step j - 1. Its ends are the delayed step's boundary values (a delay of two
+                        // steps or more: both are known), so that what is sampled at a step's start
+                        // (the metrics, the sensors) is the law's command there, not a mean centred
+                        // half a step later; the middle value is what makes RK4's weights (1, 4, 1) / 6
+                        // give the mean, and the retakes follow the parabola through the three.
+                        let lerp = |line: &DelayLine, k: usize| if phi == 0.0 { line.get(k) } else { (1.0 - phi) * line.get(k) + phi * line.get(k + 1) };
+                        let mean = lerp(&e.acc_line, n - 1);
+                        u = if n >= 2 {
+                            let (a0, a1) = (lerp(&e.acc_points, n - 1), lerp(&e.acc_points, n - 2));
+                            [-e.gain * a0, -e.gain * ((6.0 * mean - a0 - a1) * 0.25), -e.gain * a1]
+                        } else {
+                            [-e.gain * mean; 3]
+                        };
                     }
                 }
                 let k = e.model.virtual_stiffness;
@@ -305,6 +317,9 @@ impl<const L: usize> Group<L> {
             // as a state before the step. Without a gain nothing reads the line.
             if !self.needs_now[i] && !e.model.filtered() && e.gain > 0.0 {
                 e.acc_line.push(if wen_map { self.mean_accel.0[i] } else { self.accel_start.0[i] });
+                if wen_map {
+                    e.acc_points.push(self.accel_start.0[i]);
+                }
             }
             e.substep += 1;
         }
@@ -407,9 +422,9 @@ fn retake_lanes<const L: usize, const G: usize, const K: usize>(eps: &mut [&mut 
 }
 
 /// Retake one physics step of the lanes of `take` as `n` substeps (the exact Wen map's steps that
-/// reversed or crossed the notch; see [`physics::substep_wen_lanes`]): the drive at their fractions of the step (the
-/// record; the command, linear over the step), each substep sampled with its share of the step
-/// (which also catches the peaks at the cusps). Lane `k` is episode `rows[k]` of `eps`; its cost
+/// reversed or crossed the notch; see [`physics::substep_wen_lanes`]): the drive at their fractions
+/// of the step (the record; the command, on the parabola through its start, middle and end values),
+/// each substep sampled with its share of the step (which also catches the peaks at the cusps). Lane `k` is episode `rows[k]` of `eps`; its cost
 /// and its step's mean acceleration accumulate into `cost[k]` and `mean[k]`. Returns the lanes'
 /// states after the step.
 #[inline(always)]
@@ -424,7 +439,9 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
         let f = [q as f64 * w, (q as f64 + 0.5) * w, (q + 1) as f64 * w];
         for k in 0..K {
             let e = &*eps[rows[k]];
-            let (c0, c1) = (d.command[0].0[k], d.command[2].0[k]);
+            // The command on the parabola through the step's start, middle and end values (a
+            // line where the middle is the ends' mean): its mean over the step is RK4's.
+            let (c0, cm, c1) = (d.command[0].0[k], d.command[1].0[k], d.command[2].0[k]);
             // A substep starts where the one before ended (at q = 0, where the step starts): the
             // same fraction of the same step, so the same table acceleration, read once.
             di.ground_accel[0].0[k] = di.ground_accel[2].0[k];
@@ -432,7 +449,8 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
                 di.ground_accel[s].0[k] = e.ground(e.substep, f[s]);
             }
             for s in 0..3 {
-                di.command[s].0[k] = c0 + f[s] * (c1 - c0);
+                let t = f[s];
+                di.command[s].0[k] = c0 * ((1.0 - t) * (1.0 - 2.0 * t)) + cm * (4.0 * t * (1.0 - t)) + c1 * (t * (2.0 * t - 1.0));
             }
         }
         let (x, v) = (fine.x, fine.v);

@@ -54,6 +54,24 @@ fn coarse_steps_meet_the_converged_reference_and_converge() {
     }
 }
 
+#[test]
+fn the_delayed_law_on_the_raw_acceleration_converges_in_its_rms() {
+    // The paper's law behind the bare 48 ms delay (friction limit cycles at 11-13 Hz): the command
+    // over a coarse step has the delayed step's mean as its impulse and the delayed step's boundary
+    // values at its ends, so what is sampled at a step's start is the law's command there. With the
+    // mean alone (the ends equal to it) the RMS acceleration was 1.2 % off at 1 ms and 2 % at 2 ms,
+    // first order in the step; now it is second order.
+    let p = BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::pure_delay() };
+    let law = Controller::paper(100.62, 1.0, p.weight_n).unwrap();
+    for (name, pga) in [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1111_KOBE_NIS000.AT2", 0.54)] {
+        let m = record(name, pga);
+        let (r, _) = simulate(&BridgeParams { physics_dt_s: 1e-5, ..p.clone() }, &m, law, 0, false).unwrap();
+        let rms: Vec<f64> = [2e-3, 1e-3, 5e-4].iter().map(|&h| (simulate(&exact(&p, h), &m, law, 0, false).unwrap().0.rms_abs_accel / r.rms_abs_accel - 1.0).abs()).collect();
+        assert!(rms[1] < 1e-3, "{name} at {pga} g: RMS {:.4} % off at 1 ms", 100.0 * rms[1]);
+        assert!(rms[1] < 0.4 * rms[0] && rms[2] < 0.4 * rms[1], "{name} at {pga} g: the RMS error is not second order: {rms:?}");
+    }
+}
+
 /// The lane-group tests' four loops at 2 ms with a `tail_s` tail: the calibrated actuator with a
 /// delay between step boundaries, the law at delay 0, a filtered accelerometer with a lag, and a
 /// pure delay; and the paper's law they run.

@@ -1,30 +1,52 @@
-# Set-up is idempotent and quick when nothing changed: the venv, the dependencies and the release
-# build of the extension are each redone only when their inputs change.
+# Set-up is idempotent and quick when nothing changed: the venv, the dependencies and the build of
+# the extension are each redone only when their inputs change.
 VENV    := .venv
 PY      := $(VENV)/bin/python
 STAMPS  := .stamps
-RUST_SRC := $(shell find env/src python/src -name '*.rs') Cargo.toml env/Cargo.toml python/Cargo.toml
+RUST_SRC := $(shell find env/src env/tests env/examples python/src -name '*.rs') Cargo.toml env/Cargo.toml python/Cargo.toml
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(abspath $(VENV))/bin:$(PATH)
+# The Cargo profile of the extension: `dist` (fat LTO, one codegen unit) for what users run, 1.2x the
+# release profile's rate with the exact Wen map (Cargo.toml). The tests build everything with
+# `release` instead: the same numbers (no fast-math either way), one build of the core for the
+# extension, the Rust tests, the lints and the examples, in a third of the time.
+PROFILE ?= dist
+test lint test-rust test-python stubtest: PROFILE = release
+# The binding crate joins every cargo build, so that the dependencies are built with the features the
+# extension's build gives them (else cargo builds the core a second time).
+PKGS    := -p isobridge-env -p isobridge-python
 
 .PHONY: setup run test test-rust test-python stubtest lint bench reproduce compare train tune clean
 
-setup: $(STAMPS)/ext
+# With the release profile the Rust tests compile while pip installs (two jobs: pip waits on the
+# network, cargo on the cores).
+setup:
+	$(if $(filter release,$(PROFILE)),@$(MAKE) --no-print-directory -j2 $(STAMPS)/deps $(STAMPS)/rust-release PROFILE=release)
+	@$(MAKE) --no-print-directory $(STAMPS)/ext-$(PROFILE) PROFILE=$(PROFILE)
 
 $(PY):
 	python3 -m venv $(VENV)
 
-$(STAMPS)/tools: | $(PY)
+# maturin, the package's dependencies and its test extras, as pyproject.toml lists them.
+$(STAMPS)/deps: pyproject.toml | $(PY)
+	@mkdir -p $(STAMPS)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q "maturin>=1.5,<2"
-	@mkdir -p $(STAMPS) && touch $@
-
-# maturin develop builds the extension with the `dist` profile (Cargo.toml: fat LTO, as users get it)
-# and installs the package (editable: the Python sources are used in place) with its dependencies
-# and the test extras.
-$(STAMPS)/ext: $(STAMPS)/tools pyproject.toml $(RUST_SRC)
-	$(VENV)/bin/maturin develop --profile dist -q -E test
+	$(PY) -c "import tomllib; p = tomllib.load(open('pyproject.toml', 'rb'))['project']; \
+	  print('\n'.join(['maturin>=1.5,<2', *p['dependencies'], *p['optional-dependencies']['test']]))" > $(STAMPS)/requirements.txt
+	$(PY) -m pip install -q -r $(STAMPS)/requirements.txt
 	@touch $@
+
+# The Rust core, its tests and examples, compiled (not run).
+$(STAMPS)/rust-release: $(RUST_SRC)
+	@mkdir -p $(STAMPS)
+	cargo test -q --release $(PKGS) --no-run
+	@touch $@
+
+# maturin develop builds the extension with $(PROFILE) and installs the package (editable: the Python
+# sources are used in place). One extension is installed at a time: its stamp is the only one.
+$(STAMPS)/ext-$(PROFILE): $(STAMPS)/deps $(RUST_SRC)
+	$(VENV)/bin/maturin develop --profile $(PROFILE) -q
+	@rm -f $(STAMPS)/ext-* && touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
 # randomization, seeds 0-4), ranked, through `isobridge bench` (about 2 min measured in a fresh clone on 2 cores with nothing else running; 12 min beside a training run).
@@ -35,15 +57,15 @@ test: setup lint test-rust test-python stubtest
 
 # Lints and docs are part of the test: warnings fail it.
 lint:
-	cargo clippy -q --release -p isobridge-env -p isobridge-python --all-targets -- -D warnings
+	cargo clippy -q --profile $(PROFILE) $(PKGS) --all-targets -- -D warnings
 	RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps -p isobridge-env
 
-test-rust:
-	cargo test --release -p isobridge-env
+test-rust: setup
+	cargo test -q --profile $(PROFILE) $(PKGS)
 
-# The tests' Rust examples reuse the Rust tests' build (the release profile).
+# The tests' Rust examples reuse the same build.
 test-python: setup
-	ISOBRIDGE_CARGO_PROFILE=release $(PY) -m pytest -q
+	ISOBRIDGE_CARGO_PROFILE=$(PROFILE) $(PY) -m pytest -q
 
 stubtest: setup
 	$(PY) -m mypy.stubtest isobridge._core
@@ -72,7 +94,7 @@ tune: setup
 
 # Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
 bench: setup
-	cargo build -q --profile dist -p isobridge-env --example bench_batch
+	cargo build -q --profile $(PROFILE) $(PKGS) --example bench_batch
 	$(PY) experiments/benchmarks/bench_vector.py --update-readme
 	$(PY) experiments/benchmarks/bench_accuracy.py --update-readme
 	$(PY) experiments/benchmarks/bench_ceiling.py --update-readme

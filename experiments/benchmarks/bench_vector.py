@@ -51,8 +51,10 @@ EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 def ensure_examples(*names: str) -> None:
     """Build the Rust examples ``names`` (``env/examples``) from the current sources into
     ``EXAMPLES``: cargo does nothing when they are up to date, and a binary left from older sources
-    would time old code."""
-    subprocess.run(["cargo", "build", "--profile", PROFILE, "-q", "-p", "isobridge-env", *[a for n in names for a in ("--example", n)]], cwd=ROOT, check=True)
+    would time old code. The binding crate joins the build (it has none of these examples) so that the
+    dependencies get the features they get in the extension's build, and its core library is reused."""
+    subprocess.run(["cargo", "build", "--profile", PROFILE, "-q", "-p", "isobridge-env", "-p", "isobridge-python",
+                    *[a for n in names for a in ("--example", n)]], cwd=ROOT, check=True)
 
 
 def ensure_rust_bench() -> None:

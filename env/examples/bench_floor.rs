@@ -344,7 +344,7 @@ fn retake(samples: &[f64], rows: &mut Rows, clock: Clock, r: usize, i: usize, j:
         d.ground_accel = ag.map(|a| Lanes([a]));
         d.command = f.map(|f| Lanes([c0 + f * (c1 - c0)]));
         let (x, v) = (fine.x.0[0], fine.v.0[0]);
-        let (o, _, _) = physics::substep_wen_lanes(&model, &mut fine, &d, clock.dt * w, 1);
+        let (o, _, _) = physics::substep_wen_lanes(&model, &mut fine, &d, clock.dt * w, 1, 1);
         let mut share = [0.0; LANES];
         share[i] = w;
         *cost += sample::<true>(rows, clock, r, j, share, one(o.abs_accel.0[0]), one(x), one(v), one(o.control_force.0[0]))[i];
@@ -431,7 +431,7 @@ fn control_step<const PHYS: bool>(samples: &[f64], rows: &mut Rows, clock: Clock
             d.command = [Lanes(cmd[0]), Lanes(cmd[1]), Lanes(cmd[2])];
             let start = *st;
             let (out, near) = if clock.model.wen_map {
-                let (o, _, near) = physics::substep_wen_lanes(model, st, d, dt, clock.model.reversal_substeps);
+                let (o, _, near) = physics::substep_wen_lanes(model, st, d, dt, clock.model.reversal_substeps, clock.model.contact_substeps);
                 (o, near)
             } else {
                 (physics::substep_lanes(model, st, d, dt), [0; LANES])

@@ -24,7 +24,7 @@ fn run<const L: usize>(model: &ModelLanes<L>, table: &[Lanes<L>], dt: f64, rk4: 
         if rk4 {
             sink += physics::substep_lanes(model, &mut st, &d, dt).abs_accel.0[0];
         } else {
-            let (o, m, near) = physics::substep_wen_lanes(model, &mut st, &d, dt, physics::reversal_substeps(dt));
+            let (o, m, near) = physics::substep_wen_lanes(model, &mut st, &d, dt, physics::reversal_substeps(dt), physics::contact_substeps(dt));
             sink += o.abs_accel.0[0] + m.0[1];
             near_count += near.iter().filter(|n| **n > 0).count();
         }

@@ -292,7 +292,7 @@ impl<const L: usize> Group<L> {
         self.start = self.st;
         let start = &self.start;
         let (out, mean_accel, near) = if wen_map {
-            physics::substep_wen_lanes(&self.model, &mut self.st, &self.d, dt, eps[0].model.reversal_substeps)
+            physics::substep_wen_lanes(&self.model, &mut self.st, &self.d, dt, eps[0].model.reversal_substeps, eps[0].model.contact_substeps)
         } else {
             let out = physics::substep_lanes(&self.model, &mut self.st, &self.d, dt);
             (out, out.abs_accel, [0; L])
@@ -455,7 +455,7 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
         }
         let (x, v) = (fine.x, fine.v);
         // A substep is not retaken again: its retake counts (capped at 1) are not read.
-        let (o, m, _) = physics::substep_wen_lanes(model, &mut fine, &di, dt * w, 1);
+        let (o, m, _) = physics::substep_wen_lanes(model, &mut fine, &di, dt * w, 1, 1);
         for k in 0..K {
             if take[k] {
                 mean[k] = if q == 0 { w * m.0[k] } else { mean[k] + w * m.0[k] };

@@ -21,6 +21,18 @@ pub fn reversal_substeps(dt: f64) -> usize {
     ((dt / REVERSAL_SUBSTEP_S) * (1.0 - 1e-9)).ceil().max(2.0) as usize
 }
 
+/// The longest substep a physics step in the displacement restraint's contact is retaken in
+/// (`wen_map = 1`), s: a 1 ms step as 10 substeps. The stop's force has a kink where the contact
+/// begins and ends, which a substep containing it integrates to first order: at the reversals'
+/// 0.5 ms, Sylmar at 1.0 g under the law at delay 0 (two contacts) read its peak acceleration 0.24 %
+/// low at 1 ms and 2 ms alike. Contacts last tens of milliseconds and are rare, so the cost is small.
+pub const CONTACT_SUBSTEP_S: f64 = 1.0e-4;
+
+/// The substeps a step of `dt` in the restraint's contact is retaken as (see [`CONTACT_SUBSTEP_S`]).
+pub fn contact_substeps(dt: f64) -> usize {
+    ((dt / CONTACT_SUBSTEP_S) * (1.0 - 1e-9)).ceil().max(2.0) as usize
+}
+
 /// A step is in friction's notch when its speed falls below this many `1 / a` (`mu` is within
 /// `df e^-4` of `fmax` above it). Chosen by the convergence study (docs/MODEL.md): at 2 ms steps, 1
 /// and 2 left peaks next to the notch 0.15 % off, where `mu(v)` bends on a scale a step does not
@@ -70,6 +82,8 @@ pub struct Model {
     /// Substeps a step that reversed is retaken as ([`reversal_substeps`]); the most a step that
     /// crossed the notch is (`retake_substeps`).
     pub reversal_substeps: usize,
+    /// Substeps a step in the restraint's contact is retaken as ([`contact_substeps`]).
+    pub contact_substeps: usize,
     /// Velocities below this are in friction's notch ([`NOTCH_WIDTHS`] `/ a`, m/s; 0 without one).
     pub notch_speed: f64,
     /// [`NOTCH_SPAN`] `/ a`, m/s: a step whose velocities span more than this in the notch crosses
@@ -120,6 +134,7 @@ impl Model {
             wen_k_load,
             wen_k_unload,
             reversal_substeps: reversal_substeps(p.physics_dt_s),
+            contact_substeps: contact_substeps(p.physics_dt_s),
             notch_speed: if p.friction_rate_s_per_m > 0.0 { NOTCH_WIDTHS / p.friction_rate_s_per_m } else { 0.0 },
             notch_span: if p.friction_rate_s_per_m > 0.0 { NOTCH_SPAN / p.friction_rate_s_per_m } else { f64::INFINITY },
             force_limit: p.force_limit_n,

@@ -18,7 +18,7 @@ use crate::actuator;
 use crate::lanes::{Lanes, Mask};
 use crate::wen;
 
-pub use crate::model::{reversal_substeps, DriveLanes, Energy, Model, ModelLanes, Outputs, OutputsLanes, State, StateLanes, NOTCH_SPAN, NOTCH_WIDTHS, REVERSAL_SUBSTEP_S};
+pub use crate::model::{contact_substeps, reversal_substeps, DriveLanes, Energy, Model, ModelLanes, Outputs, OutputsLanes, State, StateLanes, NOTCH_SPAN, NOTCH_WIDTHS, REVERSAL_SUBSTEP_S, CONTACT_SUBSTEP_S};
 
 /// The lanes whose deck at `x` is in the restraint's contact (beyond the stroke, with a stop).
 #[inline(always)]
@@ -192,12 +192,12 @@ fn wen_stage<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, k: &StateLane
 /// [`Model::notch_span`]: sliding into or out of a reversal, not the slow creep of a stuck deck):
 /// such a step is to be retaken in substeps ([`retake_substeps`]; at most `max_substeps`, the
 /// step's [`Model::reversal_substeps`]), as is a step in the restraint's contact at its start or
-/// end (in `max_substeps`). Returns the outputs at the start of the step, the step's
+/// end (in `contact_substeps`, the step's [`Model::contact_substeps`]). Returns the outputs at the start of the step, the step's
 /// mean absolute acceleration (its impulse over `dt`) and, per lane, the substeps to retake the step
 /// as (0: it is kept).
 #[inline(always)]
 #[allow(clippy::needless_range_loop)] // lane-wise
-pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64, max_substeps: usize) -> (OutputsLanes<L>, Lanes<L>, Retakes<L>) {
+pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L>, d: &DriveLanes<L>, dt: f64, max_substeps: usize, contact_substeps: usize) -> (OutputsLanes<L>, Lanes<L>, Retakes<L>) {
     let half = Lanes::splat(0.5 * dt);
     let parts = Parts::of(m, d);
     let (k1, out) = rates(m, s, d.ground_accel[0], d.command[0], d, parts);
@@ -219,12 +219,14 @@ pub fn substep_wen_lanes<const L: usize>(m: &ModelLanes<L>, s: &mut StateLanes<L
     let zero = Lanes::splat(0.0);
     let (neg, pos) = (zero.gt(lo), hi.gt(zero));
     let (in_notch, spans) = (m.notch_speed.gt(slow), (hi - lo).gt(m.notch_span));
-    // A step in the restraint's contact at its start or end is retaken like a reversal: the
+    // A step in the restraint's contact at its start or end is retaken in finer substeps: the
     // contact rings at 21 Hz, and its force has a kink where it begins and ends. Contacts last tens
     // of milliseconds, so this costs nothing on the whole.
     let (touch_start, touch_end) = (touching(m, x_start), touching(m, s.x));
     let retakes = std::array::from_fn(|i| {
-        if (neg[i] & pos[i]) | touch_start[i] | touch_end[i] {
+        if touch_start[i] | touch_end[i] {
+            contact_substeps
+        } else if neg[i] & pos[i] {
             max_substeps
         } else if in_notch[i] & spans[i] {
             retake_substeps(hi.0[i] - lo.0[i], m.notch_span.0[i], max_substeps)

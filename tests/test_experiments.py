@@ -194,10 +194,14 @@ def test_accuracy_benchmark_script_runs(tmp_path):
     run_script("experiments/benchmarks/bench_accuracy.py", tmp_path)
     res = json.loads((tmp_path / "accuracy.json").read_text())
     assert {"machine", "accuracy", "cost", "threads"} <= set(res)
-    assert len(res["accuracy"]) == 3  # one record, one PGA, three loops
+    assert len(res["accuracy"]) == 4  # one record, one PGA, four loops
     for row in res["accuracy"]:
         worst = {name: max(abs(e) for e in errs.values()) for name, errs in row["errors"].items()}
-        assert worst["isobridge exact map 2 ms"] < 1e-3, row
+        if row["loop"] == "law, bare 48 ms delay":
+            # The map's known miss (docs/MODEL.md): 0.3 % at 1 ms on this short window; within 1 % here.
+            assert worst["isobridge exact map 1 ms"] < 1e-2, row
+        else:
+            assert worst["isobridge exact map 2 ms"] < 1e-3, row
         assert worst["isobridge RK4 0.1 ms (default)"] < 1e-3, row
         assert 0 < worst["plain NumPy, semi-implicit Euler 0.1 ms"] < 0.05, row
     assert {"numpy", "numpy careful"} <= set(res["cost"]["bridge_s_per_s"])

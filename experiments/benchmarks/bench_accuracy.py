@@ -4,12 +4,12 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
 
 1. **Accuracy** against the converged reference (isobridge's RK4 on eq. (3) at 10 us) of the peak
    and RMS absolute deck acceleration and the peak displacement, on real records (near-fault pulses
-   and a far-field record) at 0.54 g and 1.0 g, for three loops: passive (the virtual spring through
+   and a far-field record) at 0.54 g and 1.0 g, for four loops: passive (the virtual spring through
    the calibrated, delayed actuator), the paper's law (Q22 = 100.62) at delay 0 with the ideal
-   actuator, and the same law through the delayed actuator. Contenders: isobridge's default (RK4 at
-   0.1 ms), isobridge with the exact Wen map (``wen_map = 1``) at 2 ms and 1 ms, and the plain NumPy
-   script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms; its careful form computes the same
-   numbers to rounding, tested).
+   actuator, the same law through the delayed actuator, and behind the bare 48 ms delay.
+   Contenders: isobridge's default (RK4 at 0.1 ms), isobridge with the exact Wen map (``wen_map =
+   1``) at 2 ms and 1 ms, and the plain NumPy script (``plain_numpy.py``: semi-implicit Euler at 0.1
+   ms; its careful form computes the same numbers to rounding, tested).
 2. **Cost**: bridge-seconds simulated per wall second at N = 1024 through ``gymnasium.make_vec``
    (default randomization, zero actions), against both NumPy scripts on the same N (the plain one
    and the careful one), timed alternately round by round (the load of a shared machine drifts).
@@ -48,7 +48,10 @@ RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHIC
 PGAS = [0.2, 0.54, 1.0]
 Q22 = 100.62
 IDEAL = {"delay_s": 0.0, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
-LOOPS = {"passive": ({}, 0.0), "law, delay 0": (IDEAL, Q22), "law, delayed actuator": ({}, Q22)}
+#: The paper's law behind the bare 48 ms transport delay (the `pure-delay` variant): friction limit
+#: cycles at 11-13 Hz, the delayed command carrying the acceleration's cusps 48 ms later.
+PURE_DELAY = dict(IDEAL, delay_s=0.048)
+LOOPS = {"passive": ({}, 0.0), "law, delay 0": (IDEAL, Q22), "law, delayed actuator": ({}, Q22), "law, bare 48 ms delay": (PURE_DELAY, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
 CONTENDERS = {
     "isobridge RK4 0.1 ms (default)": {"physics_dt_s": 1e-4},
@@ -227,9 +230,13 @@ def table(res: dict[str, Any]) -> str:
         worst = max(max(abs(e) for e in r["errors"][f"isobridge exact map {step}"].values()) for r in res["accuracy"])
         judged.append((c["over_numpy"][f"make_vec exact map {step}"]["median"], worst, step))
     held = [j for j in judged if j[1] <= 1e-3]
-    x, worst, step = max(held) if held else max(judged)
-    out.append(f"\nTarget: >= 30x the (faster) NumPy script at N = 1024 within 0.1 % of the reference. Measured (the fastest contender within 0.1 %, the exact map at {step}): "
-               f"{x:.1f}x, worst error {worst:.3%}: {'met' if x >= 30 and worst <= 1e-3 else 'NOT met'}.")
+    if held:
+        x, worst, step = max(held)
+        measured = f"Measured (the fastest contender within 0.1 %, the exact map at {step}): {x:.1f}x, worst error {worst:.3%}"
+    else:
+        measured = "Measured: neither step of the exact map holds 0.1 % on every case (" + ", ".join(f"{s} {w:.3%} at {r:.1f}x" for r, w, s in judged) + ")"
+    met = bool(held) and max(held)[0] >= 30
+    out.append(f"\nTarget: >= 30x the (faster) NumPy script at N = 1024 within 0.1 % of the reference. {measured}: {'met' if met else 'NOT met'}.")
     return "\n".join(out) + "\n"
 
 

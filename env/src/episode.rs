@@ -148,7 +148,8 @@ impl Episode {
             // One push more for a fractional delay, read between two pushes.
             ext_line: DelayLine::new(n_delay + 1),
             acc_line: DelayLine::new(n_delay + 1),
-            acc_points: DelayLine::new(n_delay + 1),
+            // Only the exact map's delayed law on the raw acceleration reads it.
+            acc_points: DelayLine::new(if params.wen_map == 1.0 && controller.gain_kg() > 0.0 && params.accel_filter_hz == 0.0 { n_delay + 1 } else { 0 }),
             x_line: DelayLine::new(n_delay + 1),
             actions: DelayLine::new(config.obs.n_pending),
             left_cmd: 0.0,

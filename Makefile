@@ -49,7 +49,8 @@ $(STAMPS)/ext-$(PROFILE): $(STAMPS)/deps $(RUST_SRC)
 	@rm -f $(STAMPS)/ext-* && touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
-# randomization, seeds 0-4), ranked, through `isobridge bench` (about 2 min measured in a fresh clone on 2 cores with nothing else running; 12 min beside a training run).
+# randomization, seeds 0-4), ranked, through `isobridge bench`: 1 m 45 s in a fresh clone on 2 cores, after
+# the set-up (pip 1 m 48 s, the dist build 7 m 45 s; 11 m 19 s in all).
 run: setup
 	$(VENV)/bin/isobridge bench --all
 

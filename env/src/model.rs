@@ -8,8 +8,9 @@ use crate::params::{BridgeParams, BUTTERWORTH_DAMPING};
 use crate::wen;
 
 /// The longest substep a physics step is retaken in where its velocity changes sign (`wen_map = 1`;
-/// see the physics module's `substep_wen_lanes`), s: a 2 ms step is retaken as 4 substeps, a 1 ms step as 2 (at least
-/// 2); also the most substeps a step that crosses the notch is (`retake_substeps`). Chosen by the
+/// see the physics module's `substep_wen_lanes`), s: a 2 ms step is retaken as 4 substeps, a 1 ms
+/// step as 2 (at least 2); also the most substeps a step that crosses the notch is
+/// (`retake_substeps`). Chosen by the
 /// accuracy benchmark's 36 cases, when both kinds of retake took as many: 8 substeps
 /// at either step size held the same worst errors (0.077 % at 2 ms, 0.019 % at 1 ms) as 0.5 ms
 /// substeps (0.072 %, 0.016 %), at up to 1.5x the cost under a policy's jittery commands (every
@@ -18,7 +19,12 @@ pub const REVERSAL_SUBSTEP_S: f64 = 5.0e-4;
 
 /// The substeps a step of `dt` is retaken as (see [`REVERSAL_SUBSTEP_S`]).
 pub fn reversal_substeps(dt: f64) -> usize {
-    ((dt / REVERSAL_SUBSTEP_S) * (1.0 - 1e-9)).ceil().max(2.0) as usize
+    substeps_of(dt, REVERSAL_SUBSTEP_S)
+}
+
+/// The fewest substeps, at least 2, none longer than `longest` (s), that a step of `dt` splits into.
+fn substeps_of(dt: f64, longest: f64) -> usize {
+    ((dt / longest) * (1.0 - 1e-9)).ceil().max(2.0) as usize
 }
 
 /// The longest substep a physics step in the displacement restraint's contact is retaken in
@@ -30,7 +36,7 @@ pub const CONTACT_SUBSTEP_S: f64 = 1.0e-4;
 
 /// The substeps a step of `dt` in the restraint's contact is retaken as (see [`CONTACT_SUBSTEP_S`]).
 pub fn contact_substeps(dt: f64) -> usize {
-    ((dt / CONTACT_SUBSTEP_S) * (1.0 - 1e-9)).ceil().max(2.0) as usize
+    substeps_of(dt, CONTACT_SUBSTEP_S)
 }
 
 /// A step is in friction's notch when its speed falls below this many `1 / a` (`mu` is within

@@ -437,20 +437,21 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
     di.ground_accel[2] = d.ground_accel[0];
     for q in 0..n {
         let f = [q as f64 * w, (q as f64 + 0.5) * w, (q + 1) as f64 * w];
+        // The command on the parabola through the step's start, middle and end values (a line
+        // where the middle is the ends' mean): its mean over the step is RK4's. Its weights at the
+        // substep's fractions are the same for every lane.
+        for s in 0..3 {
+            let t = f[s];
+            let (w0, wm, w1) = ((1.0 - t) * (1.0 - 2.0 * t), 4.0 * t * (1.0 - t), t * (2.0 * t - 1.0));
+            di.command[s] = d.command[0] * Lanes::splat(w0) + d.command[1] * Lanes::splat(wm) + d.command[2] * Lanes::splat(w1);
+        }
         for k in 0..K {
             let e = &*eps[rows[k]];
-            // The command on the parabola through the step's start, middle and end values (a
-            // line where the middle is the ends' mean): its mean over the step is RK4's.
-            let (c0, cm, c1) = (d.command[0].0[k], d.command[1].0[k], d.command[2].0[k]);
             // A substep starts where the one before ended (at q = 0, where the step starts): the
             // same fraction of the same step, so the same table acceleration, read once.
             di.ground_accel[0].0[k] = di.ground_accel[2].0[k];
             for s in 1..3 {
                 di.ground_accel[s].0[k] = e.ground(e.substep, f[s]);
-            }
-            for s in 0..3 {
-                let t = f[s];
-                di.command[s].0[k] = c0 * ((1.0 - t) * (1.0 - 2.0 * t)) + cm * (4.0 * t * (1.0 - t)) + c1 * (t * (2.0 * t - 1.0));
             }
         }
         let (x, v) = (fine.x, fine.v);

@@ -8,7 +8,7 @@ import numpy as np
 
 import isobridge
 from isobridge import _core
-from isobridge.params import make_params, params_json
+from isobridge.params import RK4, make_params, params_json
 from isobridge.reference import NumpyBridgeBatch, equivalent_delay_s
 
 GAIN = 1360.7
@@ -44,7 +44,7 @@ def test_numpy_reference_matches_rust_episode():
     ]
     gains = [g for _, g in cases]
     motions = [isobridge.artificial(i) for i in range(len(cases))]
-    ps = [make_params(dict(c, tail_s=0.5)) for c, _ in cases]
+    ps = [make_params(dict(RK4, **c, tail_s=0.5)) for c, _ in cases]
     obs_cfg = json.loads(_core.default_config_json())["obs"]
     n_pending = obs_cfg["n_pending"]
     ref = NumpyBridgeBatch(ps, motions, gains, n_pending=n_pending, vel_scale=obs_cfg["vel_scale_m_s"], delay_scale=obs_cfg["delay_scale_s"])
@@ -64,6 +64,6 @@ def test_numpy_reference_matches_rust_episode():
 
 
 def test_equivalent_delay_matches_rust():
-    for c in [{}, PURE, dict(actuator_lag_s=0.01), dict(servo_freq_hz=30.0, servo_damping_ratio=0.7, delay_s=0.00004)]:
+    for c in [{}, PURE, dict(actuator_lag_s=0.01), dict(servo_freq_hz=30.0, servo_damping_ratio=0.7, delay_s=0.00004), dict(RK4, delay_s=0.00884), dict(delay_s=0.00884)]:
         p = make_params(c)
         assert abs(equivalent_delay_s(p) - _core.equivalent_delay_s(params_json(p))) <= 1e-12

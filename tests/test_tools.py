@@ -131,7 +131,7 @@ def test_windows_of_long_records_are_drawn_after_everything_else():
 def test_the_delay_channel_is_bounded_by_what_the_env_can_draw():
     env = gym.make(ENV_ID)
     hi = env.observation_space.high[5]
-    assert 0.56 <= hi <= 0.562  # 56 ms (the draws' upper end) plus one physics step, in units of 0.1 s
+    assert 0.56 <= hi <= 0.562  # 56 ms (the draws' upper end) plus the rounding slack (0.1 ms), in units of 0.1 s
     seen = max(env.reset(seed=s)[0][5] for s in range(40))
     assert seen <= hi and seen > 0.5
     with pytest.raises(ValueError, match="max_delay_s"):

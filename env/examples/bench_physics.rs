@@ -1,9 +1,10 @@
-//! The physics alone, no episode around it: ns per lane-step of `substep_wen_lanes` (the exact map at
-//! 2 ms) or, with `rk4`, of `substep_lanes` (the default: RK4 at 0.1 ms, the calibrated actuator), on
+//! The physics alone, no episode around it: ns per lane-step of `substep_wen_lanes` (the exact map,
+//! at 2 ms unless a step is given; the default scheme is the map at 0.0005) or, with `rk4`, of
+//! `substep_lanes` (RK4 on eq. (3) at 0.1 ms), with the calibrated actuator, on
 //! 8 lanes with AVX-512 where the processor has it, else on 4 with AVX2 (as the batch engine's lane
 //! groups), driven by a synthetic table motion. The floor the batch engine's per-row work sits on.
 //!
-//!     cargo run --release -p isobridge-env --example bench_physics -- SECONDS [rk4]
+//!     cargo run --release -p isobridge-env --example bench_physics -- SECONDS [rk4 | STEP_S]
 use std::time::Instant;
 
 use isobridge_env::lanes::Lanes;
@@ -66,15 +67,18 @@ fn time<const L: usize>(p: &BridgeParams, seconds: f64, rk4: bool, step: unsafe 
 
 fn main() {
     let seconds: f64 = std::env::args().nth(1).map(|s| s.parse().expect("SECONDS")).unwrap_or(2.0);
-    let rk4 = match std::env::args().nth(2).as_deref() {
-        None => false,
-        Some("rk4") => true,
-        Some(other) => {
-            eprintln!("usage: bench_physics SECONDS [rk4]: unknown mode {other:?}");
-            std::process::exit(2);
-        }
+    let (rk4, dt) = match std::env::args().nth(2).as_deref() {
+        None => (false, 0.002),
+        Some("rk4") => (true, 0.0),
+        Some(other) => match other.parse::<f64>() {
+            Ok(dt) if [0.0005, 0.001, 0.002].contains(&dt) => (false, dt),
+            _ => {
+                eprintln!("usage: bench_physics SECONDS [rk4 | STEP_S]: the mode must be rk4 or a step of 0.0005, 0.001 or 0.002 (s), not {other:?}");
+                std::process::exit(2);
+            }
+        },
     };
-    let p = if rk4 { BridgeParams::default() } else { BridgeParams { wen_map: 1.0, physics_dt_s: 0.002, ..BridgeParams::default() } };
+    let p = if rk4 { BridgeParams::default().rk4() } else { BridgeParams { wen_map: 1.0, physics_dt_s: dt, ..BridgeParams::default() } };
     #[cfg(target_arch = "x86_64")]
     let (lanes, (n, near, sink, wall)) = if std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx512dq") && std::arch::is_x86_feature_detected!("avx512vl") {
         (8, time::<8>(&p, seconds, rk4, run512))

@@ -214,9 +214,10 @@ fn rest_stays_at_rest_and_friction_holds_the_deck() {
 
 #[test]
 fn divergence_is_flagged_not_nan() {
-    // A step far too coarse for the Wen stiffness at high speed: must stop with a flag and finite state.
-    // (No stop: its contact would not be resolved by the step either, and the step is refused with it.)
-    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, fmax: 0.05, df: 0.04, stop_stiffness_n_per_m: 0.0, ..BridgeParams::analytical() };
+    // A step far too coarse for RK4 on the Wen equation's stiffness at high speed: must stop with a
+    // flag and finite state. (No stop: its contact would not be resolved by the step either, and the
+    // step is refused with it.)
+    let p = BridgeParams { physics_dt_s: 0.01, control_dt_s: 0.01, fmax: 0.05, df: 0.04, stop_stiffness_n_per_m: 0.0, ..BridgeParams::analytical().rk4() };
     let rec: Vec<f64> = (0..2000).map(|i| 9.0 * (i as f64 * 0.01 * 2.0).sin()).collect();
     let m = GroundMotion::new("violent", 0.01, rec).unwrap();
     let mut ep = Episode::new(p, m, Controller::Passive, EpisodeConfig::default(), 0).unwrap();
@@ -360,7 +361,7 @@ fn pure_delay_reproduces_the_former_default_bit_for_bit() {
     ];
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 7).unwrap();
     for (delay, q22, lag, a, rms, x, w) in golden {
-        let p = BridgeParams { delay_s: delay, actuator_lag_s: lag, tail_s: 3.0, ..BridgeParams::pure_delay() };
+        let p = BridgeParams { delay_s: delay, actuator_lag_s: lag, tail_s: 3.0, ..BridgeParams::pure_delay().rk4() };
         let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
         let got = (r.peak_abs_accel.to_bits(), r.rms_abs_accel.to_bits(), r.peak_rel_disp.to_bits(), r.energy.control.to_bits());
         assert_eq!(got, (a, rms, x, w), "delay {delay} q22 {q22} lag {lag}");
@@ -433,16 +434,20 @@ fn accelerometer_filter_is_a_butterworth_low_pass() {
 fn mixed_actuators_share_a_lane_group_bit_for_bit() {
     // Four rows of one lane group with different actuators (pure delay, servo + virtual spring,
     // filter + in-loop law at delay 0, lag + servo): each must compute exactly what it does alone.
+    // Under both schemes: the exact map (the default) and RK4.
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 4).unwrap();
-    let base = BridgeParams { tail_s: 0.5, ..BridgeParams::default() };
-    let params = [
-        BridgeParams::pure_delay(),
-        base.clone(),
-        BridgeParams { delay_s: 0.0, accel_filter_hz: 20.0, ..base.clone() },
-        BridgeParams { actuator_lag_s: 0.004, delay_s: 0.0001, accel_filter_hz: 15.0, ..base.clone() },
-    ];
-    let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
-    assert!(common::group_matches_alone(&params, &m, gain, 0.1) > 100);
+    for rk4 in [false, true] {
+        let scheme = |p: BridgeParams| if rk4 { p.rk4() } else { p };
+        let base = scheme(BridgeParams { tail_s: 0.5, ..BridgeParams::default() });
+        let params = [
+            scheme(BridgeParams::pure_delay()),
+            base.clone(),
+            BridgeParams { delay_s: 0.0, accel_filter_hz: 20.0, ..base.clone() },
+            BridgeParams { actuator_lag_s: 0.004, delay_s: 0.0005, accel_filter_hz: 15.0, ..base.clone() },
+        ];
+        let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
+        assert!(common::group_matches_alone(&params, &m, gain, 0.1) > 100, "rk4 {rk4}");
+    }
 }
 
 #[test]

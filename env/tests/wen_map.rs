@@ -216,7 +216,7 @@ fn a_delay_between_step_boundaries_is_simulated_as_given() {
     assert_eq!((coarse.delay_steps(), coarse.effective_delay_s()), (4, p.delay_s));
     assert!((coarse.delay_fraction() - 0.4).abs() < 1e-9);
     assert_eq!(exact(&p, 4e-4).delay_fraction(), 0.0);
-    assert_eq!(BridgeParams { physics_dt_s: 2e-3, ..p.clone() }.effective_delay_s(), 0.008, "RK4 on eq. (3) rounds, as before");
+    assert_eq!(BridgeParams { physics_dt_s: 2e-3, wen_map: 0.0, ..p.clone() }.effective_delay_s(), 0.008, "RK4 on eq. (3) rounds, as before");
     let m = record("RSN77_SFERN_PUL164.AT2", 0.54);
     let law = Controller::paper(100.62, 1.0, p.weight_n).unwrap();
     let (a, _) = simulate(&coarse, &m, law, 0, false).unwrap();

@@ -15,7 +15,7 @@ import isobridge._core as _core
 from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, MotionView, resolve
 from .suites import suite as load_suite
-from .params import G, default_params, is_real, make_params, params_json
+from .params import RK4, G, default_params, is_real, make_params, params_json
 from .simulate import summarize
 
 #: The environment's id in gymnasium's registry (and Ray's: :mod:`isobridge.rllib`).
@@ -30,6 +30,10 @@ D = DEFAULT_RANGES  # the draws' defaults (isobridge.draws)
 OBS_HIGH = tuple(_core.OBS_HIGH)
 #: The longest window of a record an episode may run, s (a day: no record is longer).
 MAX_WINDOW_S = 86_400.0
+#: What rounding a transport delay to the physics step can add to the equivalent delay, s: RK4 rounds
+#: to the nearest step, at most half of one it holds (0.2 ms and less); the exact map simulates a
+#: delay of a step or more exactly, and a drawn one below a step is rounded down (``_transport_delay``).
+DELAY_SLACK_S = 1e-4
 #: The most past commands an observation may carry.
 MAX_PENDING = _core.MAX_PENDING
 
@@ -159,7 +163,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     passing through the actuator; the accelerometers can be low-pass filtered (off by default). The goal is the
     paper's: low absolute deck acceleration (the force passed to the piers) without large sliding
     displacement, under a delay that makes the paper's simple law amplify stick-slip spikes. The
-    physics runs in Rust (RK4, 0.1 ms step); one env step is one control period (10 ms): the
+    physics runs in Rust (the exact Wen map with RK4 at 0.5 ms steps, within 0.1 % of the converged
+    reference; ``params=isobridge.params.RK4`` selects RK4 on eq. (3) at 0.1 ms); one env step is one control period (10 ms): the
     computer's sampling period, over which a command is held (see docs/MODEL.md, "control period").
 
     ## Action Space
@@ -390,9 +395,9 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         # Sensor ranges (in the scaled units of the table in the docstring); readings are clipped to them.
         high = np.ones(n_obs, dtype=np.float32)
         high[: _core.OBS_MEASURED] = OBS_HIGH
-        # The delay channel is bounded by the largest equivalent delay this env can have (plus one physics
-        # step: the transport delay is rounded to it); a reset that would exceed it is refused.
-        high[5] = np.float32((self.max_equivalent_delay_s + self.base_params["physics_dt_s"]) / cfg["obs"]["delay_scale_s"])
+        # The delay channel is bounded by the largest equivalent delay this env can have, plus what
+        # rounding a transport delay to the step can add (DELAY_SLACK_S); a reset that would exceed it is refused.
+        high[5] = np.float32((self.max_equivalent_delay_s + DELAY_SLACK_S) / cfg["obs"]["delay_scale_s"])
         low = -high
         low[5] = 0.0
         self.observation_space = spaces.Box(low, high, (n_obs,), np.float32)
@@ -516,7 +521,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             p["delay_s"] = self._transport_delay(p, eq_u)
         params = make_params(p)
         eq = equivalent_delay_s(params)
-        if eq > self.max_equivalent_delay_s + self.base_params["physics_dt_s"]:
+        if eq > self.max_equivalent_delay_s + DELAY_SLACK_S:
             raise ValueError(f"reset options give an equivalent delay of {eq * 1000:.2f} ms, beyond this env's observation bound "
                              f"({self.max_equivalent_delay_s * 1000:.2f} ms, from its draws): build the env with max_delay_s >= {eq:.4g}")
         return EpisodeSpec(params, motion, noise_seed, eq)
@@ -532,7 +537,13 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
                              f"{dict(servo_freq_hz=p['servo_freq_hz'], servo_damping_ratio=p['servo_damping_ratio'], actuator_lag_s=p['actuator_lag_s'])} "
                              f"alone give ({rest * 1000:.1f} ms)")
         lo = max(lo, rest)
-        return lo + u * (hi - lo) - rest
+        d = lo + u * (hi - lo) - rest
+        dt = p["physics_dt_s"]
+        if p["wen_map"] == 1.0 and 0.0 < d < dt:
+            # The exact map simulates a delay of a step or more exactly and rounds a shorter one:
+            # down, so that the equivalent delay never exceeds the drawn one (and its bound).
+            d = 0.0
+        return d
 
     def _check_draws(self) -> None:
         """Validate every range against the parameters now, not at the first reset."""
@@ -549,9 +560,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             if rng is not None:
                 corners = [dict(c, **{name: v}) for c in corners for v in rng]
         # The largest equivalent delay a drawn episode can have: the delay channel's observation bound.
+        # Taken at RK4's rounding of the delay to 0.1 ms, the coarser of the two schemes' (the exact map
+        # simulates a delay of a step or more exactly), so that the bound, and with it the observation
+        # space, does not depend on the scheme: a model trained under either loads under the other.
         self.max_equivalent_delay_s = 0.0
         for c in corners:
-            p = make_params(self.base_params, **c, df=0.0)
+            p = make_params(self.base_params, **c, df=0.0, **RK4)
             if self.equivalent_delay_range is not None:
                 p = dict(p, delay_s=self._transport_delay(p, 1.0))
             self.max_equivalent_delay_s = max(self.max_equivalent_delay_s, equivalent_delay_s(p))

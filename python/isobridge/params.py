@@ -22,6 +22,11 @@ LBF: float = _core.LBF
 OBS = {name: i for i, name in enumerate(_core.OBS_FIELDS)}
 
 
+#: The RK4 scheme (eq. (3) integrated with the rest at 0.1 ms) as parameter overrides: the default is
+#: the exact Wen map at 0.5 ms; RK4 is the scheme the NumPy reference and the golden tests use.
+RK4: dict[str, float] = {"wen_map": 0.0, "physics_dt_s": 1e-4}
+
+
 def is_real(v: Any) -> bool:
     """A real number as an argument may be: a Python or NumPy int or float, not a bool."""
     return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))

@@ -49,7 +49,9 @@ def equivalent_delay_s(p: Mapping[str, float]) -> float:
     the command-to-force phase against angular frequency over 0.5-5 Hz, with the control period's
     zero-order hold, the (rounded) transport delay, the servo loop and the lag."""
     w = 2 * np.pi * np.linspace(0.5, 5.0, 451)
-    delay = np.rint(p["delay_s"] / p["physics_dt_s"]) * p["physics_dt_s"]
+    r = p["delay_s"] / p["physics_dt_s"]
+    # RK4 rounds the delay to the step; the exact map simulates it exactly (from one step on).
+    delay = p["delay_s"] if p["wen_map"] == 1.0 and r >= 1.0 else np.rint(r) * p["physics_dt_s"]
     phase = -w * (delay + 0.5 * p["control_dt_s"])
     if p["servo_freq_hz"] > 0:
         wn = 2 * np.pi * p["servo_freq_hz"]
@@ -62,13 +64,18 @@ def equivalent_delay_s(p: Mapping[str, float]) -> float:
 class NumpyBridgeBatch:
     """N bridges stepped together, one control period per :meth:`step`.
 
-    ``params`` is one parameter dict per environment (physics and control steps must be shared);
+    ``params`` is one parameter dict per environment (physics and control steps must be shared),
+    with the RK4 scheme (``wen_map = 0``; :data:`isobridge.params.RK4` gives it at 0.1 ms);
     ``gain_kg`` the in-loop acceleration-feedback gain per environment (0 = none).
     """
 
     def __init__(self, params: Sequence[Mapping[str, float]], motions: Sequence[Motion], gain_kg: Sequence[float] | float = 0.0,
                  n_pending: int = 5, vel_scale: float = 0.5, delay_scale: float = 0.1):
         ps = [make_params(p) for p in params]
+        for i, p in enumerate(ps):
+            if p["wen_map"] != 0.0:
+                raise ValueError(f"parameter set {i}: the NumPy reference integrates eq. (3) by RK4 only; give wen_map = 0 "
+                                 "(isobridge.params.RK4: wen_map 0, physics_dt_s 1e-4)")
         n = len(ps)
         if n == 0 or len(motions) != n:
             raise ValueError(f"need one motion per parameter set, got {len(motions)} motions for {n} sets")

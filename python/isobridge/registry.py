@@ -8,7 +8,7 @@ the draws paired: a fixed value replaces the drawn one, it does not shift the ra
 
 Every contender runs as the shake table's computer ran the paper's law: an ``obs -> action`` policy
 sampled at the control period (10 ms) from the measured signals, its command held over the period
-and passed through the actuator. Only ``paper-ideal`` runs in the physics loop (at 0.1 ms, with the
+and passed through the actuator. Only ``paper-ideal`` runs in the physics loop (at the physics step, with the
 ideal actuator): it is the paper's analytical model, a reference that no real controller can reach,
 and it is kept out of the ranking (``Controller.in_loop``).
 

@@ -93,12 +93,23 @@ train: setup
 tune: setup
 	$(PY) baselines/tune_classical.py --install
 
-# Vectorized-rollout benchmark (a few minutes); rewrites the README's Speed table from what it measured.
-bench: setup
+# OpenSees for the accuracy benchmark: openseespy needs Python >= 3.12 and the project runs on 3.11,
+# so it gets an environment of its own, made when such a Python is on the PATH (else skipped, said).
+# OPENSEES_PY=/path/to/python3.12 names one; else the first of python3.13, python3.12 that runs.
+OPENSEES_PY ?=
+$(STAMPS)/opensees:
+	@mkdir -p $(STAMPS)
+	@py="$(OPENSEES_PY)"; for c in python3.13 python3.12; do [ -n "$$py" ] && break; $$c -c "" 2>/dev/null && py=$$c; done; \
+	if [ -n "$$py" ]; then $$py -m venv .venv-opensees && .venv-opensees/bin/pip install -q openseespy numpy && touch $@; \
+	else echo "no python3.12 or python3.13 runs here: bench_accuracy.py will say OpenSees was not measured (OPENSEES_PY=... names one)"; fi
+
+# The speed and accuracy benchmarks (about 40 minutes: the NumPy script's scan down to 10 us and
+# OpenSees are most of it); rewrites the README's Speed table and docs/SPEED.md's sections.
+bench: setup $(STAMPS)/opensees
 	cargo build -q --profile $(PROFILE) $(PKGS) --example bench_batch
 	$(PY) experiments/benchmarks/bench_vector.py --update-readme
 	$(PY) experiments/benchmarks/bench_accuracy.py --update-readme
 	$(PY) experiments/benchmarks/bench_ceiling.py --update-readme
 
 clean:
-	rm -rf $(STAMPS) target
+	rm -rf $(STAMPS) target .venv-opensees

@@ -36,8 +36,9 @@ def test_friction_calibration_prefers_6_s_per_in(tmp_path):
 def test_convergence_default_step_within_half_percent(tmp_path):
     run_script("experiments/convergence/convergence.py", tmp_path)
     rows = read_rows(tmp_path / "convergence.csv")
-    halved_from_default = [r for r in rows if float(r["physics_dt_s"]) == 5e-5]
-    assert len(halved_from_default) == 4  # passive, ideal, calibrated and pure-delay actuators
+    # Each scheme's own step halved: the exact map's 0.5 ms (the default) and RK4's 0.1 ms.
+    halved_from_default = [r for r in rows if (r["scheme"], float(r["physics_dt_s"])) in (("exact map", 2.5e-4), ("RK4", 5e-5))]
+    assert len(halved_from_default) == 8  # passive, ideal, calibrated and pure-delay actuators, two schemes
     for r in halved_from_default:
         assert float(r["max_rel_change_vs_2dt"]) < 0.005, r
 
@@ -126,8 +127,9 @@ def test_actuator_calibration_quick(tmp_path):
     from isobridge.params import make_params
 
     keys = ("delay_s", "servo_freq_hz", "servo_damping_ratio", "spring_through_actuator", "accel_filter_hz")
-    for r in rows:  # every candidate meets the identification constraint (48 ms, the 0.1 ms step's rounding aside)
-        assert abs(equivalent_delay_s(make_params({k: float(r[k]) for k in keys})) - 0.048) < 1e-4
+    for r in rows:  # every candidate meets the identification constraint (48 ms, a transport delay below one physics step rounded to it)
+        p = make_params({k: float(r[k]) for k in keys})
+        assert abs(equivalent_delay_s(p) - 0.048) < 1e-4 + 0.5 * p["physics_dt_s"]
     assert {"table1_error", "fig6_ok", "tail_100_g", "tail_217_g", "pac_accel_measured_g"} <= set(rows[0])
     assert "Chosen" in (tmp_path / "actuator_calibration.md").read_text()
 
@@ -186,32 +188,47 @@ def test_careful_numpy_script_computes_what_the_plain_one_does(gm_dir):
 
 
 def test_accuracy_benchmark_script_runs(tmp_path):
-    """bench_accuracy.py in its quick form: every contender's errors and rates are there,
-    the exact map at 2 ms is within 0.1 % of the reference, and the user's plain NumPy script is
-    within a few percent (it is the same model, integrated crudely)."""
+    """bench_accuracy.py in its quick form: every contender's errors and rates are there, the
+    default (the exact map at 0.5 ms) and RK4 at 0.1 ms are within 0.1 % of the reference, the map
+    at 2 ms too outside the bare delay, the user's plain NumPy script within a few percent (it is
+    the same model, integrated crudely) and closer at a smaller step; OpenSees where it is installed."""
     import json
 
     run_script("experiments/benchmarks/bench_accuracy.py", tmp_path)
     res = json.loads((tmp_path / "accuracy.json").read_text())
-    assert {"machine", "accuracy", "cost", "threads"} <= set(res)
-    assert len(res["accuracy"]) == 4  # one record, one PGA, four loops
+    assert {"machine", "accuracy", "numpy_scan", "cost", "threads"} <= set(res)
+    assert len(res["accuracy"]) == 5  # one record, one PGA, five loops
     for row in res["accuracy"]:
         worst = {name: max(abs(e) for e in errs.values()) for name, errs in row["errors"].items()}
+        assert worst["isobridge RK4 0.1 ms"] < 1e-3, row
         if row["loop"] == "law, bare 48 ms delay":
-            # The map's known miss (docs/MODEL.md): 0.3 % at 1 ms on this short window; within 1 % here.
-            assert worst["isobridge exact map 1 ms"] < 1e-2, row
+            # Its peak on this 6 s window is the map's known miss (docs/MODEL.md): 0.17 % at 0.5 ms and at
+            # 0.25 ms alike; on the whole records the table holds 0.1 %.
+            assert worst["isobridge default: exact map 0.5 ms"] < 3e-3, row
         else:
+            assert worst["isobridge default: exact map 0.5 ms"] < 1e-3, row
             assert worst["isobridge exact map 2 ms"] < 1e-3, row
-        assert worst["isobridge RK4 0.1 ms (default)"] < 1e-3, row
         assert 0 < worst["plain NumPy, semi-implicit Euler 0.1 ms"] < 0.05, row
-    assert {"numpy", "numpy careful"} <= set(res["cost"]["bridge_s_per_s"])
+    scan = res["numpy_scan"]
+    assert [r["dt"] for r in scan][:1] == [1e-4] and all(r["worst"] > 0 for r in scan)
+    if len(scan) == 2:
+        assert scan[1]["worst"] < scan[0]["worst"]
     for k, r in res["cost"]["bridge_s_per_s"].items():
-        assert r["median"] > 0, k
+        assert r["median"] > 0 and res["cost"]["bridge_s_per_cpu_s"][k]["median"] > 0, k
     assert res["cost"]["careful_over_plain"]["median"] > 0
     assert res["threads"]["speedup"]["median"] > 0
     if hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2:  # the ceiling needs two cores to pin to, as the script does
         assert res["threads"]["two_processes"]["median"] > 0 and res["threads"]["of_ceiling"]["median"] > 0
-    assert "Target: >= 30x" in (tmp_path / "accuracy.md").read_text()
+    if "opensees" in res:  # Wen's model in OpenSees is close; its flat slider is a different model (docs/SPEED.md)
+        for form, rows in res["opensees"]["forms"].items():
+            for r in rows:
+                assert r["worst"] > 0 and r["bridge_s_per_cpu_s"] > 0, (form, r)
+                assert form != "boucwen" or r["worst"] < 0.05, r
+    else:
+        assert "openseespy" in res["opensees_skipped"]
+    md = (tmp_path / "accuracy.md").read_text()
+    assert "Targets, at equal accuracy" in md and "The NumPy script's step for 0.1 %" in md
+    assert (tmp_path / "accuracy.png").stat().st_size > 0
 
 
 def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
@@ -223,11 +240,11 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
     run_script("experiments/benchmarks/bench_ceiling.py", tmp_path)
     res = json.loads((tmp_path / "ceiling.json").read_text())
     s = res["summary"]
-    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_rk4_ns", "floor_default_ns", "soa_ns", "soa_kept_ns", "soa_least_ns", "soa_default_ns", "soa_over_plain"):
+    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_default_ns", "floor_default_ns", "soa_ns", "soa_kept_ns", "soa_least_ns", "soa_default_ns", "soa_over_plain"):
         assert s[k]["median"] > 0, k
     assert res["ppo"] is None  # the quick form runs no PPO
     least = s["default_least_env_us"]["median"]
-    assert least > 16 * 100 * s["physics_rk4_ns"]["min"] * 1e-3 * 0.99, s
+    assert least > 16 * 20 * s["physics_default_ns"]["min"] * 1e-3 * 0.99, s
     assert s["make_vec_rust_us"]["median"] < s["make_vec_step_us"]["median"]
     for r in res["rounds"]:
         assert r["ceiling_over_best"] > r["make_vec_over_best"], r

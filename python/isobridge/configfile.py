@@ -28,22 +28,31 @@ def short(v: Any, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def read_yaml(path: str | os.PathLike[str], what: str = "--config") -> Any:
-    """The document of the YAML file ``path``; every problem is a ValueError naming the file (and
-    the line, where YAML gives one)."""
+def file_problem(path: str, limit: int) -> str | None:
+    """Why ``path`` cannot be read as a regular file of at most ``limit`` bytes (a FIFO blocks, a
+    device never ends), or None: the check every file a user hands in passes first."""
     import stat
 
-    import yaml
-
-    path = os.fspath(path)
     try:
         st = os.stat(path)
     except OSError as e:
-        raise ValueError(f"{what} {path}: {'no such file' if isinstance(e, FileNotFoundError) else e.strerror or e}") from None
+        return "no such file" if isinstance(e, FileNotFoundError) else f"cannot read ({e.strerror or e})"
     if not stat.S_ISREG(st.st_mode):
-        raise ValueError(f"{what} {path}: not a regular file (a folder, device or pipe)")
-    if st.st_size > MAX_CONFIG_BYTES:
-        raise ValueError(f"{what} {path}: {st.st_size} bytes, more than the {MAX_CONFIG_BYTES}-byte limit of a configuration file")
+        return "not a regular file (a folder, device or pipe)"
+    if st.st_size > limit:
+        return f"{st.st_size} bytes, more than the {limit}-byte limit"
+    return None
+
+
+def read_yaml(path: str | os.PathLike[str], what: str = "--config") -> Any:
+    """The document of the YAML file ``path``; every problem is a ValueError naming the file (and
+    the line, where YAML gives one)."""
+    import yaml
+
+    path = os.fspath(path)
+    problem = file_problem(path, MAX_CONFIG_BYTES)
+    if problem:
+        raise ValueError(f"{what} {path}: {problem}")
     try:
         with open(path, "rb") as f:
             raw = f.read(MAX_CONFIG_BYTES + 1)
@@ -100,4 +109,4 @@ def literal_call(text: str, where: str, names: Mapping[str, Any] | None = None) 
     return out
 
 
-__all__ = ["MAX_CONFIG_BYTES", "literal_call", "read_yaml", "short"]
+__all__ = ["MAX_CONFIG_BYTES", "file_problem", "literal_call", "read_yaml", "short"]

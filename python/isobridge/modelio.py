@@ -27,7 +27,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from .configfile import short
+from .configfile import file_problem, short
 
 NORMALIZATION = "normalization.json"
 FORMAT = "isobridge-normalization/1"
@@ -131,17 +131,10 @@ MAX_ZIP_BYTES = 1 << 30
 
 
 def regular_file(path: str, limit: int) -> None:
-    """Refuse what is not a regular file of at most ``limit`` bytes (a FIFO blocks, a device never ends)."""
-    import stat
-
-    try:
-        st = os.stat(path)
-    except OSError as e:
-        raise ModelFileError(f"{path}: cannot read ({e.strerror or e})") from None
-    if not stat.S_ISREG(st.st_mode):
-        raise ModelFileError(f"{path}: not a regular file (a folder, device or pipe)")
-    if st.st_size > limit:
-        raise ModelFileError(f"{path}: {st.st_size} bytes, more than the {limit}-byte limit")
+    """Refuse what is not a regular file of at most ``limit`` bytes (``configfile.file_problem``)."""
+    problem = file_problem(path, limit)
+    if problem:
+        raise ModelFileError(f"{path}: {problem}")
 
 
 def read_json(path: str, allow_nan: bool = False) -> Any:

@@ -35,7 +35,7 @@ import numpy as np
 import isobridge._core as _core
 
 from .configfile import short
-from .searchpolicy import FAMILIES, POLICY_FILE, Family, MlpFamily, SearchPolicy, _act, _base, family_of, load_policy
+from .searchpolicy import FAMILIES, POLICY_FILE, Family, MlpFamily, SearchPolicy, act, base_of, family_of, load_policy
 
 #: Keys of the search's section in its YAML (everything is the search's own; no SB3 arguments).
 SEARCH_KEYS = ("n_timesteps", "n_envs", "seeds_per_generation", "popsize", "sigma0", "residual", "env_kwargs",
@@ -54,7 +54,7 @@ class _Population:
         self.family = family if family is not None else Family()
 
     def __call__(self, obs: np.ndarray) -> np.ndarray:
-        return _act(obs, self.w[np.arange(len(obs)) // self.k], self.base, self.family)
+        return act(obs, self.w[np.arange(len(obs)) // self.k], self.base, self.family)
 
 
 def _check(hp: Mapping[str, Any], source: str) -> Family:
@@ -109,7 +109,7 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
     env_kwargs = {k: v for k, v in hp["env_kwargs"].items() if k not in ("suite", "reward_weights")}
     motions = load_suite(hp["env_kwargs"].get("suite", "train"))
     spec = residual_spec_of(hp.get("residual"), source)
-    base = _base(spec)
+    base = base_of(spec)
     n_pending = SlidingBridgeEnv(suite=motions[:1], **env_kwargs).observation_space.shape[0] - _core.OBS_MEASURED
     per_seed = hp["n_envs"] // hp["seeds_per_generation"]
     lam = hp["popsize"]

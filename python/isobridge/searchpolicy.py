@@ -97,11 +97,12 @@ def family_of(name: Any, hidden: Any = None, where: str = "family") -> Family:
     raise ValueError(f"{where}: `family` must be one of {', '.join(FAMILIES)}, got {short(name)}")
 
 
-def _base(spec: Mapping[str, Any] | None) -> Any:
+def base_of(spec: Mapping[str, Any] | None) -> Any:
+    """The residual base a search policy adds its correction to (None: none), from its stored spec."""
     return residual_base(dict(spec) if spec is not None else None, "residual")
 
 
-def _act(obs: np.ndarray, w: np.ndarray, base: Any, family: Family) -> np.ndarray:
+def act(obs: np.ndarray, w: np.ndarray, base: Any, family: Family) -> np.ndarray:
     """``clip(base(obs) + f(obs; w), -1, 1)`` as (..., 1) float32: ``w`` one parameter vector, or one
     per row (the population). The search ranks and the kept policy acts with the same arithmetic."""
     o = np.asarray(obs, dtype=np.float64)
@@ -126,7 +127,7 @@ class SearchPolicy:
                              f"{self.family.name} family; got {w.size}")
         self.weights = w
         self.base_spec = dict(base_spec) if base_spec is not None else None
-        self.base = _base(self.base_spec)
+        self.base = base_of(self.base_spec)
         self.meta = dict(meta or {})
         self.path = path
         self.obs_dim = n_obs
@@ -140,7 +141,7 @@ class SearchPolicy:
         if d != self.obs_dim:
             raise ValueError(f"{self.path}: the policy takes {self.obs_dim} observations, got {d} "
                              f"(evaluate it with n_pending = {self.n_pending})")
-        return _act(obs, self.weights, self.base, self.family)
+        return act(obs, self.weights, self.base, self.family)
 
     def predict(self, obs: np.ndarray, state: Any = None, episode_start: Any = None, deterministic: bool = True) -> tuple[np.ndarray, None]:
         return self(obs), None

@@ -564,11 +564,14 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         # simulates a delay of a step or more exactly), so that the bound, and with it the observation
         # space, does not depend on the scheme: a model trained under either loads under the other.
         self.max_equivalent_delay_s = 0.0
+        rk4_step = RK4["physics_dt_s"]
         for c in corners:
-            p = make_params(self.base_params, **c, df=0.0, **RK4)
+            p = make_params(self.base_params, **c, df=0.0)
             if self.equivalent_delay_range is not None:
                 p = dict(p, delay_s=self._transport_delay(p, 1.0))
-            self.max_equivalent_delay_s = max(self.max_equivalent_delay_s, equivalent_delay_s(p))
+            # The chain's equivalent delay is the loop's, lag's and hold's plus the transport delay.
+            eq = equivalent_delay_s(dict(p, delay_s=0.0)) + round(p["delay_s"] / rk4_step) * rk4_step
+            self.max_equivalent_delay_s = max(self.max_equivalent_delay_s, eq)
 
     def episode_args(self, spec: EpisodeSpec) -> tuple[Any, ...]:
         """Arguments of ``_core.Episode`` / ``_core.Batch.set`` for ``spec``."""

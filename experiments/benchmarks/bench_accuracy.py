@@ -8,8 +8,8 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
    through the calibrated, delayed actuator), passive on the ideal actuator with a physical spring
    (the bridge a structural model holds), the paper's law (Q22 = 100.62) at delay 0 with the ideal
    actuator, the same law through the delayed actuator, and behind the bare 48 ms delay.
-   Contenders: isobridge's default (the exact Wen map at 0.5 ms), the map at 1 and 2 ms, RK4 at
-   0.1 ms, and the plain NumPy script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms; its careful
+   Contenders: isobridge's default (RK4 at 0.1 ms), the exact Wen map at 0.5, 1 and 2 ms, and the
+   plain NumPy script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms; its careful
    form computes the same numbers to rounding, tested).
 2. **The NumPy script's own step for 0.1 %**: the script at 0.1 ms, 50, 20 and 10 us (down to the first
    step that holds 0.1 % on every cell) on each record's first 20 s (its strong motion) at 0.54 and
@@ -26,7 +26,11 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
    same N at 0.1 ms and at the step where they hold 0.1 %, timed alternately round by round (the load
    of a shared machine drifts). The ratios at equal accuracy are isobridge's default over the faster
    NumPy script at its 0.1 % step, and over OpenSees' Bouc-Wen form at its 0.1 % step, per CPU second.
-5. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the default scheme on
+5. **The benchmark's own episodes**: J1 (the mean over episodes of the peak deck acceleration over
+   passive's) of the paper's law sampled as on the table, behind the bare delay (the ``pure-delay``
+   variant's randomized episodes: the test split, seeds 0-4), for each scheme against RK4 at 10 us:
+   the case the accuracy table's in-loop law does not cover, and the one the map misses.
+6. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the exact map at 1 ms on
    1 and 2 threads, its rows distinct (each record at its own PGA), as the randomized rows of
    ``make_vec`` are: identical rows would share their retakes. Beside it the machine's own ceiling:
    two one-thread loops run at once, one pinned to each core, their rates summed.
@@ -71,13 +75,14 @@ LOOPS = {"passive": ({}, 0.0), PASSIVE_PHYSICAL: (IDEAL, 0.0), "law, delay 0": (
          "law, bare 48 ms delay": (PURE_DELAY, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
-RK4 = {"wen_map": 0.0, "physics_dt_s": 1e-4}
-DEFAULT = "isobridge default: exact map 0.5 ms"
+MAP_05 = {"wen_map": 1.0, "physics_dt_s": 5e-4}
+DEFAULT = "isobridge default: RK4 0.1 ms"
+MAP_05_NAME = "isobridge exact map 0.5 ms"
 CONTENDERS = {
     DEFAULT: {},
+    MAP_05_NAME: MAP_05,
     "isobridge exact map 1 ms": EXACT_MAP,
     "isobridge exact map 2 ms": EXACT_MAP_2MS,
-    "isobridge RK4 0.1 ms": RK4,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"
 NUMPY_CAREFUL_KEY = "numpy careful"
@@ -182,6 +187,36 @@ def numpy_held_step(scan: list[dict[str, Any]]) -> float | None:
     return max(held) if held else None
 
 
+def episodes_j1(suite: Any, seeds: list[int]) -> dict[str, Any]:
+    """J1 (mean over episodes of the peak deck acceleration over passive's) of the paper's law sampled
+    as on the table, behind the bare delay (the pure-delay variant's randomized episodes), for each
+    scheme against RK4 at 10 us, with the spread of the episodes' peak errors."""
+    from isobridge.evaluation import evaluate
+    from isobridge.params import make_params
+    from isobridge.registry import baseline
+
+    pure = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
+    peaks: dict[str, dict[str, np.ndarray]] = {}
+    for name, over in {"reference": REFERENCE, **CONTENDERS}.items():
+        p = dict(pure, **over)
+        peaks[name] = {}
+        for ctl in ("passive", "paper"):
+            b = baseline(ctl, params=make_params(p))
+            df = evaluate(b.controller, suite=suite, seeds=seeds, options=b.options, env_kwargs={"params": p, **b.env_kwargs}, progress=False)
+            peaks[name][ctl] = df["peak_abs_accel_g"].to_numpy()
+    ref = peaks["reference"]
+    j1_ref = float(np.mean(ref["paper"] / ref["passive"]))
+    out: dict[str, Any] = {"episodes": int(ref["paper"].size), "j1_reference": j1_ref, "schemes": {}}
+    for name in CONTENDERS:
+        got = peaks[name]
+        j1 = float(np.mean(got["paper"] / got["passive"]))
+        e = got["paper"] / ref["paper"] - 1
+        out["schemes"][name] = {"j1": j1, "j1_error": j1 / j1_ref - 1, "peak_error_median": float(np.median(np.abs(e))),
+                                "peak_error_max": float(np.max(np.abs(e))), "peak_error_mean": float(np.mean(e))}
+    print(json.dumps(out), file=sys.stderr)
+    return out
+
+
 def find_opensees_python(given: str | None) -> str | None:
     """A Python with openseespy: ``given``, else ``$ISOBRIDGE_OPENSEES_PYTHON``, else the
     environment ``make bench`` makes (``.venv-opensees``); None when there is none."""
@@ -278,8 +313,8 @@ def timed(run: Callable[[], float], seconds: float) -> tuple[float, float]:
 
 NUMPY_HELD = "numpy at its 0.1 % step"
 NUMPY_HELD_CAREFUL = "numpy careful at its 0.1 % step"
-MAKE_VEC = {"make_vec default (exact map 0.5 ms)": None, "make_vec RK4 0.1 ms": RK4, "make_vec exact map 1 ms": EXACT_MAP, "make_vec exact map 2 ms": EXACT_MAP_2MS}
-MAKE_VEC_DEFAULT = "make_vec default (exact map 0.5 ms)"
+MAKE_VEC = {"make_vec default (RK4 0.1 ms)": None, "make_vec exact map 0.5 ms": MAP_05, "make_vec exact map 1 ms": EXACT_MAP, "make_vec exact map 2 ms": EXACT_MAP_2MS}
+MAKE_VEC_DEFAULT = "make_vec default (RK4 0.1 ms)"
 
 
 def cost(n: int, seconds: float, repeats: int, numpy_dt: float | None) -> dict[str, Any]:
@@ -317,7 +352,7 @@ def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     two cores give this work now; the two threads' rate over that sum is the engine's own share
     of the scaling. Alternately, round by round (a shared machine's load drifts)."""
     files = [str(GM / f) for f in SPEED_RECORDS]
-    cmd = [str(RUST_BENCH), str(n), str(seconds), "--params={}", *files]
+    cmd = [str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(EXACT_MAP), *files]
     cores = sorted(os.sched_getaffinity(0))[:2] if hasattr(os, "sched_getaffinity") else []
 
     def start(t: int, core: int | None = None) -> subprocess.Popen[str]:
@@ -433,6 +468,14 @@ def table(res: dict[str, Any]) -> str:
     held = numpy_held_step(scan)
     out.append("\n" + (f"The largest step scanned at which it holds 0.1 % on every cell: **{held * 1e6:g} us**." if held else
                       f"No step scanned down to {scan[-1]['dt'] * 1e6:g} us holds 0.1 % on every cell.") + "\n")
+    ej = res["episodes_j1"]
+    out.append(f"### The benchmark's own episodes: the paper's law sampled as on the table, behind the bare delay ({ej['episodes']} randomized episodes of the pure-delay variant)\n")
+    out.append(f"J1 against RK4 at 10 us ({ej['j1_reference']:.4f}); the paper law's peak deck acceleration episode by episode.\n")
+    out.append("| scheme | J1 | its error | peak error, median | max | mean (signed) |")
+    out.append("|---|---|---|---|---|---|")
+    for name, r in ej["schemes"].items():
+        out.append(f"| {name.replace('isobridge ', '')} | {r['j1']:.4f} | {r['j1_error']:+.3%} | {r['peak_error_median']:.3%} | {r['peak_error_max']:.3%} | {r['peak_error_mean']:+.3%} |")
+    out.append("")
     os_ = res.get("opensees")
     out.append("### OpenSees, the passive bridge with the physical spring (the same cells as the table above)\n")
     if os_:
@@ -465,7 +508,7 @@ def table(res: dict[str, Any]) -> str:
     cp = c["careful_over_plain"]
     out.append(f"\nThe careful NumPy script made {cp['median']:.2f}x [{cp['min']:.2f}-{cp['max']:.2f}] the plain one's rate at 0.1 ms.")
     t = res["threads"]
-    out.append(f"\nRaw Rust loop, the default scheme, N = {t['n']}: {fmt(t['one_thread'])} bridge-s/s on 1 thread, {fmt(t['two_threads'])} on 2: "
+    out.append(f"\nRaw Rust loop, the exact map at 1 ms, N = {t['n']}: {fmt(t['one_thread'])} bridge-s/s on 1 thread, {fmt(t['two_threads'])} on 2: "
                f"**{t['speedup']['median']:.2f}x** [{t['speedup']['min']:.2f}-{t['speedup']['max']:.2f}].")
     if "two_processes" in t:
         out[-1] += (f" The machine's own ceiling, two one-thread loops at once (one pinned to each core, nothing shared): {fmt(t['two_processes'])}, "
@@ -475,6 +518,12 @@ def table(res: dict[str, Any]) -> str:
     out.append("### Targets, at equal accuracy\n")
     worst = worst_of(res, DEFAULT)
     out.append(f"- The default within 0.1 % of the converged reference on every cell: worst {worst:.3%}: {'met' if worst <= TOL else 'NOT met'}.")
+    m05 = worst_of(res, MAP_05_NAME)
+    ejs = res["episodes_j1"]["schemes"]
+    held = abs(ejs[MAP_05_NAME]["j1_error"]) <= TOL and m05 <= TOL
+    out.append(f"- The exact map at 0.5 ms (about twice RK4's rate): worst cell of the table {m05:.3%}; on the benchmark's pure-delay episodes "
+               f"J1 {ejs[MAP_05_NAME]['j1_error']:+.3%} (the default {ejs[DEFAULT]['j1_error']:+.3%}), the law's peaks {ejs[MAP_05_NAME]['peak_error_mean']:+.3%} on average: "
+               f"{'both within 0.1 %: it could be the default' if held else 'not both within 0.1 %, so it is not the default'}.")
     if hd is not None:
         x = c["default_over_numpy_held"]
         out.append(f"- make_vec's default >= 100x the faster NumPy script at its 0.1 % step ({hd * 1e6:g} us), per wall second: "
@@ -509,6 +558,9 @@ def main() -> None:
     sc = {"window_s": 4.0, "tail_s": 1.0, "pgas": [1.0]} if quick else NUMPY_SCAN
     res["numpy_scan_cells"] = sc
     res["numpy_scan"] = numpy_scan(RECORDS[:1] if quick else RECORDS, sc["pgas"], sc["window_s"], sc["tail_s"], NUMPY_STEPS[:2] if quick else NUMPY_STEPS)
+    from isobridge.suites import suite as load_suite
+
+    res["episodes_j1"] = episodes_j1(load_suite("test")[:4], [0]) if quick else episodes_j1("test", [0, 1, 2, 3, 4])
     py = find_opensees_python(args.opensees_python)
     if py:
         res["opensees"] = opensees(py, res["accuracy"], *cells, OPENSEES_STEPS[:2] if quick else OPENSEES_STEPS, 1e-3 if quick else OPENSEES_FLAT_STEP)

@@ -182,9 +182,16 @@ def numpy_scan(records: list[str], pgas: list[float], window_s: float, tail_s: f
     return out
 
 
+def numpy_held(scan: list[dict[str, Any]]) -> tuple[float | None, list[str]]:
+    """The largest step scanned at which the script holds ``TOL`` on every loop it holds at any
+    step scanned, and the loops it holds at none (judged apart: no step of the scan is equal accuracy there)."""
+    never = [lp for lp in LOOPS if all(r["worst_by_loop"][lp] > TOL for r in scan)]
+    held = [r["dt"] for r in scan if all(v <= TOL for lp, v in r["worst_by_loop"].items() if lp not in never)]
+    return (max(held) if held else None), never
+
+
 def numpy_held_step(scan: list[dict[str, Any]]) -> float | None:
-    held = [r["dt"] for r in scan if r["worst"] <= TOL]
-    return max(held) if held else None
+    return numpy_held(scan)[0]
 
 
 def episodes_j1(suite: Any, seeds: list[int]) -> dict[str, Any]:
@@ -230,13 +237,19 @@ def find_opensees_python(given: str | None) -> str | None:
 
 def opensees(python: str, rows: list[dict[str, Any]], records: list[str], pgas: list[float], window_s: float | None, tail_s: float | None,
              steps: list[float], flat_step: float) -> dict[str, Any]:
-    """Both OpenSees forms on the passive, physical-spring loop's cells, against the same references."""
+    """Both OpenSees forms on the passive, physical-spring loop's cells, against the converged
+    reference without the displacement restraint (neither OpenSees model has one: at 1.0 g the deck
+    would strike it)."""
     import isobridge
 
     extra, _ = LOOPS[PASSIVE_PHYSICAL]
-    p = isobridge.make_params(dict(extra, **({} if tail_s is None else {"tail_s": tail_s})))
+    extra = dict(extra, stop_stiffness_n_per_m=0.0, **({} if tail_s is None else {"tail_s": tail_s}))
+    p = isobridge.make_params(extra)
     motions = load_motions(records, pgas, window_s)
-    refs = {(r["record"], r["pga_g"]): r["reference"] for r in rows if r["loop"] == PASSIVE_PHYSICAL}
+    refs = {}
+    for rec, pga, m in motions:
+        ref = reference(m, extra, loop_kw(0.0))
+        refs[(rec, pga)] = {k: ref[rk] for k, rk in METRICS}
     job = {"params": p, "steps": [], "forms": [],
            "motions": [{"name": f"{rec}@{pga:g}", "dt": m.dt, "accel": [float(a) for a in m.accel]} for rec, pga, m in motions]}
     res: dict[str, Any] = {"forms": {}}
@@ -457,7 +470,9 @@ def table(res: dict[str, Any]) -> str:
         out.append(f"| {loop} | " + " | ".join(cells) + " |")
     recs = sorted({r["record"] for r in res["accuracy"]})
     pgas = sorted({r["pga_g"] for r in res["accuracy"]})
-    out.append(f"\n{len(recs)} records ({', '.join(x.split('.')[0] for x in recs)}) at {', '.join(f'{p:g} g' for p in pgas)}; each cell the worst of the three metrics over them.\n")
+    out.append(f"\n{len(recs)} records ({', '.join(x.split('.')[0] for x in recs)}) at {', '.join(f'{p:g} g' for p in pgas)}; each cell the worst of the three metrics over them. "
+               "The NumPy scripts model no displacement restraint: where the deck strikes the stop, their column reads the impact they miss; "
+               "their own step for 0.1 % is judged below, without the restraint on both sides.\n")
     sc, scan = res["numpy_scan_cells"], res["numpy_scan"]
     out.append(f"### The NumPy script's step for 0.1 % (each record's first {sc['window_s']:g} s at {', '.join(f'{p:g} g' for p in sc['pgas'])}, "
                f"{sc['tail_s']:g} s tail; the same reference on the same windows)\n")
@@ -465,9 +480,13 @@ def table(res: dict[str, Any]) -> str:
     out.append("|---" * (len(LOOPS) + 2) + "|")
     for r in scan:
         out.append(f"| {r['dt'] * 1e6:g} us | " + " | ".join(f"{r['worst_by_loop'][lp]:.3%}" for lp in LOOPS) + f" | {r['worst']:.3%} |")
-    held = numpy_held_step(scan)
-    out.append("\n" + (f"The largest step scanned at which it holds 0.1 % on every cell: **{held * 1e6:g} us**." if held else
-                      f"No step scanned down to {scan[-1]['dt'] * 1e6:g} us holds 0.1 % on every cell.") + "\n")
+    held, never = numpy_held(scan)
+    line = f"The largest step scanned at which it holds 0.1 % on every cell of every loop{' but ' + ', '.join(never) if never else ''}: **{held * 1e6:g} us**." if held else \
+        f"No step scanned down to {scan[-1]['dt'] * 1e6:g} us holds 0.1 % on every cell."
+    if never:
+        line += " " + "; ".join(f"{lp}: not held down to {scan[-1]['dt'] * 1e6:g} us ({scan[-1]['worst_by_loop'][lp]:.3%} there)" for lp in never) + \
+            ", so the ratios below are at equal accuracy on the other loops."
+    out.append("\n" + line + "\n")
     ej = res["episodes_j1"]
     out.append(f"### The benchmark's own episodes: the paper's law sampled as on the table, behind the bare delay ({ej['episodes']} randomized episodes of the pure-delay variant)\n")
     out.append(f"J1 against RK4 at 10 us ({ej['j1_reference']:.4f}); the paper law's peak deck acceleration episode by episode.\n")
@@ -477,10 +496,10 @@ def table(res: dict[str, Any]) -> str:
         out.append(f"| {name.replace('isobridge ', '')} | {r['j1']:.4f} | {r['j1_error']:+.3%} | {r['peak_error_median']:.3%} | {r['peak_error_max']:.3%} | {r['peak_error_mean']:+.3%} |")
     out.append("")
     os_ = res.get("opensees")
-    out.append("### OpenSees, the passive bridge with the physical spring (the same cells as the table above)\n")
+    out.append("### OpenSees, the passive bridge with the physical spring (the table's records and PGAs; both sides without the displacement restraint, which OpenSees' models lack)\n")
     if os_:
         out.append(f"OpenSees {os_['version']} (openseespy, Python {os_['python']}), Newmark average acceleration, Newton; one bridge at a time.\n")
-        out.append("| form | step | worst error | peak |z''| | RMS |z''| | peak |x| | bridge-s per CPU s |")
+        out.append("| form | step | worst error | peak z'' (signed errors) | RMS z'' | peak x | bridge-s per CPU s |")
         out.append("|---|---|---|---|---|---|---|")
         lab = {"boucwen": "zeroLength + BoucWen (Wen's model, mu(v) set each step)", "flatslider": "flatSliderBearing, VelDependent friction"}
         for form, rows in os_["forms"].items():
@@ -526,7 +545,8 @@ def table(res: dict[str, Any]) -> str:
                f"{'both within 0.1 %: it could be the default' if held else 'not both within 0.1 %, so it is not the default'}.")
     if hd is not None:
         x = c["default_over_numpy_held"]
-        out.append(f"- make_vec's default >= 100x the faster NumPy script at its 0.1 % step ({hd * 1e6:g} us), per wall second: "
+        never = numpy_held(res["numpy_scan"])[1]
+        out.append(f"- make_vec's default >= 100x the faster NumPy script at its 0.1 % step ({hd * 1e6:g} us{', on every loop but ' + ', '.join(never) if never else ''}), per wall second: "
                    f"{x['median']:.0f}x [{x['min']:.0f}-{x['max']:.0f}]: {'met' if x['median'] >= 100 else 'NOT met'}.")
     else:
         out.append("- make_vec's default >= 100x the NumPy script at equal accuracy: not judged (no NumPy step scanned held 0.1 %).")
@@ -535,8 +555,14 @@ def table(res: dict[str, Any]) -> str:
         x = c["bridge_s_per_cpu_s"][MAKE_VEC_DEFAULT]["median"] / b["bridge_s_per_cpu_s"]
         out.append(f"- make_vec's default >= 1000x OpenSees' Bouc-Wen form at its 0.1 % step ({b['dt'] * 1e3:g} ms), per CPU second: "
                    f"{x:,.0f}x: {'met' if x >= 1000 else 'NOT met'}.")
+    elif os_:
+        fin = min(os_["forms"]["boucwen"], key=lambda r: r["dt"])
+        x = c["bridge_s_per_cpu_s"][MAKE_VEC_DEFAULT]["median"] / fin["bridge_s_per_cpu_s"]
+        out.append(f"- make_vec's default >= 1000x OpenSees' Bouc-Wen form at equal accuracy: no OpenSees step scanned holds 0.1 %; at its finest "
+                   f"({fin['dt'] * 1e3:g} ms: worst {fin['worst']:.3%}, median {fin['median']:.3%}, where the default's worst is {worst:.3%}) the default runs "
+                   f"{x:,.0f}x it per CPU second, a lower bound of the ratio at equal accuracy: {'met' if x >= 1000 else 'NOT met'}.")
     else:
-        out.append("- make_vec's default >= 1000x OpenSees' Bouc-Wen form at equal accuracy: not judged (OpenSees not measured or no step held 0.1 %).")
+        out.append("- make_vec's default >= 1000x OpenSees' Bouc-Wen form at equal accuracy: not judged (OpenSees not measured).")
     return "\n".join(out) + "\n"
 
 

@@ -59,7 +59,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import GM, ROOT, write_benchmark  # noqa: E402
 
 import plain_numpy  # noqa: E402
-from bench_vector import EXACT_MAP, EXACT_MAP_2MS, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, spread  # noqa: E402
+from bench_vector import EXACT_MAP_1MS, EXACT_MAP_2MS, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, spread, timed  # noqa: E402
+from isobridge.params import EXACT_MAP as MAP_05  # noqa: E402  (the map at 0.5 ms)
 
 # Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
 RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
@@ -75,13 +76,12 @@ LOOPS = {"passive": ({}, 0.0), PASSIVE_PHYSICAL: (IDEAL, 0.0), "law, delay 0": (
          "law, bare 48 ms delay": (PURE_DELAY, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
-MAP_05 = {"wen_map": 1.0, "physics_dt_s": 5e-4}
 DEFAULT = "isobridge default: RK4 0.1 ms"
 MAP_05_NAME = "isobridge exact map 0.5 ms"
 CONTENDERS = {
     DEFAULT: {},
     MAP_05_NAME: MAP_05,
-    "isobridge exact map 1 ms": EXACT_MAP,
+    "isobridge exact map 1 ms": EXACT_MAP_1MS,
     "isobridge exact map 2 ms": EXACT_MAP_2MS,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"
@@ -313,20 +313,9 @@ def numpy_stepper(n: int, careful: bool = False, dt: float = 1e-4) -> Callable[[
     return run
 
 
-def timed(run: Callable[[], float], seconds: float) -> tuple[float, float]:
-    """Bridge-seconds per wall second and per CPU second (the process's, every thread) of ``run``
-    over at least ``seconds``."""
-    done, t0, c0 = 0.0, time.perf_counter(), time.process_time()
-    while True:
-        done += run()
-        el = time.perf_counter() - t0
-        if el >= seconds:
-            return done / el, done / (time.process_time() - c0)
-
-
 NUMPY_HELD = "numpy at its 0.1 % step"
 NUMPY_HELD_CAREFUL = "numpy careful at its 0.1 % step"
-MAKE_VEC = {"make_vec default (RK4 0.1 ms)": None, "make_vec exact map 0.5 ms": MAP_05, "make_vec exact map 1 ms": EXACT_MAP, "make_vec exact map 2 ms": EXACT_MAP_2MS}
+MAKE_VEC = {"make_vec default (RK4 0.1 ms)": None, "make_vec exact map 0.5 ms": MAP_05, "make_vec exact map 1 ms": EXACT_MAP_1MS, "make_vec exact map 2 ms": EXACT_MAP_2MS}
 MAKE_VEC_DEFAULT = "make_vec default (RK4 0.1 ms)"
 
 
@@ -365,7 +354,7 @@ def threads(n: int, seconds: float, repeats: int) -> dict[str, Any]:
     two cores give this work now; the two threads' rate over that sum is the engine's own share
     of the scaling. Alternately, round by round (a shared machine's load drifts)."""
     files = [str(GM / f) for f in SPEED_RECORDS]
-    cmd = [str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(EXACT_MAP), *files]
+    cmd = [str(RUST_BENCH), str(n), str(seconds), "--params=" + json.dumps(EXACT_MAP_1MS), *files]
     cores = sorted(os.sched_getaffinity(0))[:2] if hasattr(os, "sched_getaffinity") else []
 
     def start(t: int, core: int | None = None) -> subprocess.Popen[str]:

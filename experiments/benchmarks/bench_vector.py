@@ -45,7 +45,7 @@ PROFILE = os.environ.get("ISOBRIDGE_CARGO_PROFILE", "dist")
 EXAMPLES = ROOT / "target" / PROFILE / "examples"
 RUST_BENCH = EXAMPLES / "bench_batch"
 #: The exact Wen map at 1 ms and 2 ms (see bench_accuracy.py).
-EXACT_MAP = {"wen_map": 1.0, "physics_dt_s": 1e-3}
+EXACT_MAP_1MS = {"wen_map": 1.0, "physics_dt_s": 1e-3}
 EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
 
 
@@ -63,15 +63,21 @@ def ensure_rust_bench() -> None:
     ensure_examples("bench_batch")
 
 
-def once(run: Callable[[], int], seconds: float) -> float:
-    """env-steps/s of ``run`` (which does some steps and returns how many env-steps it did) over
-    at least ``seconds``."""
-    done, t0 = 0, time.perf_counter()
+def timed(run: Callable[[], float], seconds: float) -> tuple[float, float]:
+    """What ``run`` does (it does some work and returns how much) per wall second and per CPU
+    second (the process's, every thread), over at least ``seconds``."""
+    done, t0, c0 = 0.0, time.perf_counter(), time.process_time()
     while True:
         done += run()
         el = time.perf_counter() - t0
         if el >= seconds:
-            return done / el
+            return done / el, done / (time.process_time() - c0)
+
+
+def once(run: Callable[[], int], seconds: float) -> float:
+    """env-steps/s of ``run`` (which does some steps and returns how many env-steps it did) over
+    at least ``seconds``."""
+    return timed(run, seconds)[0]
 
 
 def spread(xs: list[float]) -> dict[str, float]:
@@ -349,7 +355,7 @@ def table(res: dict[str, Any]) -> str:
                      f"{p['env_cost_fraction']:.1%} of its frames/s (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}); "
                      f"timed inside each run, the env's reset and step take **{p['env_time_fraction']:.1%}** of PPO's wall time "
                      f"[{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}].")
-    for key, over in (("ppo_exact_map", EXACT_MAP), ("ppo_exact_map_2ms", EXACT_MAP_2MS)):
+    for key, over in (("ppo_exact_map", EXACT_MAP_1MS), ("ppo_exact_map_2ms", EXACT_MAP_2MS)):
         if res.get(key):
             p = res[key]
             lines.append(f"With the exact Wen map at {over['physics_dt_s'] * 1e3:g} ms (`params={over}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
@@ -411,7 +417,7 @@ def main() -> None:
     res["scaling"] = bench_scaling(n_scale, seconds, repeats)
     res["memory"] = memory_per_env(motions, large=None if args.quick else 100_000)
     res["ppo"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats)
-    res["ppo_exact_map"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP)
+    res["ppo_exact_map"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP_1MS)
     res["ppo_exact_map_2ms"] = None if args.quick else bench_ppo(timesteps=16 * 256 * 4, n_envs=16, repeats=repeats, params=EXACT_MAP_2MS)
     res["targets"] = targets(res)
     write_benchmark(args.out, "bench_vector", "Vectorized rollouts: benchmark", res, table(res), "bench" if args.update_readme else None)

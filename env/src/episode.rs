@@ -248,8 +248,8 @@ impl Episode {
     /// and the cost, with `weight` (see [`Accum`]); returns the (unweighted) cost sample.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
-    pub(crate) fn sample(&mut self, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) -> f64 {
-        self.acc.sample(&self.windows, j, weight, x, v, accel, measured, force, saturated);
+    pub(crate) fn sample(&mut self, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool, jump: bool) -> f64 {
+        self.acc.sample(&self.windows, j, weight, x, v, accel, measured, force, saturated, jump);
         // The control effort is the actuator's force beyond the ideal (undelayed) recentering spring.
         let effort = force + self.model.virtual_stiffness * x;
         reward::instant_cost(&self.config.reward, accel, x, effort, self.params.stroke_limit_m, self.params.weight_n)

@@ -21,7 +21,9 @@
 //! - [`metrics`]: the accumulators, the episode summary and the time histories;
 //! - [`reward`]: the instantaneous cost and the peak terms;
 //! - [`episode`]: an episode = record + tail, its state between control periods, its sensors and summary;
-//! - [`lockstep`]: the control period's loop, for one episode or lane groups of them in lock-step.
+//! - [`lockstep`]: the control period's loop, for one episode or lane groups of them in lock-step;
+//! - [`group`]: one lane group through a control period's physics steps (drive, step, samples);
+//! - [`retake`]: the exact map's retakes of the steps it cannot take whole, gathered across groups.
 
 pub mod actuator;
 pub mod batch;
@@ -29,6 +31,7 @@ pub mod config;
 pub mod controller;
 pub mod episode;
 pub mod ground;
+pub mod group;
 pub mod lanes;
 pub mod lockstep;
 pub mod metrics;
@@ -38,6 +41,7 @@ pub mod params;
 pub mod physics;
 pub mod prefetch;
 pub mod records;
+pub mod retake;
 pub mod reward;
 pub mod synthetic;
 pub mod units;

@@ -90,6 +90,9 @@ pub(crate) struct Accum {
     pub(crate) n_residual: f64,
     /// The share of a step the previous sample stood for (see [`Accum::sample`]; 1 before the first).
     pub(crate) last_share: f64,
+    /// The acceleration just before a jump, for the half interval before the sample after it
+    /// (see [`Accum::before_jump`]).
+    pub(crate) left: f64,
     /// Peaks between samples, for steps too coarse to sample them (`wen_map = 1`); None: the
     /// sampled peaks (steps fine enough that the samples are the curve).
     pub(crate) between: Option<[Between; 2]>,
@@ -120,7 +123,11 @@ pub(crate) struct Windows {
 /// `a1 - b^2 / (4 c)`, O(h^3) from the true peak where the sampled one is O(h^2) off (at 2 ms
 /// steps, 0.1-0.2 % on the delayed law's 10-20 Hz content). Uneven spacing is allowed. Where the
 /// force limit was reached at one of the three the signal has a kink there (its top is flat) and
-/// a parabola would overshoot it: the samples stand.
+/// a parabola would overshoot it: the samples stand. Where the signal jumps (a held command's
+/// change arriving through a bare delay) the samples on either side are separate signals: a
+/// parabola through a jump of size J overshoots by about J / 8 whatever the step (3.5 % of the
+/// paper's law's peak, sampled as on the table, behind the pure delay), so the samples before it
+/// end with the value just before the jump, and those after it start afresh.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Between {
     /// The last two samples, oldest first, the intervals after each (in steps), and whether the
@@ -133,9 +140,13 @@ pub(crate) struct Between {
 
 impl Between {
     /// Take the next sample `a` (whose interval after it is `dt`); returns the interpolated peak
-    /// magnitude at the previous sample, or 0.
+    /// magnitude at the previous sample, or 0. `jump`: the signal jumps just before `a`, which
+    /// starts a new signal.
     #[inline(always)]
-    fn push(&mut self, a: f64, dt: f64, kink: bool) -> f64 {
+    fn push(&mut self, a: f64, dt: f64, kink: bool, jump: bool) -> f64 {
+        if jump {
+            self.n = 0;
+        }
         let [a0, a1] = self.a;
         let [h0, h1] = self.dt;
         let full = self.n >= 2 && !(kink | self.kink[0] | self.kink[1]);
@@ -165,26 +176,44 @@ impl Accum {
         Accum { last_share: 1.0, between: between.then(Default::default), stroke, has_stop, ..Accum::default() }
     }
 
+    /// The accelerations just before a jump (the left limits at the sample that follows, which
+    /// says `jump`): the end of the signal before it, for the peaks, and for the sums' half
+    /// interval before that sample (the trapezoid across a jump is first order in the step).
+    #[inline(always)]
+    pub(crate) fn before_jump(&mut self, accel: f64, measured: f64, saturated: bool) {
+        self.left = accel;
+        if let Some([ba, bm]) = self.between.as_mut() {
+            // The interval after it, to the sample after the jump, is not read: that one starts afresh.
+            self.peak_accel = self.peak_accel.max(ba.push(accel, 0.0, saturated, false));
+            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, 0.0, saturated, false));
+        }
+        self.peak_accel = self.peak_accel.max(accel.abs());
+        self.peak_accel_measured = self.peak_accel_measured.max(measured.abs());
+    }
+
     /// Sample physics step `j` (the state before it, the outputs at its start) into the accumulators;
     /// `weight` is the share of the step that follows the sample (see [`Accum`]; the peaks take every
-    /// sample).
+    /// sample); `jump`: the acceleration jumps just before this sample (its command does; see
+    /// [`Accum::before_jump`]), so no peak is interpolated across it.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
-    pub(crate) fn sample(&mut self, w: &Windows, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool) {
+    pub(crate) fn sample(&mut self, w: &Windows, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool, jump: bool) {
         // The sums are the trapezoidal rule: a sample stands for half the interval before it and
         // half the one after. On a uniform grid that is the plain sum (weight 1, bit for bit); where
         // some steps are split into substeps the left-point sum would be biased to first order by
         // where the splits fall (they follow the velocity reversals, not the clock).
         let share = weight;
-        let weight = 0.5 * (self.last_share + share);
+        let last_share = self.last_share;
+        let weight = 0.5 * (last_share + share);
         self.last_share = share;
         if let Some([ba, bm]) = self.between.as_mut() {
-            self.peak_accel = self.peak_accel.max(ba.push(accel, share, saturated));
-            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, share, saturated));
+            self.peak_accel = self.peak_accel.max(ba.push(accel, share, saturated, jump));
+            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, share, saturated, jump));
         }
         self.peak_accel = self.peak_accel.max(accel.abs());
         self.peak_accel_measured = self.peak_accel_measured.max(measured.abs());
-        let sq = accel * accel * weight;
+        // Across a jump the interval before the sample ends at the value just before it.
+        let sq = if jump { 0.5 * (self.left * self.left * last_share + accel * accel * share) } else { accel * accel * weight };
         if j >= w.tail_from {
             self.tail_sum_sq += sq;
             self.n_tail += weight;

@@ -72,6 +72,30 @@ fn the_delayed_law_on_the_raw_acceleration_converges_in_its_rms() {
     }
 }
 
+#[test]
+fn a_held_commands_jumps_through_the_bare_delay_keep_the_peaks_converged() {
+    // The paper's law sampled as on the table: each control step holds `-gain a` of the sensor at
+    // its start, which arrives through the bare delay as a jump of z'' (up to 1 m/s^2 in the limit
+    // cycles of sticky bearings). A parabola through samples across a jump of size J overshoots by
+    // about J / 8 at every step: the peak was 3.5 % high at 0.1 ms on this loop and did not
+    // converge; the samples just before each jump, which may hold the peak, were missed too.
+    let p = BridgeParams { stop_stiffness_n_per_m: 0.0, fmax: 0.183489, df: 0.171441, delay_s: 0.0353, ..BridgeParams::pure_delay() };
+    let gain = controller::paper_gain_kg(100.62, 1.0, p.weight_n).unwrap();
+    let m = record("RSN77_SFERN_PUL164.AT2", 0.54);
+    let sampled = |p: &BridgeParams| {
+        let mut e = Episode::new(p.clone(), m.clone(), Controller::Passive, EpisodeConfig::default(), 0).unwrap();
+        while !e.is_done() {
+            let a = e.signals()[1];
+            e.step(-gain * a / p.force_limit_n).unwrap();
+        }
+        e.metrics()
+    };
+    let reference = sampled(&BridgeParams { physics_dt_s: 1e-5, ..p.clone() });
+    let errs: Vec<f64> = [1e-3, 5e-4, 2.5e-4].iter().map(|&h| sampled(&exact(&p, h)).peak_abs_accel / reference.peak_abs_accel - 1.0).collect();
+    assert!(errs[1].abs() < 1e-3, "peak {:.4} % off at 0.5 ms: {errs:?}", 100.0 * errs[1]);
+    assert!(errs[2].abs() < 0.6 * errs[0].abs().max(2e-5), "the peak does not converge as the step halves: {errs:?}");
+}
+
 /// The lane-group tests' four loops at 2 ms with a `tail_s` tail: the calibrated actuator with a
 /// delay between step boundaries, the law at delay 0, a filtered accelerometer with a lag, and a
 /// pure delay; and the paper's law they run.

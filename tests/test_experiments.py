@@ -36,7 +36,7 @@ def test_friction_calibration_prefers_6_s_per_in(tmp_path):
 def test_convergence_default_step_within_half_percent(tmp_path):
     run_script("experiments/convergence/convergence.py", tmp_path)
     rows = read_rows(tmp_path / "convergence.csv")
-    # Each scheme's own step halved: RK4's 0.1 ms (the default) and the exact map's 0.5 ms.
+    # Each scheme's own step halved: the exact map's 0.5 ms (the default) and RK4's 0.1 ms.
     halved_from_default = [r for r in rows if (r["scheme"], float(r["physics_dt_s"])) in (("exact map", 2.5e-4), ("RK4", 5e-5))]
     assert len(halved_from_default) == 8  # passive, ideal, calibrated and pure-delay actuators, two schemes
     for r in halved_from_default:
@@ -189,8 +189,8 @@ def test_careful_numpy_script_computes_what_the_plain_one_does(gm_dir):
 
 def test_accuracy_benchmark_script_runs(tmp_path):
     """bench_accuracy.py in its quick form: every contender's errors and rates are there, the
-    default (RK4 at 0.1 ms) is within 0.1 % of the reference, the map at 0.5 and 2 ms too outside
-    the bare delay, the user's plain NumPy script within a few percent (it is
+    default (the exact map at 0.5 ms) and RK4 at 0.1 ms are within 0.1 % of the reference, the map
+    at 2 ms too outside the bare delay, the user's plain NumPy script within a few percent (it is
     the same model, integrated crudely) and closer at a smaller step; OpenSees where it is installed."""
     import json
 
@@ -200,17 +200,19 @@ def test_accuracy_benchmark_script_runs(tmp_path):
     assert len(res["accuracy"]) == 5  # one record, one PGA, five loops
     for row in res["accuracy"]:
         worst = {name: max(abs(e) for e in errs.values()) for name, errs in row["errors"].items()}
-        assert worst["isobridge default: RK4 0.1 ms"] < 1e-3, row
+        assert worst["isobridge RK4 0.1 ms"] < 1e-3, row
         if row["loop"] == "law, bare 48 ms delay":
             # Its peak on this 6 s window is the map's known miss (docs/MODEL.md): 0.17 % at 0.5 ms and at
             # 0.25 ms alike; on the whole records the table holds 0.1 %.
-            assert worst["isobridge exact map 0.5 ms"] < 3e-3, row
+            assert worst["isobridge default: exact map 0.5 ms"] < 3e-3, row
         else:
-            assert worst["isobridge exact map 0.5 ms"] < 1e-3, row
+            assert worst["isobridge default: exact map 0.5 ms"] < 1e-3, row
             assert worst["isobridge exact map 2 ms"] < 1e-3, row
         assert 0 < worst["plain NumPy, semi-implicit Euler 0.1 ms"] < 0.05, row
     ej = res["episodes_j1"]
-    assert ej["episodes"] == 4 and 0 < ej["j1_reference"] and abs(ej["schemes"]["isobridge default: RK4 0.1 ms"]["j1_error"]) < 0.01
+    assert ej["episodes"] == 4 and 0 < ej["j1_reference"]
+    for name in ("isobridge default: exact map 0.5 ms", "isobridge RK4 0.1 ms"):
+        assert abs(ej["schemes"][name]["j1_error"]) < 1e-3, (name, ej)
     scan = res["numpy_scan"]
     assert [r["dt"] for r in scan][:1] == [1e-4] and all(r["worst"] > 0 for r in scan)
     if len(scan) == 2:
@@ -242,11 +244,11 @@ def test_ceiling_benchmark_script_runs(tmp_path, gm_dir):
     run_script("experiments/benchmarks/bench_ceiling.py", tmp_path)
     res = json.loads((tmp_path / "ceiling.json").read_text())
     s = res["summary"]
-    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_rk4_ns", "floor_default_ns", "soa_ns", "soa_kept_ns", "soa_least_ns", "soa_default_ns", "soa_over_plain"):
+    for k in ("numpy", "numpy careful", "make_vec_step_us", "make_vec_rust_us", "make_vec_python_us", "physics_ns", "floor_ns", "physics_default_ns", "floor_default_ns", "soa_ns", "soa_kept_ns", "soa_least_ns", "soa_default_ns", "soa_over_plain"):
         assert s[k]["median"] > 0, k
     assert res["ppo"] is None  # the quick form runs no PPO
     least = s["default_least_env_us"]["median"]
-    assert least > 16 * 100 * s["physics_rk4_ns"]["min"] * 1e-3 * 0.99, s
+    assert least > 16 * 20 * s["physics_default_ns"]["min"] * 1e-3 * 0.99, s
     assert s["make_vec_rust_us"]["median"] < s["make_vec_step_us"]["median"]
     for r in res["rounds"]:
         assert r["ceiling_over_best"] > r["make_vec_over_best"], r

@@ -66,8 +66,9 @@ pub struct BridgeParams {
     /// measured peak destabilizes the loop; 0 = no filter).
     /// The observation and the in-loop law read the filtered signals; the benchmark's peak is the raw one.
     pub accel_filter_hz: f64,
-    /// Integration step of the physics, s (default: 0.0001, what RK4 on the stiff Wen equation needs;
-    /// with `wen_map = 1`, 0.0005 holds the accuracy table's cells: `experiments/benchmarks/bench_accuracy.py`).
+    /// Integration step of the physics, s (default: 0.0005, the largest step at which the exact Wen
+    /// map holds every cell of the accuracy table within 0.1 %: `experiments/benchmarks/bench_accuracy.py`).
+    /// With `wen_map = 0` RK4's stiff Wen equation needs 0.0001.
     pub physics_dt_s: f64,
     /// How the Wen variable `y` is advanced. 0: eq. (3) is integrated by RK4 with the rest, which its
     /// stiffness holds to steps of about `1.4 Y / |v|` (0.1 ms). 1: `y` comes from its exact map along
@@ -75,9 +76,9 @@ pub struct BridgeParams {
     /// velocity changes sign is retaken in substeps of at most `REVERSAL_SUBSTEP_S`
     /// (the path of `x` must be monotone within a substep), one that crosses the steep part of
     /// friction's notch near `v = 0` in 2 or more (the physics module's retakes); steps of
-    /// 0.5 ms then hold every cell of the accuracy table within 0.1 % of the converged reference, at
-    /// about twice the rate of RK4 at 0.1 ms, but not the sampled law behind the bare delay with low
-    /// friction at rest (docs/MODEL.md), so it is not the default (default: 0).
+    /// 0.5 ms then hold every metric of the accuracy table within 0.1 % of the converged reference,
+    /// about twice the rate of RK4 at 0.1 ms (default: 1; `wen_map = 0` with `physics_dt_s = 0.0001`
+    /// is the RK4 scheme, kept bit for bit).
     pub wen_map: f64,
     /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).
     /// Must be an integer multiple of `physics_dt_s`.
@@ -125,8 +126,8 @@ impl Default for BridgeParams {
             actuator_lag_s: 0.0,
             spring_through_actuator: CAL_SPRING_THROUGH_ACTUATOR,
             accel_filter_hz: CAL_ACCEL_FILTER_HZ,
-            physics_dt_s: RK4_PHYSICS_DT_S,
-            wen_map: 0.0,
+            physics_dt_s: MAP_PHYSICS_DT_S,
+            wen_map: 1.0,
             control_dt_s: 0.01,
             tail_s: 10.0,
             stroke_limit_m: 0.3,
@@ -152,10 +153,11 @@ pub const CAL_SPRING_THROUGH_ACTUATOR: f64 = 1.0;
 /// Calibrated accelerometer filter cut-off, Hz (0 = none).
 pub const CAL_ACCEL_FILTER_HZ: f64 = 0.0;
 
-/// The step RK4 needs for eq. (3) (`wen_map = 0`, the default), s.
-pub const RK4_PHYSICS_DT_S: f64 = 1.0e-4;
-/// The exact Wen map's step that holds the accuracy table's cells within 0.1 %, s.
+/// The exact Wen map's step (the default): the largest that holds the accuracy table's cells
+/// within 0.1 %, s.
 pub const MAP_PHYSICS_DT_S: f64 = 5.0e-4;
+/// The step RK4 needs for eq. (3) (`wen_map = 0`), s.
+pub const RK4_PHYSICS_DT_S: f64 = 1.0e-4;
 
 /// Default stiffness of the displacement restraint, N/m.
 pub const STOP_STIFFNESS_N_PER_M: f64 = 4.0e7;
@@ -415,12 +417,12 @@ impl BridgeParams {
     }
 
     /// The same parameters with the RK4 scheme: eq. (3) integrated with the rest at 0.1 ms
-    /// (`wen_map = 0`, `physics_dt_s = 0.0001`, the default), the reference the exact map is checked against.
+    /// (`wen_map = 0`, `physics_dt_s = 0.0001`), the reference the exact map is checked against.
     pub fn rk4(self) -> Self {
         BridgeParams { wen_map: 0.0, physics_dt_s: RK4_PHYSICS_DT_S, ..self }
     }
 
-    /// The same parameters with the exact Wen map at 0.5 ms (`wen_map = 1`).
+    /// The same parameters with the exact Wen map at 0.5 ms (`wen_map = 1`, the default scheme).
     pub fn exact_map(self) -> Self {
         BridgeParams { wen_map: 1.0, physics_dt_s: MAP_PHYSICS_DT_S, ..self }
     }
@@ -456,9 +458,9 @@ mod tests {
         assert!((p.weight_n - 22241.1).abs() < 0.1);
         assert!((p.force_limit_n - 24465.2).abs() < 0.1);
         assert!((p.wen_y_m - 0.000254).abs() < 1e-12);
-        assert_eq!(p.substeps_per_control(), 100);
-        assert_eq!(p.clone().exact_map().substeps_per_control(), 20);
-        assert_eq!(BridgeParams::pure_delay().delay_steps(), 480);
+        assert_eq!(p.substeps_per_control(), 20);
+        assert_eq!(p.clone().rk4().substeps_per_control(), 100);
+        assert_eq!(BridgeParams::pure_delay().delay_steps(), 96);
         assert_eq!(BridgeParams::analytical().delay_steps(), 0);
     }
 

@@ -434,10 +434,10 @@ fn accelerometer_filter_is_a_butterworth_low_pass() {
 fn mixed_actuators_share_a_lane_group_bit_for_bit() {
     // Four rows of one lane group with different actuators (pure delay, servo + virtual spring,
     // filter + in-loop law at delay 0, lag + servo): each must compute exactly what it does alone.
-    // Under both schemes: RK4 (the default) and the exact map.
+    // Under both schemes: the exact map (the default) and RK4.
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 4).unwrap();
     for rk4 in [false, true] {
-        let scheme = |p: BridgeParams| if rk4 { p.rk4() } else { p.exact_map() };
+        let scheme = |p: BridgeParams| if rk4 { p.rk4() } else { p };
         let base = scheme(BridgeParams { tail_s: 0.5, ..BridgeParams::default() });
         let params = [
             scheme(BridgeParams::pure_delay()),

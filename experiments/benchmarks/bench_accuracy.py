@@ -8,7 +8,8 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
    through the calibrated, delayed actuator), passive on the ideal actuator with a physical spring
    (the bridge a structural model holds), the paper's law (Q22 = 100.62) at delay 0 with the ideal
    actuator, the same law through the delayed actuator, and behind the bare 48 ms delay.
-   Contenders: isobridge's default (RK4 at 0.1 ms), the exact Wen map at 0.5, 1 and 2 ms, and the
+   Contenders: isobridge's default (the exact Wen map at 0.5 ms), the map at 1 and 2 ms, RK4 on
+   eq. (3) at 0.1 ms, and the
    plain NumPy script (``plain_numpy.py``: semi-implicit Euler at 0.1 ms; its careful
    form computes the same numbers to rounding, tested).
 2. **The NumPy script's own step for 0.1 %**: the script at 0.1 ms, 50, 20 and 10 us (down to the first
@@ -29,7 +30,7 @@ Measured in one run, printed as JSON, written to experiments/results/benchmarks/
 5. **The benchmark's own episodes**: J1 (the mean over episodes of the peak deck acceleration over
    passive's) of the paper's law sampled as on the table, behind the bare delay (the ``pure-delay``
    variant's randomized episodes: the test split, seeds 0-4), for each scheme against RK4 at 10 us:
-   the case the accuracy table's in-loop law does not cover, and the one the map misses.
+   the case the accuracy table's in-loop law does not cover: a held command's jumps through the delay.
 6. **Threads**: the raw Rust batch loop (``env/examples/bench_batch``) with the exact map at 1 ms on
    1 and 2 threads, its rows distinct (each record at its own PGA), as the randomized rows of
    ``make_vec`` are: identical rows would share their retakes. Beside it the machine's own ceiling:
@@ -60,7 +61,7 @@ from common import GM, ROOT, write_benchmark  # noqa: E402
 
 import plain_numpy  # noqa: E402
 from bench_vector import EXACT_MAP_1MS, EXACT_MAP_2MS, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, spread, timed  # noqa: E402
-from isobridge.params import EXACT_MAP as MAP_05  # noqa: E402  (the map at 0.5 ms)
+from isobridge.params import RK4  # noqa: E402
 
 # Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
 RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
@@ -76,13 +77,13 @@ LOOPS = {"passive": ({}, 0.0), PASSIVE_PHYSICAL: (IDEAL, 0.0), "law, delay 0": (
          "law, bare 48 ms delay": (PURE_DELAY, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
-DEFAULT = "isobridge default: RK4 0.1 ms"
-MAP_05_NAME = "isobridge exact map 0.5 ms"
+DEFAULT = "isobridge default: exact map 0.5 ms"
+RK4_NAME = "isobridge RK4 0.1 ms"
 CONTENDERS = {
     DEFAULT: {},
-    MAP_05_NAME: MAP_05,
     "isobridge exact map 1 ms": EXACT_MAP_1MS,
     "isobridge exact map 2 ms": EXACT_MAP_2MS,
+    RK4_NAME: RK4,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"
 NUMPY_CAREFUL_KEY = "numpy careful"
@@ -315,8 +316,8 @@ def numpy_stepper(n: int, careful: bool = False, dt: float = 1e-4) -> Callable[[
 
 NUMPY_HELD = "numpy at its 0.1 % step"
 NUMPY_HELD_CAREFUL = "numpy careful at its 0.1 % step"
-MAKE_VEC = {"make_vec default (RK4 0.1 ms)": None, "make_vec exact map 0.5 ms": MAP_05, "make_vec exact map 1 ms": EXACT_MAP_1MS, "make_vec exact map 2 ms": EXACT_MAP_2MS}
-MAKE_VEC_DEFAULT = "make_vec default (RK4 0.1 ms)"
+MAKE_VEC_DEFAULT = "make_vec default (exact map 0.5 ms)"
+MAKE_VEC = {MAKE_VEC_DEFAULT: None, "make_vec exact map 1 ms": EXACT_MAP_1MS, "make_vec exact map 2 ms": EXACT_MAP_2MS, "make_vec RK4 0.1 ms": RK4}
 
 
 def cost(n: int, seconds: float, repeats: int, numpy_dt: float | None) -> dict[str, Any]:
@@ -526,12 +527,10 @@ def table(res: dict[str, Any]) -> str:
     out.append("### Targets, at equal accuracy\n")
     worst = worst_of(res, DEFAULT)
     out.append(f"- The default within 0.1 % of the converged reference on every cell: worst {worst:.3%}: {'met' if worst <= TOL else 'NOT met'}.")
-    m05 = worst_of(res, MAP_05_NAME)
     ejs = res["episodes_j1"]["schemes"]
-    held = abs(ejs[MAP_05_NAME]["j1_error"]) <= TOL and m05 <= TOL
-    out.append(f"- The exact map at 0.5 ms (about twice RK4's rate): worst cell of the table {m05:.3%}; on the benchmark's pure-delay episodes "
-               f"J1 {ejs[MAP_05_NAME]['j1_error']:+.3%} (the default {ejs[DEFAULT]['j1_error']:+.3%}), the law's peaks {ejs[MAP_05_NAME]['peak_error_mean']:+.3%} on average: "
-               f"{'both within 0.1 %: it could be the default' if held else 'not both within 0.1 %, so it is not the default'}.")
+    d = ejs[DEFAULT]
+    out.append(f"- The default on the benchmark's pure-delay episodes within 0.1 %: J1 {d['j1_error']:+.3%} (RK4 at 0.1 ms {ejs[RK4_NAME]['j1_error']:+.3%}), "
+               f"the law's peaks {d['peak_error_mean']:+.3%} on average: {'met' if abs(d['j1_error']) <= TOL else 'NOT met'}.")
     if hd is not None:
         x = c["default_over_numpy_held"]
         never = numpy_held(res["numpy_scan"])[1]

@@ -31,12 +31,12 @@ a kept step costs about twice what ``bench_physics`` times on its fast synthetic
 the structure-of-arrays prototype). Its least puts every retake substep on four full lanes at a kept step's
 physics cost (``with_physics_no_retakes`` less the floor's loop) and adds nothing for gathering them.
 
-Beside it, the same bound for the other unmet target, the env's share of SB3 PPO's frame
-time at 16 envs by default (RK4 at 0.1 ms): PPO's own time per vector step (``bench_vector``'s PPO
-runs, the env timed inside them), against the least the env's step could cost: 16 rows x 100
-substeps of the RK4 step alone (``bench_physics rk4``) plus the per-row floor at 0.1 ms
-(``bench_floor --dt=0.0001``, 16 rows), with the VecEnv's Python layer free; and the prototype's
-own step there (the structure-of-arrays loop with the default's RK4 physics, 16 rows).
+Beside it, the same bound for the other target, the env's share of SB3 PPO's frame time at 16
+envs by default (the exact map at 0.5 ms): PPO's own time per vector step (``bench_vector``'s PPO
+runs, the env timed inside them), against the least the env's step could cost: 16 rows x 20
+steps of the map's kept step alone (``bench_physics SECONDS 0.0005``, no retakes) plus the per-row
+floor at 0.5 ms (``bench_floor --dt=0.0005``, 16 rows), with the VecEnv's Python layer free; and
+the prototype's own step there (the structure-of-arrays loop with the default's physics, 16 rows).
 
 Usage: python experiments/benchmarks/bench_ceiling.py [--quick] [--repeats 5] [--seconds 3] [--update-readme]
 """
@@ -68,9 +68,10 @@ RETAKEN = 0.143
 RETAKE_SUBSTEPS = 2.6
 SUBSTEPS_PER_CONTROL_STEP = 5  # 10 ms of 2 ms physics steps
 TARGET = 30.0
-# The PPO share: SB3 PPO at 16 envs, the default (RK4 at 0.1 ms: 100 substeps a step).
+# The PPO share: SB3 PPO at 16 envs, the default (the exact map at 0.5 ms: 20 steps a control step).
 PPO_ENVS = 16
-DEFAULT_SUBSTEPS = 100
+DEFAULT_DT = 0.0005
+DEFAULT_SUBSTEPS = 20
 PPO_TARGET = 0.05
 
 
@@ -177,10 +178,10 @@ def main() -> None:
         r["soa_least_ns"] = soa_least_ns(floor)
         r["retaken_counted"] = float(floor["retaken_share"])
         r["retake_substeps_counted"] = float(floor["retake_substeps_mean"])
-        r["physics_rk4_ns"] = float(example("bench_physics", str(seconds), "rk4")["ns_per_lane_step"])
-        floor_default = example("bench_floor", str(PPO_ENVS), "200" if args.quick else "20000", "--rounds=1", "--dt=0.0001", *files)
+        r["physics_default_ns"] = float(example("bench_physics", str(seconds), str(DEFAULT_DT))["ns_per_lane_step"])
+        floor_default = example("bench_floor", str(PPO_ENVS), "200" if args.quick else "20000", "--rounds=1", f"--dt={DEFAULT_DT}", *files)
         r["floor_default_ns"] = float(floor_default["floor_ns"])
-        r["default_least_env_us"] = PPO_ENVS * DEFAULT_SUBSTEPS * (r["physics_rk4_ns"] + r["floor_default_ns"]) * 1e-3
+        r["default_least_env_us"] = PPO_ENVS * DEFAULT_SUBSTEPS * (r["physics_default_ns"] + r["floor_default_ns"]) * 1e-3
         r["soa_default_ns"] = float(floor_default["ns_per_row_step"]["with_physics"]["median"])
         r["soa_default_env_us"] = PPO_ENVS * DEFAULT_SUBSTEPS * r["soa_default_ns"] * 1e-3
         best = max(r["numpy"], r[NUMPY_CAREFUL_KEY])
@@ -266,17 +267,17 @@ def table(res: dict[str, Any]) -> str:
     p = res.get("ppo")
     if p:
         lines += [
-            f"The env's share of SB3 PPO's frame time, {PPO_ENVS} envs, the default (RK4 at 0.1 ms):",
+            f"The env's share of SB3 PPO's frame time, {PPO_ENVS} envs, the default (the exact map at {DEFAULT_DT * 1e3:g} ms):",
             "",
             "| part | measured |",
             "|---|---|",
             f"| PPO's own time per vector step (its {p['repeats']} runs, median) | {p['ppo_own_us']:,.0f} us |",
             f"| the env's step inside those runs | {p['env_inside_us']:,.0f} us: **{p['env_time_fraction']:.1%}** [{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}] of PPO's time |",
-            f"| the RK4 step alone (bench_physics rk4), ns per row-step | {cell('physics_rk4_ns')} |",
-            f"| the per-row floor at 0.1 ms (bench_floor, {PPO_ENVS} rows), ns per row-step | {cell('floor_default_ns')} |",
+            f"| the map's kept step alone at {DEFAULT_DT * 1e3:g} ms (bench_physics), ns per row-step | {cell('physics_default_ns')} |",
+            f"| the per-row floor at {DEFAULT_DT * 1e3:g} ms (bench_floor, {PPO_ENVS} rows), ns per row-step | {cell('floor_default_ns')} |",
             f"| the env's step at its least ({PPO_ENVS} x {DEFAULT_SUBSTEPS} row-steps of both, the Python layer free), us | {cell('default_least_env_us')} |",
             f"| **the share at that least** | {cell('ppo_share_least', '{:.1%}')} (target {PPO_TARGET:.0%}) |",
-            f"| the prototype's step at 0.1 ms with the RK4 physics ({PPO_ENVS} rows), ns per row-step | {cell('soa_default_ns')} |",
+            f"| the prototype's step at {DEFAULT_DT * 1e3:g} ms with the default's physics ({PPO_ENVS} rows), ns per row-step | {cell('soa_default_ns')} |",
             f"| the env's step at the prototype's cost ({PPO_ENVS} x {DEFAULT_SUBSTEPS} row-steps, the Python layer free), us | {cell('soa_default_env_us')} |",
             f"| **the share at the prototype's cost** | {cell('ppo_share_soa', '{:.1%}')} (target {PPO_TARGET:.0%}) |",
             "",

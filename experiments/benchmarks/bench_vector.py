@@ -3,14 +3,15 @@
 - env-steps/s of ``gymnasium.make_vec("isobridge/SlidingBridge-v0", num_envs=N)`` at the default
   configuration (FEMA P695 far-field, randomized PGA, friction and delay), N in {1, 16, 256, 1024, 4096};
 - against, at the same N and the same fixed configuration (records, PGA 0.4 g, default parameters):
-  (a) the pure-NumPy vectorized reference ``isobridge.reference.NumpyBridgeBatch`` (RK4 at 0.1 ms, the
-      default's scheme),
+  (a) the pure-NumPy vectorized reference ``isobridge.reference.NumpyBridgeBatch`` (RK4 at 0.1 ms: it
+      has no exact Wen map; it and the default are both within 0.1 % of the converged reference,
+      ``bench_accuracy.py``),
   (b) gymnasium's ``SyncVectorEnv`` over the single env,
   (c) the raw Rust batch loop with no Python in it (``env/examples/bench_batch.rs``);
 - scaling of the raw loop from 1 to 2 threads; memory per environment;
   (ratios between two timings come from runs made alternately, pair by pair, so that the load of this
   shared machine drifting between runs hits both sides)
-- stable-baselines3 PPO at 16 envs (default, and the exact Wen map at 1 and 2 ms): the share of its
+- stable-baselines3 PPO at 16 envs (the default, the exact Wen map at 0.5 ms, and the map at 1 and 2 ms): the share of its
   wall time spent inside the env's reset and step, timed within each run (judged against the 5 %
   target), and its frames/s on our VecEnv against a zero-cost VecEnv with the same spaces.
 
@@ -329,7 +330,7 @@ def table(res: dict[str, Any]) -> str:
     lines = [
         "Measured by `python experiments/benchmarks/bench_vector.py` on: "
         f"{m['cpu']}, {m['logical_cores']} logical cores, Python {m['python']}, NumPy {m['numpy']}, gymnasium {m['gymnasium']}. "
-        "Env-steps/s (one step = 10 ms of simulated time = 100 RK4 substeps per env), median of "
+        "Env-steps/s (one step = 10 ms of simulated time = 20 steps of the exact Wen map per env; the NumPy reference: 100 RK4 steps), median of "
         f"{res['repeats']} runs [min-max].\n",
         "| N | make_vec (default config) | make_vec (fixed config) | raw Rust loop | NumPy reference | SyncVectorEnv | make_vec / NumPy | Python overhead vs raw Rust (per pair) |",
         "|---|---|---|---|---|---|---|---|",

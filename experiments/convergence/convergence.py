@@ -1,11 +1,11 @@
 """Choose the physics step: how much the metrics move when the step halves, on real records.
 
 For each record (the shared AT2 files, scaled as listed), each system (passive; the paper's law
-without delay; through the calibrated actuator; behind the bare 48 ms delay) and each scheme (RK4 on
-eq. (3), the default; the exact Wen map) it simulates at physics steps dt, dt/2, ... and reports
+without delay; through the calibrated actuator; behind the bare 48 ms delay) and each scheme (the
+exact Wen map, the default; RK4 on eq. (3)) it simulates at physics steps dt, dt/2, ... and reports
 the largest relative change of peak and RMS acceleration, peak displacement and peak force when the
-step halves, and the runtime per simulated second. Each scheme's own step (0.1 ms for RK4, 0.5 ms
-for the map) must change nothing by more than 0.5 % when halved; the 0.1 % accuracy against the
+step halves, and the runtime per simulated second. Each scheme's own step (0.5 ms for the map, 0.1 ms
+for RK4) must change nothing by more than 0.5 % when halved; the 0.1 % accuracy against the
 converged reference is `experiments/benchmarks/bench_accuracy.py`'s.
 
 Writes `experiments/results/convergence/convergence.{csv,md}`. Usage:

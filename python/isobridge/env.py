@@ -163,8 +163,8 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     passing through the actuator; the accelerometers can be low-pass filtered (off by default). The goal is the
     paper's: low absolute deck acceleration (the force passed to the piers) without large sliding
     displacement, under a delay that makes the paper's simple law amplify stick-slip spikes. The
-    physics runs in Rust (RK4, 0.1 ms step; ``params=isobridge.params.EXACT_MAP`` selects the exact Wen map at 0.5 ms,
-    about twice as fast, see docs/MODEL.md); one env step is one control period (10 ms): the
+    physics runs in Rust (the exact Wen map with RK4 at 0.5 ms steps, within 0.1 % of the converged
+    reference; ``params=isobridge.params.RK4`` selects RK4 on eq. (3) at 0.1 ms); one env step is one control period (10 ms): the
     computer's sampling period, over which a command is held (see docs/MODEL.md, "control period").
 
     ## Action Space

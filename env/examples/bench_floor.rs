@@ -5,8 +5,8 @@
 //!     cargo run --release -p isobridge-env --example bench_floor -- N CONTROL_STEPS [--rounds=K] [--dt=S] RECORD.AT2 [RECORD.AT2 ...]
 //!
 //! Each row reads its own record (shared, as the vector env's rows share theirs, each at its own
-//! scale) at a physics step of `--dt` (2 ms unless told, as the exact map's 2 ms contender; 0.0001
-//! for the default's RK4 step), with the default bridge, control step and transport delay
+//! scale) at a physics step of `--dt` (2 ms unless told, as the exact map's 2 ms contender; 0.0005
+//! for the default's step, 0.0001 for RK4's), with the default bridge, control step and transport delay
 //! (`BridgeParams::default()`).
 //! What it does per row and physics step, as the engine does it for a passive row (the virtual
 //! spring through the delayed actuator):

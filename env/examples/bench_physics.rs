@@ -1,6 +1,6 @@
 //! The physics alone, no episode around it: ns per lane-step of `substep_wen_lanes` (the exact map,
-//! at 2 ms unless a step is given) or, with `rk4`, of `substep_lanes` (the default: RK4 on eq. (3)
-//! at 0.1 ms), with the calibrated actuator, on
+//! the default's scheme, at 2 ms unless a step is given: `0.0005` for the default's) or, with `rk4`,
+//! of `substep_lanes` (RK4 on eq. (3) at 0.1 ms), with the calibrated actuator, on
 //! 8 lanes with AVX-512 where the processor has it, else on 4 with AVX2 (as the batch engine's lane
 //! groups), driven by a synthetic table motion. The floor the batch engine's per-row work sits on.
 //!

@@ -149,7 +149,7 @@ impl Episode {
             ext_line: DelayLine::new(n_delay + 1),
             acc_line: DelayLine::new(n_delay + 1),
             // Only the exact map's delayed law on the raw acceleration reads it.
-            acc_points: DelayLine::new(if params.wen_map == 1.0 && controller.gain_kg() > 0.0 && params.accel_filter_hz == 0.0 { n_delay + 1 } else { 0 }),
+            acc_points: DelayLine::new(if keeps_points(params.wen_map == 1.0, controller.gain_kg(), params.accel_filter_hz > 0.0) { n_delay + 1 } else { 0 }),
             x_line: DelayLine::new(n_delay + 1),
             actions: DelayLine::new(config.obs.n_pending),
             left_cmd: 0.0,
@@ -237,6 +237,12 @@ impl Episode {
             return Err("step() called on a finished episode: reset first".into());
         }
         Ok(())
+    }
+
+    /// Whether the delayed law's boundary values are kept in `acc_points` (see there).
+    #[inline(always)]
+    pub(crate) fn keeps_points(&self) -> bool {
+        keeps_points(self.model.wen_map, self.gain, self.model.filtered())
     }
 
     /// Whether this episode can share a lane group with `other` (same physics and control steps).
@@ -404,6 +410,13 @@ impl Episode {
             steps: self.step_index,
         }
     }
+}
+
+/// Whether an episode keeps the delayed law's boundary values beside its step means: the exact map's
+/// delayed law (`gain`, kg) on the raw acceleration (a filtered one is a state, sampled at the
+/// boundaries itself).
+fn keeps_points(wen_map: bool, gain: f64, filtered: bool) -> bool {
+    wen_map && gain > 0.0 && !filtered
 }
 
 /// Run a whole episode with an in-loop controller and no external command, to its end.

@@ -159,6 +159,7 @@ impl<const L: usize> Group<L> {
                         // (the metrics, the sensors) is the law's command there, not a mean centred
                         // half a step later; the middle value is what makes RK4's weights (1, 4, 1) / 6
                         // give the mean, and the retakes follow the parabola through the three.
+                        debug_assert!(e.keeps_points());
                         let lerp = |line: &DelayLine, k: usize| if phi == 0.0 { line.get(k) } else { (1.0 - phi) * line.get(k) + phi * line.get(k + 1) };
                         let mean = lerp(&e.acc_line, n - 1);
                         u = if n >= 2 {
@@ -283,7 +284,7 @@ impl<const L: usize> Group<L> {
             // as a state before the step. Without a gain nothing reads the line.
             if !self.needs_now[i] && !e.model.filtered() && e.gain > 0.0 {
                 e.acc_line.push(if wen_map { self.mean_accel.0[i] } else { self.accel_start.0[i] });
-                if wen_map {
+                if e.keeps_points() {
                     e.acc_points.push(self.accel_start.0[i]);
                 }
             }

@@ -1,4 +1,4 @@
-//! One group of L episodes through a control period's physics steps ([`crate::lockstep`] drives
+//! One group of L episodes through a control period's physics steps (the lock-step loop drives
 //! it): the lanes gathered, each step's drive (the record, the delayed command and law), the step
 //! taken and sampled, and the states and sensors put back.
 
@@ -13,7 +13,7 @@ use crate::physics::{self, DriveLanes, ModelLanes, Retakes, State, StateLanes};
 const JUMP_TOLERANCE: f64 = 1.0e-9;
 
 /// One group of L episodes through a control step: what its lanes carry from one physics step to
-/// the next ([`crate::lockstep::step_groups`]).
+/// the next (the lock-step loop drives it, a physics step at a time).
 pub(crate) struct Group<const L: usize> {
     pub(crate) model: ModelLanes<L>,
     pub(crate) st: StateLanes<L>,

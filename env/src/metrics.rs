@@ -182,10 +182,17 @@ impl Accum {
     #[inline(always)]
     pub(crate) fn before_jump(&mut self, accel: f64, measured: f64, saturated: bool) {
         self.left = accel;
+        // The interval after it, to the sample after the jump, is not read: that one starts afresh.
+        self.peaks(accel, measured, 0.0, saturated, false);
+    }
+
+    /// The acceleration peaks: the samples, and between samples where they are interpolated
+    /// ([`Between::push`]'s `dt`, `kink` and `jump`).
+    #[inline(always)]
+    fn peaks(&mut self, accel: f64, measured: f64, dt: f64, kink: bool, jump: bool) {
         if let Some([ba, bm]) = self.between.as_mut() {
-            // The interval after it, to the sample after the jump, is not read: that one starts afresh.
-            self.peak_accel = self.peak_accel.max(ba.push(accel, 0.0, saturated, false));
-            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, 0.0, saturated, false));
+            self.peak_accel = self.peak_accel.max(ba.push(accel, dt, kink, jump));
+            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, dt, kink, jump));
         }
         self.peak_accel = self.peak_accel.max(accel.abs());
         self.peak_accel_measured = self.peak_accel_measured.max(measured.abs());
@@ -206,12 +213,7 @@ impl Accum {
         let last_share = self.last_share;
         let weight = 0.5 * (last_share + share);
         self.last_share = share;
-        if let Some([ba, bm]) = self.between.as_mut() {
-            self.peak_accel = self.peak_accel.max(ba.push(accel, share, saturated, jump));
-            self.peak_accel_measured = self.peak_accel_measured.max(bm.push(measured, share, saturated, jump));
-        }
-        self.peak_accel = self.peak_accel.max(accel.abs());
-        self.peak_accel_measured = self.peak_accel_measured.max(measured.abs());
+        self.peaks(accel, measured, share, saturated, jump);
         // Across a jump the interval before the sample ends at the value just before it.
         let sq = if jump { 0.5 * (self.left * self.left * last_share + accel * accel * share) } else { accel * accel * weight };
         if j >= w.tail_from {

@@ -333,7 +333,8 @@ def test_ctrl_c_on_tune_takes_its_ray_down(tmp_path):
 
     ray_tmp = Path(tempfile.mkdtemp(prefix="rt", dir="/tmp"))  # short: Ray's socket paths must stay under 108 bytes
     env = {**os.environ, "RAY_TMPDIR": str(ray_tmp), "TMPDIR": str(ray_tmp)}
-    p = subprocess.Popen([sys.executable, "-m", "isobridge.cli", "tune", "classical", "--q22", "0,10", "--beta", "0,0.5", "--seeds", "0",
+    # A grid that outlasts the wait below by far (a 2 x 2 grid on one seed could finish before Ctrl-C came).
+    p = subprocess.Popen([sys.executable, "-m", "isobridge.cli", "tune", "classical", "--q22", "0,5,10,20,40,80", "--beta", "0,0.1,0.3,0.5", "--seeds", "0,1",
                           "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
 
     def ours() -> list[str]:
@@ -346,7 +347,7 @@ def test_ctrl_c_on_tune_takes_its_ray_down(tmp_path):
     time.sleep(3)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
-    assert p.returncode == 130, err[-2000:]
+    assert p.returncode == 130, (p.returncode, err[-2000:])
     deadline = time.time() + 30
     while time.time() < deadline and ours():
         time.sleep(0.5)

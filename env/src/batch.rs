@@ -70,8 +70,10 @@ pub const TASK_ROWS: usize = 2 * CHUNK_ROWS;
 pub const TASK_LANES: usize = TASK_ROWS;
 
 /// Step LANES compatible episodes together, with AVX2 code where the processor has it. The
-/// arithmetic is the same IEEE operations either way (no FMA), so the results are too.
-fn step_group(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
+/// arithmetic is the same IEEE operations either way (no FMA), so the results are too. Compiled
+/// here once: a caller in another crate (the tests) that stepped a group through the generic
+/// [`step_lanes`] would compile the whole lane-generic control step again.
+pub fn step_group(eps: [&mut Episode; LANES], actions: [f64; LANES]) -> [StepResult; LANES] {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {

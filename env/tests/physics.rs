@@ -4,9 +4,7 @@
 
 use isobridge_env::*;
 
-mod common;
-/// The displacement restraint at the stroke (in the physics tests' binary: one build less).
-mod restraint;
+use crate::common;
 
 fn linear_params() -> BridgeParams {
     BridgeParams { fmax: 0.0, df: 0.0, incline_deg: 0.0, tail_s: 0.0, stroke_limit_m: 10.0, ..BridgeParams::analytical() }

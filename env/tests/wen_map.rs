@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use isobridge_env::*;
 
-mod common;
+use crate::common;
 
 fn record(name: &str, pga_g: f64) -> GroundMotion {
     let p = std::env::var_os("ISOBRIDGE_SHARED")

@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests (a module of each test crate that declares it).
+//! Helpers shared by the integration tests.
 
 use isobridge_env::*;
 
@@ -14,7 +14,7 @@ pub fn group_matches_alone(params: &[BridgeParams; 4], m: &GroundMotion, c: Cont
         let a = amp * (f64::from(k) * 0.37).sin();
         let single: Vec<StepResult> = alone.iter_mut().map(|e| e.step(a).unwrap()).collect();
         let [g0, g1, g2, g3] = &mut group[..] else { unreachable!() };
-        let together = lockstep::step_lanes::<4>([g0, g1, g2, g3], [a; 4]);
+        let together = batch::step_group([g0, g1, g2, g3], [a; 4]);
         for i in 0..4 {
             assert_eq!(single[i].reward.to_bits(), together[i].reward.to_bits(), "row {i} step {k}");
             assert_eq!(alone[i].state(), group[i].state(), "row {i} step {k}");

@@ -54,7 +54,10 @@ $(STAMPS)/ext-$(PROFILE): $(STAMPS)/deps $(RUST_SRC)
 run: setup
 	$(VENV)/bin/isobridge bench --all
 
-test: setup lint test-rust test-python stubtest
+# pytest leaves a core idle much of the time (many of its tests are one Python process), so the lints,
+# the Rust tests and the stub check run beside it; each one's output is printed when it ends.
+test: setup
+	@$(MAKE) --no-print-directory -j2 --output-sync=target test-python lint test-rust stubtest PROFILE=release
 
 # Lints and docs are part of the test: warnings fail it.
 lint:

@@ -569,7 +569,7 @@ def main() -> None:
     res: dict[str, Any] = {"machine": machine(), "repeats": repeats, "seconds_per_run": seconds}
     cells = (RECORDS[:1], PGAS[:1], 6.0, 1.0) if quick else (RECORDS, PGAS, None, None)
     res["accuracy"] = accuracy(*cells)
-    sc = {"window_s": 4.0, "tail_s": 1.0, "pgas": [1.0]} if quick else NUMPY_SCAN
+    sc = {"window_s": 2.0, "tail_s": 0.5, "pgas": [1.0]} if quick else NUMPY_SCAN
     res["numpy_scan_cells"] = sc
     res["numpy_scan"] = numpy_scan(RECORDS[:1] if quick else RECORDS, sc["pgas"], sc["window_s"], sc["tail_s"], NUMPY_STEPS[:2] if quick else NUMPY_STEPS)
     from isobridge.suites import suite as load_suite

@@ -186,6 +186,29 @@ def test_short_training_writes_everything(short_run):
     assert curve[0].startswith("timesteps,wall_s,train_ep_return_mean") and len(curve) >= 3
 
 
+def test_a_loaded_feed_forward_policy_acts_as_sb3s_predict():
+    """LearnedPolicy steps SB3's deterministic predict without its per-call mode walk: the same
+    actions bit for bit, one row or a batch, for every shipped PPO, SAC and TQC model, also after
+    the policy was put back in training mode."""
+    from isobridge.policies import LearnedPolicy, load_model
+
+    rng = np.random.default_rng(0)
+    models = [m for m in map(load_model, sorted(str(d) for d in (ROOT / "baselines" / "models").glob("*/seed*")))
+              if isinstance(m, LearnedPolicy) and not m.recurrent]
+    assert {m.meta["algo"] for m in models} >= {"ppo", "sac", "tqc"}
+    for m in models:
+        m.model.policy.set_training_mode(True)
+        for shape in [(m.obs_dim,), (1, m.obs_dim), (7, m.obs_dim)]:
+            obs = (3 * rng.normal(size=shape)).astype(np.float32)
+            got = m.predict(obs)[0]
+            want, _ = m.model.predict(m.normalize(obs), deterministic=True)
+            want = np.asarray(want, dtype=np.float32)
+            if m.base is not None:
+                want = np.clip(np.asarray(m.base(obs), dtype=np.float32).reshape(want.shape) + m.residual_scale * want, -1.0, 1.0)
+            assert got.shape == want.shape and np.array_equal(got, want), (m.path, shape)
+            assert not m.model.policy.training
+
+
 def test_saved_model_loads_and_evaluates_like_the_cli(short_run, pacoima):
     pol = load_model(short_run)
     assert pol.n_pending == 6 and pol.base is not None

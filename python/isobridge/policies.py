@@ -73,12 +73,28 @@ class LearnedPolicy:
         if self.recurrent:
             action, state = self.model.predict(self.normalize(obs), state=state, episode_start=episode_start, deterministic=True)
         else:
-            action, _ = self.model.predict(self.normalize(obs), deterministic=True)
-            state = None
+            action, state = self._act(self.normalize(obs)), None
         action = np.asarray(action, dtype=np.float32)
         if self.base is not None:
             action = np.clip(np.asarray(self.base(obs), dtype=np.float32).reshape(action.shape) + self.residual_scale * action, -1.0, 1.0)
         return action, state
+
+
+    def _act(self, obs: np.ndarray) -> np.ndarray:
+        """SB3's ``predict`` of a feed-forward policy, deterministic: the same operations, without
+        its walk over every submodule to set evaluation mode on each call (about a quarter of an
+        evaluation's time with the shipped MLPs); the mode is set when it is not already."""
+        import torch as th
+
+        policy = self.model.policy
+        if policy.training:
+            policy.set_training_mode(False)
+        obs_tensor, vectorized = policy.obs_to_tensor(obs)
+        with th.no_grad():
+            actions = policy._predict(obs_tensor, deterministic=True)
+        actions = actions.cpu().numpy().reshape((-1, *policy.action_space.shape))
+        actions = policy.unscale_action(actions) if policy.squash_output else np.clip(actions, policy.action_space.low, policy.action_space.high)
+        return actions if vectorized else actions.squeeze(axis=0)
 
 
 def _model_files(path: str) -> tuple[str, str]:

@@ -60,12 +60,14 @@ test: setup
 	@$(MAKE) --no-print-directory -j2 --output-sync=target test-python lint test-rust stubtest PROFILE=release
 
 # Lints and docs are part of the test: warnings fail it.
+# `+`: cargo takes its jobs from make's jobserver (without it, under `make -j2`, cargo warns that
+# it cannot reach it).
 lint:
-	cargo clippy -q --profile $(PROFILE) $(PKGS) --all-targets -- -D warnings
-	RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps -p isobridge-env
+	+cargo clippy -q --profile $(PROFILE) $(PKGS) --all-targets -- -D warnings
+	+RUSTDOCFLAGS="-D warnings" cargo doc -q --no-deps -p isobridge-env
 
 test-rust: setup
-	cargo test -q --profile $(PROFILE) $(PKGS)
+	+cargo test -q --profile $(PROFILE) $(PKGS)
 
 # The tests' Rust examples reuse the same build.
 test-python: setup

@@ -6,7 +6,18 @@
 //! command (+ virtual spring -k x) --[transport delay delay_s]--> demand --[limit]-->
 //!   servo / force loop  sf'' + 2 zeta w sf' + w^2 sf = w^2 demand   (servo_freq_hz, servo_damping_ratio)
 //!   --[limit]--> first-order lag  T f' = sf - f                       (actuator_lag_s)  --> force u
+//!   --> load cells  lf'' + 2 zeta_b w_c lf' + w_c^2 lf = w_c^2 u      (load_cell_filter_hz; recorded, not fed back)
 //! ```
+//!
+//! The servo loop is a valve and the oil column: the spool opens `s` (in N of the force error it
+//! answers) at the rate `w_v (e - s)`, `e = demand - sf`, and the force follows the valve's flow,
+//! `sf' = w_f q(s)`, with `w_v = 2 zeta w` and `w_f = w / (2 zeta)`: for a linear flow `q(s) = s`
+//! this is the second-order loop above. A spool with an overlap `d` (`valve_overlap_n`) passes only
+//! its leakage within it, `q(s) = r s` for `|s| <= d` and `s - (1 - r) d sgn(s)` beyond
+//! (`r` = `valve_leak_ratio`): errors well within the overlap see a loop of frequency `w sqrt(r)`
+//! and damping `zeta / sqrt(r)`, large ones the full `w` (their response is amplitude-dependent,
+//! as a servo-valve's near null is). The state is the force and its rate `sr = w_f q(s)`, so
+//! `s = q^-1(sr / w_f)` and `sr' = w_f q'(s) w_v (e - s)`.
 //!
 //! The transport delay is a [`DelayLine`] at physics-step resolution; the loop and the lag are states
 //! integrated by the same RK4 substep as the deck (the physics module), so the lanes stay bit-identical
@@ -18,7 +29,7 @@
 
 use crate::lanes::{Lanes, Mask};
 use crate::params::BridgeParams;
-use crate::model::{DriveLanes, ModelLanes, StateLanes};
+use crate::model_lanes::{DriveLanes, ModelLanes, StateLanes};
 
 /// The actuator's force on the deck and the rates of its states at one RK stage, L environments.
 #[derive(Clone, Copy, Debug)]
@@ -57,6 +68,7 @@ pub struct ForceParts {
     pub all_direct: bool,
     pub any_servoed: bool,
     pub any_lagged: bool,
+    pub any_valved: bool,
 }
 
 impl ForceParts {
@@ -68,6 +80,7 @@ impl ForceParts {
             all_direct: m.direct.iter().all(|l| *l),
             any_servoed: m.servoed.iter().any(|l| *l),
             any_lagged: m.lagged.iter().any(|l| *l),
+            any_valved: m.valved.iter().any(|l| *l),
         }
     }
 }
@@ -85,7 +98,7 @@ pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: La
     let lim = m.force_limit;
     let zero = Lanes::splat(0.0);
     let gain = d.instant_gain;
-    let ForceParts { no_gain, any_direct, all_direct, any_servoed, any_lagged } = parts;
+    let ForceParts { no_gain, any_direct, all_direct, any_servoed, any_lagged, any_valved } = parts;
     // Where every lane takes the same path the other is skipped (each lane's select would pick the
     // same value, so the result is identical either way).
     let (mut u, mut demand_c, mut saturated) = (zero, zero, [false; L]);
@@ -110,18 +123,42 @@ pub fn force_lanes<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, cmd: La
         }
     }
     // Servo loop: sf'' + 2 zeta w sf' + w^2 sf = w^2 demand; then the lag on its (limited) output.
-    let (dsf, dsr) = if any_servoed { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
+    let (dsf, mut dsr) = if any_servoed { (s.sr, m.servo_w2 * (demand_c - s.sf) - m.servo_2zw * s.sr) } else { (zero, zero) };
+    if any_valved {
+        dsr = Lanes::select(m.valved, valve_rate(m, s, demand_c), dsr);
+    }
     let df = if any_lagged { m.inv_lag * (Lanes::select(m.servoed, s.sf.clamp_sym(lim), demand_c) - s.f) } else { zero };
     ForceLanes { force: u, saturated, servo_force_rate: dsf, servo_rate_rate: dsr, lag_rate: df }
 }
 
+
+/// The servo loop's `sr'` through an overlapped valve (see the module's notes): the spool's opening
+/// `s` from the flow `sr / w_f`, the flow characteristic's slope there, and the spool's rate.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // lane-wise
+fn valve_rate<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, demand: Lanes<L>) -> Lanes<L> {
+    let mut r = [0.0; L];
+    for i in 0..L {
+        let (d, leak, wf) = (m.valve_overlap.0[i], m.valve_leak.0[i], m.valve_flow.0[i]);
+        if wf == 0.0 {
+            continue; // a lane without the valve: its select takes the linear loop's rate
+        }
+        let q = s.sr.0[i] / wf;
+        let (spool, slope) = if q.abs() <= leak * d { (q / leak, leak) } else { (q + (1.0 - leak) * d * q.signum(), 1.0) };
+        r[i] = wf * m.servo_2zw.0[i] * slope * (demand.0[i] - s.sf.0[i] - spool);
+    }
+    Lanes(r)
+}
 
 /// Band over which [`equivalent_delay_s`] fits the phase slope, Hz (the paper's white-noise test).
 pub const IDENTIFICATION_BAND_HZ: (f64, f64) = (0.5, 5.0);
 
 /// Phase of the command-to-force response at angular frequency `w` (rad/s), radians, continuous in
 /// `w` (no wrapping): the zero-order hold of the control period (`-w T/2`), the transport delay, the
-/// servo loop and the lag. The force limit is not active in a small-signal test.
+/// servo loop, the lag and the load cells' filter (the force is read where a test reads it). The
+/// force limit is not active in a small-signal test; a valve's overlap is not in it either (this is
+/// the linear loop: a test whose signals stay within the overlap sees a slower one, which
+/// `experiments/paper/identify_actuator.py` measures).
 pub fn phase_rad(p: &BridgeParams, w: f64) -> f64 {
     let mut phase = -w * (p.effective_delay_s() + 0.5 * p.control_dt_s);
     if p.servo_freq_hz > 0.0 {
@@ -131,11 +168,16 @@ pub fn phase_rad(p: &BridgeParams, w: f64) -> f64 {
     if p.actuator_lag_s > 0.0 {
         phase -= (w * p.actuator_lag_s).atan();
     }
+    if p.load_cell_filter_hz > 0.0 {
+        let wc = 2.0 * std::f64::consts::PI * p.load_cell_filter_hz;
+        phase -= (2.0 * crate::params::BUTTERWORTH_DAMPING * wc * w).atan2(wc * wc - w * w);
+    }
     phase
 }
 
 /// Gain of the command-to-force response at angular frequency `w` (rad/s): the hold's
-/// `sinc(w T / 2)`, the servo loop's and the lag's magnitudes (a delay has unit gain).
+/// `sinc(w T / 2)`, the servo loop's, the lag's and the load cells' filter's magnitudes (a delay has
+/// unit gain).
 pub fn gain(p: &BridgeParams, w: f64) -> f64 {
     let x = 0.5 * w * p.control_dt_s;
     let mut g = if x == 0.0 { 1.0 } else { x.sin() / x };
@@ -145,6 +187,10 @@ pub fn gain(p: &BridgeParams, w: f64) -> f64 {
     }
     if p.actuator_lag_s > 0.0 {
         g /= (1.0 + (w * p.actuator_lag_s).powi(2)).sqrt();
+    }
+    if p.load_cell_filter_hz > 0.0 {
+        let wc = 2.0 * std::f64::consts::PI * p.load_cell_filter_hz;
+        g *= wc * wc / ((wc * wc - w * w).powi(2) + (2.0 * crate::params::BUTTERWORTH_DAMPING * wc * w).powi(2)).sqrt();
     }
     g.abs()
 }

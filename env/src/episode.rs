@@ -254,8 +254,8 @@ impl Episode {
     /// and the cost, with `weight` (see [`Accum`]); returns the (unweighted) cost sample.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
-    pub(crate) fn sample(&mut self, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool, jump: bool) -> f64 {
-        self.acc.sample(&self.windows, j, weight, x, v, accel, measured, force, saturated, jump);
+    pub(crate) fn sample(&mut self, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, force_measured: f64, saturated: bool, jump: bool) -> f64 {
+        self.acc.sample(&self.windows, j, weight, x, v, accel, measured, force, force_measured, saturated, jump);
         // The control effort is the actuator's force beyond the ideal (undelayed) recentering spring.
         let effort = force + self.model.virtual_stiffness * x;
         reward::instant_cost(&self.config.reward, accel, x, effort, self.params.stroke_limit_m, self.params.weight_n)
@@ -347,7 +347,7 @@ impl Episode {
             rel_disp: self.state.rel_disp,
             rel_vel: self.state.rel_vel,
             ground_accel: if filtered { self.state.ground_measured } else { ag },
-            control_force: self.true_out.control_force,
+            control_force: self.true_out.force_measured,
         };
         if let Some((na, nd, nv)) = self.noise {
             s.abs_accel += na.sample(&mut self.rng);
@@ -380,6 +380,7 @@ impl Episode {
         // Include the current instant (the end) in the peaks.
         let peak_accel = a.peak_accel.max(self.true_out.abs_accel.abs());
         let peak_force = a.peak_force.max(self.true_out.control_force.abs());
+        let peak_force_measured = a.peak_force_measured.max(self.true_out.force_measured.abs());
         let peak_disp = a.peak_disp.max(self.state.rel_disp.abs());
         let e = self.state.energy;
         let stored = self.state.stored_energy(&self.model);
@@ -395,6 +396,7 @@ impl Episode {
             peak_rel_vel: a.peak_vel.max(self.state.rel_vel.abs()),
             residual_disp: residual,
             peak_force,
+            peak_force_measured,
             peak_force_over_weight: peak_force / self.params.weight_n,
             saturated_fraction: if a.n_samples > 0.0 { a.n_saturated / a.n_samples } else { 0.0 },
             pga: self.motion.pga(),

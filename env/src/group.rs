@@ -268,7 +268,7 @@ impl<const L: usize> Group<L> {
             if near[i] == 0 && self.split[i].is_none() {
                 let e = &mut *eps[i];
                 let j = e.substep;
-                self.cost[i] += e.sample(j, 1.0, start.x.0[i], start.v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.saturated[i], self.jump[i]);
+                self.cost[i] += e.sample(j, 1.0, start.x.0[i], start.v.0[i], out.abs_accel.0[i], out.accel_measured.0[i], out.control_force.0[i], out.force_measured.0[i], out.saturated[i], self.jump[i]);
             }
         }
         (self.accel_start, self.mean_accel, self.near) = (out.abs_accel, mean_accel, near);

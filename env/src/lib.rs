@@ -4,8 +4,10 @@
 //!
 //! Pure Rust, no Python. Modules, one job each:
 //! - [`params`]: physical and numerical parameters (SI), defaults and validation;
+//! - [`presets`]: the named actuators (`table`, `slow-loop`, `pure-delay`, `ideal`), parameter sets over them;
 //! - [`model`]: the hot loop's data: constants derived from the parameters, the integrated state,
-//!   the outputs, each also over L environments;
+//!   the outputs;
+//! - [`model_lanes`]: the same over L environments at once, and the drive of one substep;
 //! - [`physics`]: the equations of motion and the one RK4 substep everything calls, written over
 //!   [`lanes::Lanes`] so one env and a vector of four run the same code, bit for bit;
 //! - [`lanes`]: L f64 values in lock-step (vectorizable), and the exp they share;
@@ -36,10 +38,12 @@ pub mod lanes;
 pub mod lockstep;
 pub mod metrics;
 pub mod model;
+pub mod model_lanes;
 pub mod observation;
 pub mod params;
 pub mod physics;
 pub mod prefetch;
+pub mod presets;
 pub mod records;
 pub mod retake;
 pub mod reward;

@@ -39,6 +39,8 @@ pub struct EpisodeMetrics {
     pub residual_disp: f64,
     /// Peak |u|, N.
     pub peak_force: f64,
+    /// Peak |u| as the load cells record it (filtered; equal to `peak_force` without the filter), N.
+    pub peak_force_measured: f64,
     /// Peak |u| / weight.
     pub peak_force_over_weight: f64,
     /// Fraction of physics steps in which the demanded force reached or exceeded the limit.
@@ -84,6 +86,7 @@ pub(crate) struct Accum {
     pub(crate) peak_disp: f64,
     pub(crate) peak_vel: f64,
     pub(crate) peak_force: f64,
+    pub(crate) peak_force_measured: f64,
     pub(crate) n_saturated: f64,
     pub(crate) n_samples: f64,
     pub(crate) residual_sum: f64,
@@ -204,7 +207,7 @@ impl Accum {
     /// [`Accum::before_jump`]), so no peak is interpolated across it.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)] // the samples of one substep
-    pub(crate) fn sample(&mut self, w: &Windows, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, saturated: bool, jump: bool) {
+    pub(crate) fn sample(&mut self, w: &Windows, j: u64, weight: f64, x: f64, v: f64, accel: f64, measured: f64, force: f64, force_measured: f64, saturated: bool, jump: bool) {
         // The sums are the trapezoidal rule: a sample stands for half the interval before it and
         // half the one after. On a uniform grid that is the plain sum (weight 1, bit for bit); where
         // some steps are split into substeps the left-point sum would be biased to first order by
@@ -230,6 +233,7 @@ impl Accum {
         self.in_contact = touching;
         self.peak_vel = self.peak_vel.max(v.abs());
         self.peak_force = self.peak_force.max(force.abs());
+        self.peak_force_measured = self.peak_force_measured.max(force_measured.abs());
         if saturated {
             self.n_saturated += weight;
         }

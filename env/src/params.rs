@@ -56,6 +56,22 @@ pub struct BridgeParams {
     pub servo_damping_ratio: f64,
     /// Time constant of an optional first-order actuator lag after the servo loop, s (default: 0.0 = no lag).
     pub actuator_lag_s: f64,
+    /// Half-width of the servo-valve spool's overlap, expressed as the force error that opens the
+    /// spool that far, N (default: 0 = a linear loop). Within it the valve passes only its leakage
+    /// flow (`valve_leak_ratio` of the full flow gain), so the force loop answers small errors slowly
+    /// and large ones at the full speed `servo_freq_hz` sets (the actuator module's valve). Needs the
+    /// servo loop.
+    pub valve_overlap_n: f64,
+    /// Flow gain of the valve within its overlap relative to the full gain, in (0, 1] (default: 1 =
+    /// no overlap effect). Small signals then see a loop of natural frequency
+    /// `servo_freq_hz sqrt(ratio)` and damping `servo_damping_ratio / sqrt(ratio)`.
+    pub valve_leak_ratio: f64,
+    /// Cut-off of the load cells' low-pass filter (second-order Butterworth) on the *recorded*
+    /// force, Hz (default: 0 = none). The force loop closes on the Delta-p cell, not on the load
+    /// cells, so this filter is outside the loop: it changes what the observation's force channel,
+    /// the metrics' `peak_force_measured` and a white-noise identification read, not the force on
+    /// the deck.
+    pub load_cell_filter_hz: f64,
     /// 1: the recentering spring is virtual, as on the shake table ("implemented through the
     /// actuator"): its force `-k x` is added to the command, passes through the same delay and
     /// dynamics and counts against the force limit. 0: a physical spring acts on the deck directly
@@ -124,6 +140,9 @@ impl Default for BridgeParams {
             servo_freq_hz: CAL_SERVO_FREQ_HZ,
             servo_damping_ratio: CAL_SERVO_DAMPING,
             actuator_lag_s: 0.0,
+            valve_overlap_n: 0.0,
+            valve_leak_ratio: 1.0,
+            load_cell_filter_hz: 0.0,
             spring_through_actuator: CAL_SPRING_THROUGH_ACTUATOR,
             accel_filter_hz: CAL_ACCEL_FILTER_HZ,
             physics_dt_s: MAP_PHYSICS_DT_S,
@@ -201,7 +220,7 @@ pub const MAX_DELAY_S: f64 = 10.0;
 
 impl BridgeParams {
     /// Every field as (name, value), in declaration order. Used for validation and reporting.
-    pub fn fields(&self) -> [(&'static str, f64); 27] {
+    pub fn fields(&self) -> [(&'static str, f64); 30] {
         [
             ("weight_n", self.weight_n),
             ("period_s", self.period_s),
@@ -218,6 +237,9 @@ impl BridgeParams {
             ("servo_freq_hz", self.servo_freq_hz),
             ("servo_damping_ratio", self.servo_damping_ratio),
             ("actuator_lag_s", self.actuator_lag_s),
+            ("valve_overlap_n", self.valve_overlap_n),
+            ("valve_leak_ratio", self.valve_leak_ratio),
+            ("load_cell_filter_hz", self.load_cell_filter_hz),
             ("spring_through_actuator", self.spring_through_actuator),
             ("accel_filter_hz", self.accel_filter_hz),
             ("physics_dt_s", self.physics_dt_s),
@@ -264,6 +286,8 @@ impl BridgeParams {
             ("servo_damping_ratio", self.servo_damping_ratio),
             ("actuator_lag_s", self.actuator_lag_s),
             ("accel_filter_hz", self.accel_filter_hz),
+            ("valve_overlap_n", self.valve_overlap_n),
+            ("load_cell_filter_hz", self.load_cell_filter_hz),
             ("tail_s", self.tail_s),
             ("stop_stiffness_n_per_m", self.stop_stiffness_n_per_m),
             ("stop_damping_s_per_m", self.stop_damping_s_per_m),
@@ -341,6 +365,15 @@ impl BridgeParams {
         if self.servo_freq_hz > 0.0 && !(self.servo_damping_ratio > 0.0 && self.servo_damping_ratio <= 10.0) {
             return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be in (0, 10] when the servo loop is on"));
         }
+        if !(self.valve_leak_ratio > 0.0 && self.valve_leak_ratio <= 1.0) {
+            return Err(bad("valve_leak_ratio", self.valve_leak_ratio, "must be within (0, 1] (the valve's flow gain within its overlap, relative to the full gain)"));
+        }
+        if self.valve_overlap_n > 0.0 && self.servo_freq_hz == 0.0 {
+            return Err(bad("valve_overlap_n", self.valve_overlap_n, "needs the servo loop (servo_freq_hz > 0): the valve is the loop's"));
+        }
+        if self.valve_overlap_n > 1.0e9 {
+            return Err(bad("valve_overlap_n", self.valve_overlap_n, "must be <= 1e9 N"));
+        }
         if self.servo_damping_ratio > 10.0 {
             return Err(bad("servo_damping_ratio", self.servo_damping_ratio, "must be <= 10"));
         }
@@ -348,12 +381,21 @@ impl BridgeParams {
         // resolved by the step (|lambda| dt <= 0.3, well inside RK4's stability region, and accurate).
         // A second-order system's fastest pole is w (zeta + sqrt(zeta^2 - 1)) (w for zeta <= 1).
         let fastest = |f: f64, z: f64| 2.0 * std::f64::consts::PI * f * z_plus(z);
-        for (name, f, z) in [("servo_freq_hz", self.servo_freq_hz, self.servo_damping_ratio), ("accel_filter_hz", self.accel_filter_hz, BUTTERWORTH_DAMPING)] {
+        for (name, f, z) in [("servo_freq_hz", self.servo_freq_hz, self.servo_damping_ratio), ("accel_filter_hz", self.accel_filter_hz, BUTTERWORTH_DAMPING), ("load_cell_filter_hz", self.load_cell_filter_hz, BUTTERWORTH_DAMPING)] {
             if f > 0.0 && f < MIN_LOOP_HZ {
                 return Err(bad(name, f, format!("must be 0 (off) or >= {MIN_LOOP_HZ} Hz")));
             }
             if fastest(f, z) * self.physics_dt_s > 0.3 {
                 return Err(bad(name, f, format!("with damping {z} its fastest pole is too fast for physics_dt_s = {} s (need 2 pi f (zeta + sqrt(zeta^2 - 1)) dt <= 0.3)", self.physics_dt_s)));
+            }
+        }
+        // Within the valve's overlap the loop is slower and more damped (frequency w sqrt(ratio),
+        // damping zeta / sqrt(ratio)); its fast pole, near 2 zeta w for a small ratio, must be
+        // resolved too.
+        if self.valve_overlap_n > 0.0 {
+            let small = self.valve_leak_ratio.sqrt();
+            if fastest(self.servo_freq_hz * small, self.servo_damping_ratio / small) * self.physics_dt_s > 0.3 {
+                return Err(bad("valve_leak_ratio", self.valve_leak_ratio, format!("within the overlap the loop's fast pole is too fast for physics_dt_s = {} s", self.physics_dt_s)));
             }
         }
         // The stop's contact is integrated by the same step: its frequency sqrt(k / m) must be
@@ -425,18 +467,6 @@ impl BridgeParams {
     /// The same parameters with the exact Wen map at 0.5 ms (`wen_map = 1`, the default scheme).
     pub fn exact_map(self) -> Self {
         BridgeParams { wen_map: 1.0, physics_dt_s: MAP_PHYSICS_DT_S, ..self }
-    }
-
-    /// The default physics with the ideal actuator of the paper's analytical model (Table 2): no
-    /// delay, no servo loop, no lag, a physical spring, unfiltered accelerometers.
-    pub fn analytical() -> Self {
-        BridgeParams { delay_s: 0.0, ..BridgeParams::pure_delay() }
-    }
-
-    /// The pure 48 ms transport delay and nothing else (no servo loop, no lag, a physical spring,
-    /// unfiltered accelerometers): the harder variant that was the default before the calibration.
-    pub fn pure_delay() -> Self {
-        BridgeParams { delay_s: 0.048, servo_freq_hz: 0.0, actuator_lag_s: 0.0, spring_through_actuator: 0.0, accel_filter_hz: 0.0, ..BridgeParams::default() }
     }
 
     /// Parse from JSON, rejecting unknown fields, then validate.

@@ -18,7 +18,8 @@ use crate::actuator;
 use crate::lanes::{Lanes, Mask};
 use crate::wen;
 
-pub use crate::model::{contact_substeps, reversal_substeps, DriveLanes, Energy, Model, ModelLanes, Outputs, OutputsLanes, State, StateLanes, NOTCH_SPAN, NOTCH_WIDTHS, REVERSAL_SUBSTEP_S, CONTACT_SUBSTEP_S};
+pub use crate::model::{contact_substeps, reversal_substeps, Energy, Model, Outputs, State, NOTCH_SPAN, NOTCH_WIDTHS, REVERSAL_SUBSTEP_S, CONTACT_SUBSTEP_S};
+pub use crate::model_lanes::{DriveLanes, ModelLanes, OutputsLanes, StateLanes};
 
 /// The lanes whose deck at `x` is in the restraint's contact (beyond the stroke, with a stop).
 #[inline(always)]
@@ -69,6 +70,7 @@ struct Parts {
     instant_spring: bool,
     measured_gain: bool,
     filtered: bool,
+    load_cell_filtered: bool,
     /// A lane has a displacement restraint.
     stopped: bool,
     force: actuator::ForceParts,
@@ -81,6 +83,7 @@ impl Parts {
             instant_spring: d.instant_spring.0.iter().any(|k| *k != 0.0),
             measured_gain: d.measured_gain.0.iter().any(|g| *g != 0.0),
             filtered: m.filtered.iter().any(|l| *l),
+            load_cell_filtered: m.load_cell_filtered.iter().any(|l| *l),
             stopped: m.stopped.iter().any(|l| *l),
             force: actuator::ForceParts::of(m, d),
         }
@@ -127,6 +130,12 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
         (zero, zero, zero, zero)
     };
     let accel_measured = if filtered { Lanes::select(m.filtered, s.af, abs_accel) } else { abs_accel };
+    // Load cells: a second-order low-pass of the force, outside the loop (what the force is recorded as).
+    let (dlf, dlr, force_measured) = if parts.load_cell_filtered {
+        (s.lr, m.load_cell_w2 * (u - s.lf) - m.load_cell_2zw * s.lr, Lanes::select(m.load_cell_filtered, s.lf, u))
+    } else {
+        (zero, zero, u)
+    };
     let r = StateLanes {
         x: v,
         v: abs_accel - ag,
@@ -138,13 +147,15 @@ fn rates<const L: usize>(m: &ModelLanes<L>, s: &StateLanes<L>, ag: Lanes<L>, cmd
         ar: dar,
         gf: dgf,
         gr: dgr,
+        lf: dlf,
+        lr: dlr,
         e_in: -(m.mass * ag * v),
         e_fric: friction * v,
         e_damp: m.damping * v * v,
         e_ctrl: u * v,
         e_stop: stop_power,
     };
-    (r, OutputsLanes { abs_accel, control_force: u, friction_force: friction, saturated, accel_measured })
+    (r, OutputsLanes { abs_accel, control_force: u, friction_force: friction, saturated, accel_measured, force_measured })
 }
 
 /// Outputs at `s` without advancing (a sensor reading).
@@ -270,6 +281,7 @@ impl Outputs {
             friction_force: o.friction_force.0[i],
             saturated: o.saturated[i],
             accel_measured: o.accel_measured.0[i],
+            force_measured: o.force_measured.0[i],
         }
     }
 }

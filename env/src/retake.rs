@@ -180,7 +180,7 @@ fn retake<const K: usize>(eps: &mut [&mut Episode], rows: [usize; K], take: [boo
                 mean[k] += w * m.0[k];
                 let e = &mut *eps[rows[k]];
                 let j = e.substep;
-                cost[k] += w * e.sample(j, w, x.0[k], v.0[k], o.abs_accel.0[k], o.accel_measured.0[k], o.control_force.0[k], o.saturated[k], part.jump[k] && q == 0);
+                cost[k] += w * e.sample(j, w, x.0[k], v.0[k], o.abs_accel.0[k], o.accel_measured.0[k], o.control_force.0[k], o.force_measured.0[k], o.saturated[k], part.jump[k] && q == 0);
             }
         }
     }

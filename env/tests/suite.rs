@@ -2,6 +2,7 @@
 //! core and instantiate its lane-generic engine again (Cargo's release builds share no generic
 //! code between crates), several minutes of a fresh clone's build on two cores.
 
+mod actuator;
 mod common;
 mod limits;
 mod paper;

@@ -11,7 +11,8 @@ with the in-loop acceleration feedback (delayed like the command; at delay 0 wit
 solved when the force is the command itself), the virtual recentering spring through the actuator
 (``spring_through_actuator = 1``) and the accelerometers' second-order Butterworth low pass
 (``accel_filter_hz > 0``) on the deck's and the table's absolute accelerations. The servo loop, the
-lag and the filters are states integrated by the same RK4 stages as the deck.
+lag and the filters (and the load cells' low pass of the recorded force, ``load_cell_filter_hz > 0``)
+are states integrated by the same RK4 stages as the deck. The servo valve's overlap is not here.
 
 It exists for two reasons: the tests cross-check the Rust physics against it, and the benchmark
 measures what a user would get without Rust. It is written for clarity and reasonable NumPy speed
@@ -31,6 +32,8 @@ from .params import G, make_params
 # Rows of the state array (one column per environment).
 X, V, Y, F, SF, SR, AF, AR, GF, GR, E_IN, E_FRIC, E_DAMP, E_CTRL = range(14)
 N_STATE = 14
+# The load cells' filter of the recorded force, two rows more where some environment has it.
+LF, LR = 14, 15
 
 BUTTERWORTH_DAMPING = np.sqrt(0.5)
 # Clip of the measured observation entries (accel g, disp/stroke, vel/scale, table g, force/limit, delay/scale).
@@ -47,7 +50,7 @@ def second_order(freq_hz: np.ndarray, zeta: np.ndarray | float) -> tuple[np.ndar
 def equivalent_delay_s(p: Mapping[str, float]) -> float:
     """Equivalent delay of the actuator chain, s: minus the least-squares slope (with an intercept) of
     the command-to-force phase against angular frequency over 0.5-5 Hz, with the control period's
-    zero-order hold, the (rounded) transport delay, the servo loop and the lag."""
+    zero-order hold, the (rounded) transport delay, the servo loop, the lag and the load cells' filter."""
     w = 2 * np.pi * np.linspace(0.5, 5.0, 451)
     r = p["delay_s"] / p["physics_dt_s"]
     # RK4 rounds the delay to the step; the exact map simulates it exactly (from one step on).
@@ -58,6 +61,9 @@ def equivalent_delay_s(p: Mapping[str, float]) -> float:
         phase -= np.arctan2(2 * p["servo_damping_ratio"] * wn * w, wn * wn - w * w)
     if p["actuator_lag_s"] > 0:
         phase -= np.arctan(w * p["actuator_lag_s"])
+    if p["load_cell_filter_hz"] > 0:
+        wc = 2 * np.pi * p["load_cell_filter_hz"]
+        phase -= np.arctan2(2 * BUTTERWORTH_DAMPING * wc * w, wc * wc - w * w)
     return -float(np.polyfit(w, phase, 1)[0])
 
 
@@ -76,6 +82,9 @@ class NumpyBridgeBatch:
             if p["wen_map"] != 0.0:
                 raise ValueError(f"parameter set {i}: the NumPy reference integrates eq. (3) by RK4 only; give wen_map = 0 "
                                  "(isobridge.params.RK4: wen_map 0, physics_dt_s 1e-4)")
+            if p["valve_overlap_n"] != 0.0:
+                raise ValueError(f"parameter set {i}: the NumPy reference has no servo-valve overlap; give valve_overlap_n = 0 "
+                                 "(the Rust core's tests check the valve against the linear loops it reduces to)")
         n = len(ps)
         if n == 0 or len(motions) != n:
             raise ValueError(f"need one motion per parameter set, got {len(motions)} motions for {n} sets")
@@ -111,6 +120,10 @@ class NumpyBridgeBatch:
         # Accelerometers: optional Butterworth low pass of the deck's and the table's accelerations.
         self.filtered = col("accel_filter_hz") > 0
         self.filter_w2, self.filter_2zw = second_order(col("accel_filter_hz"), BUTTERWORTH_DAMPING)
+        # Load cells: optional Butterworth low pass of the recorded force (outside the loop).
+        self.load_cell_filtered = col("load_cell_filter_hz") > 0
+        self.load_cells = bool(self.load_cell_filtered.any())
+        self.load_cell_w2, self.load_cell_2zw = second_order(col("load_cell_filter_hz"), BUTTERWORTH_DAMPING)
         self.weight, self.stroke = col("weight_n"), col("stroke_limit_m")
         self.gain = np.broadcast_to(np.asarray(gain_kg, dtype=float), (n,)).copy()
         self.n_delay = np.rint(col("delay_s") / self.dt).astype(np.int64)
@@ -130,7 +143,7 @@ class NumpyBridgeBatch:
         total = np.array([m.duration for m in motions]) + col("tail_s")
         self.n_steps = np.maximum(np.ceil(total / ps[0]["control_dt_s"] - 1e-9), 1).astype(np.int64)
         # State (rows X..E_CTRL) and the histories at physics-step boundaries, newest at column j % width.
-        self.s = np.zeros((N_STATE, n))
+        self.s = np.zeros((N_STATE + 2 * self.load_cells, n))
         width = int(self.n_delay.max()) + 2
         self.ext_hist = np.zeros((n, width))  # external commands per physics step
         self.acc_hist = np.zeros((n, width))  # measured z'' at step boundaries (the filter state, or z'')
@@ -196,6 +209,9 @@ class NumpyBridgeBatch:
         r[E_FRIC] = friction * v
         r[E_DAMP] = self.c * v * v
         r[E_CTRL] = u * v
+        if self.load_cells:
+            r[LF] = s[LR]
+            r[LR] = self.load_cell_w2 * (u - s[LF]) - self.load_cell_2zw * s[LR]
         measured = np.where(self.filtered, af, accel)
         return r, accel, measured, u
 
@@ -262,6 +278,8 @@ class NumpyBridgeBatch:
         obs[:, 1] = self.s[X] / self.stroke
         obs[:, 2] = self.s[V] / self.vel_scale
         obs[:, 3] = np.where(self.filtered, self.s[GF], ag) / G
+        if self.load_cells:
+            u = np.where(self.load_cell_filtered, self.s[LF], u)
         obs[:, 4] = np.where(self.limit > 0, u / np.where(self.limit > 0, self.limit, 1.0), 0.0)
         obs[:, 5] = self.equivalent_delay / self.delay_scale
         obs[:, :6] = np.clip(obs[:, :6], -OBS_HIGH, OBS_HIGH)

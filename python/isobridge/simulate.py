@@ -79,6 +79,7 @@ def summarize(raw: Mapping[str, Any]) -> dict[str, Any]:
         "residual_disp_in": raw["residual_disp"] / INCH,
         "peak_rel_vel_m_s": raw["peak_rel_vel"],
         "peak_force_n": raw["peak_force"],
+        "peak_force_measured_n": raw["peak_force_measured"],
         "peak_force_over_weight": raw["peak_force_over_weight"],
         "saturated_fraction": raw["saturated_fraction"],
         "pga_g": raw["pga"] / G,

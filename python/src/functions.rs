@@ -16,6 +16,20 @@ pub(crate) fn default_params_json() -> PyResult<String> {
     to_json(&BridgeParams::default())
 }
 
+/// The named actuators as JSON: a list of `{"name", "summary", "fields": {field: value}}`, the
+/// default first (the core's `presets`).
+#[pyfunction]
+pub(crate) fn actuator_presets_json() -> PyResult<String> {
+    let list: Vec<serde_json::Value> = core::presets::ACTUATOR_PRESETS
+        .iter()
+        .map(|p| {
+            let fields: serde_json::Map<String, serde_json::Value> = p.fields.iter().map(|(k, v)| (k.to_string(), serde_json::Value::from(*v))).collect();
+            serde_json::json!({"name": p.name, "summary": p.summary, "fields": fields})
+        })
+        .collect();
+    to_json(&list)
+}
+
 /// Validate parameters given as JSON; returns the complete, normalized JSON.
 #[pyfunction]
 pub(crate) fn validate_params_json(params_json: &str) -> PyResult<String> {

@@ -22,6 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     // Ctrl-C pending at that moment made rust-numpy panic.
     let _ = PyArray1::<f64>::zeros(m.py(), 1, false);
     m.add_function(wrap_pyfunction!(default_params_json, m)?)?;
+    m.add_function(wrap_pyfunction!(actuator_presets_json, m)?)?;
     m.add_function(wrap_pyfunction!(validate_params_json, m)?)?;
     m.add_function(wrap_pyfunction!(default_config_json, m)?)?;
     m.add_function(wrap_pyfunction!(validate_config_json, m)?)?;

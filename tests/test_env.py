@@ -314,11 +314,12 @@ def test_inloop_paper_law_in_env_matches_simulate():
 def test_the_draw_schema_is_the_one_definition():
     import inspect
 
-    from isobridge.draws import DEFAULT_RANGES, DRAWS, NO_RANDOMIZATION, describe
+    from isobridge.draws import DEFAULT_RANGES, DRAWS, NO_RANDOMIZATION, PRESET, actuator_ranges, describe
+    from isobridge.params import DEFAULT_ACTUATOR
 
     sig = inspect.signature(SlidingBridgeEnv.__init__).parameters
-    for d in DRAWS:  # every draw is an env argument, its default the schema's
-        assert sig[d.arg].default == d.default, d.arg
+    for d in DRAWS:  # every draw is an env argument, its default the schema's (the actuator's draws: its preset's)
+        assert sig[d.arg].default == DEFAULT_RANGES[d.arg] == (PRESET if d.per_actuator else d.default), d.arg
     assert set(NO_RANDOMIZATION) == {d.arg for d in DRAWS} - {"pga_g", "scale"}
     env = make(**NO_RANDOMIZATION, pga_g=0.3)
     keys = ("fmax", "df", "delay_s", "servo_freq_hz", "servo_damping_ratio")
@@ -327,7 +328,7 @@ def test_the_draw_schema_is_the_one_definition():
         info = env.reset(seed=s)[1]
         assert all(info[k] == first[k] for k in keys)
     assert "40-56 ms" in describe() and "0.01-0.06" in describe() and describe({"fmax_range": None}).count("fmax (measured)") == 0
-    assert DEFAULT_RANGES["equivalent_delay_range_s"] == (0.040, 0.056)
+    assert DEFAULT_RANGES["equivalent_delay_range_s"] == PRESET and actuator_ranges(DEFAULT_ACTUATOR)["equivalent_delay_range_s"] == (0.040, 0.056)
 
 
 def test_the_inloop_controller_crosses_as_its_serde_enum():

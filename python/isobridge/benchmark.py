@@ -194,7 +194,8 @@ _BASELINES: dict[str, tuple[pd.DataFrame, pd.DataFrame]] = {}  # (split, seeds, 
 
 
 def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: bool, n_envs: int,
-               executor: str = "local", address: str | None = None, fix: Mapping[str, Any] | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
+               executor: str = "local", address: str | None = None, fix: Mapping[str, Any] | None = None,
+               actuator: str | None = None) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The passive and low-friction passive systems on the episodes of (split, seeds, params, the
     fixed draws ``fix``), computed once per process (every controller of a comparison meets the same ones)."""
     import json
@@ -203,12 +204,13 @@ def _baselines(split: str, seeds: list[int], p: Mapping[str, float], progress: b
     from .evaluation import evaluate
 
     fix = dict(fix or {})
-    key = json.dumps([split, seeds, dict(p), fix], sort_keys=True)
+    key = json.dumps([split, seeds, dict(p), fix, actuator], sort_keys=True)
     if key not in _BASELINES:
         runs = []
         for name in ("passive", "passive-lowfriction"):
             c = baseline(name)
-            runs.append(evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": dict(p), **fix, **c.env_kwargs}, options=c.options,
+            runs.append(evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": dict(p), "actuator": actuator, **fix, **c.env_kwargs},
+                                 options=c.options,
                                  progress=progress, n_envs=n_envs, name=name, executor=executor, address=address))
         _BASELINES[key] = (runs[0], runs[1])
     return _BASELINES[key]
@@ -222,9 +224,10 @@ def episode_draws(df: pd.DataFrame) -> dict[str, list[float]]:
 
 
 def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
-          progress: bool = True, n_envs: int = 256, executor: str = "local", address: str | None = None) -> BenchResult:
+          progress: bool = True, n_envs: int = 256, executor: str = "local", address: str | None = None, actuator: str | None = None) -> BenchResult:
     """The official score of ``controller`` on ``split`` (``test``, ``validation`` or ``train``) over
-    ``seeds``, with the default randomization and ``params`` overriding the defaults. ``controller``:
+    ``seeds``, with the default randomization, the actuator preset ``actuator`` (a name of
+    ``isobridge.params.ACTUATORS``; None: the default) and ``params`` overriding single fields. ``controller``:
     a registered name (``isobridge.registry.REGISTRY``), a trained-model folder, ``module:attr``,
     ``paper:<Q22>`` (the law in the physics loop, a reference), or a controller object. The passive
     and low-friction passive systems run on the same episodes.
@@ -246,19 +249,23 @@ def bench(controller: Any, split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DE
     from .params import make_params
 
     user = dict(params or {})
-    p = make_params(with_drawn_df(user))  # the parameters in full (the episodes draw df unless it is set)
+    p = make_params(with_drawn_df(user), actuator=actuator)  # the parameters in full (the episodes draw df unless it is set)
     fixed = {k: p[k] for k in user if k in DRAWN_PARAMS}
     fix = fixed_draws(fixed)
     c = resolve_controller(controller, params=p)
     # The env gets what was set (it draws the rest), the classical laws the parameters in full.
-    ref, low = _baselines(split, seeds, user, progress, n_envs, executor, address, fix)
+    ref, low = _baselines(split, seeds, user, progress, n_envs, executor, address, fix, actuator)
     if c.name == "passive" and c.controller == "passive" and not c.options:
         df = ref
     else:
-        df = evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": user, **fix, **c.env_kwargs}, options=c.options, progress=progress,
+        df = evaluate(c.controller, suite=split, seeds=seeds, env_kwargs={"params": user, "actuator": actuator, **fix, **c.env_kwargs}, options=c.options,
+                      progress=progress,
                       n_envs=n_envs, name=c.name, executor=executor, address=address)
     s = score(df, ref, low)
-    out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, in_loop=c.in_loop, ranked=c.ranked, **s,
+    from .params import DEFAULT_ACTUATOR
+
+    out = BenchResult(controller=c.name, description=c.description, split=split, seeds=seeds, actuator=actuator or DEFAULT_ACTUATOR,
+                      in_loop=c.in_loop, ranked=c.ranked, **s,
                       params={k: float(v) for k, v in p.items()}, fixed=fixed, episode_draws=episode_draws(df), options=dict(c.options))
     out.episodes_table = with_j(df, ref)
     return out
@@ -281,14 +288,15 @@ def shipped_models_root() -> str | None:
 
 
 def bench_all(split: str = DEFAULT_SPLIT, seeds: Iterable[int] = DEFAULT_SEEDS, params: Mapping[str, float] | None = None,
-              models_root: str | None = None, progress: bool = True, executor: str = "local", address: str | None = None) -> list[BenchResult]:
+              models_root: str | None = None, progress: bool = True, executor: str = "local", address: str | None = None,
+              actuator: str | None = None) -> list[BenchResult]:
     """:func:`bench` of every registered controller and every trained model under ``models_root``,
     on the same episodes (the passive baselines run once)."""
     from .registry import REGISTRY
 
     specs: list[str] = list(REGISTRY) + (model_dirs(models_root) if models_root else [])
     seeds = [int(s) for s in seeds]
-    return [bench(s, split=split, seeds=seeds, params=params, progress=progress, executor=executor, address=address) for s in specs]
+    return [bench(s, split=split, seeds=seeds, params=params, progress=progress, executor=executor, address=address, actuator=actuator) for s in specs]
 
 
 def table(results: Sequence[Mapping[str, Any]]) -> str:

@@ -41,7 +41,7 @@ from .policies import ALGOS, SEARCH_ALGOS
 from .controllers import PAPER_Q22_DEFAULT, ControllerError, paper_gain_kg
 from .motions import MAX_PGA_G, UNITS, resolve
 from .suites import suite as load_suite
-from .params import default_params, make_params
+from .params import ACTUATORS, DEFAULT_ACTUATOR, default_params, make_params
 from .env import NO_RANDOMIZATION, equivalent_delay_s, fixed_draws, with_drawn_df
 from .simulate import CONTROLLERS, simulate
 
@@ -130,7 +130,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"isobridge {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    pp = sub.add_parser("params", help="print the default parameters (SI)")
+    pp = sub.add_parser("params", help="print the default parameters (SI), or those of a named actuator")
+    pp.add_argument("--actuator", choices=list(ACTUATORS), default=None,
+                    help="the parameters with this actuator preset: " + "; ".join(f"{k}: {v['summary']}" for k, v in ACTUATORS.items()))
     pp.add_argument("--json", action="store_true", help="print JSON (default: a table)")
 
     ps = sub.add_parser("simulate", help="simulate one record with an in-loop controller")
@@ -146,6 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--q22", type=_finite("--q22"), default=PAPER_Q22_DEFAULT, help=f"Q(2,2) of eq. (14), paper units (default {PAPER_Q22_DEFAULT:g})")
     ps.add_argument("--r", type=_finite("--r"), default=1.0, help="R of eq. (14) (default 1)")
     ps.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    ps.add_argument("--actuator", choices=list(ACTUATORS), default=None, help=f"the actuator preset (default {DEFAULT_ACTUATOR}; --set fields on top)")
     ps.add_argument("--seed", type=_seed, default=0, help="seed of the sensor noise (default 0)")
     ps.add_argument("--json", action="store_true", help="print JSON (default: a table)")
 
@@ -170,6 +173,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help=f"refuse a record file whose peak exceeds this, g (default {MAX_PGA_G:g}: a larger peak is almost always wrong units)")
     pe.add_argument("--q22", type=_finite("--q22"), default=None, help=f"Q(2,2) of the `paper` controller (default {PAPER_Q22_DEFAULT:g})")
     pe.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter (repeatable)")
+    pe.add_argument("--actuator", choices=list(ACTUATORS), default=None, help=f"the actuator preset (default {DEFAULT_ACTUATOR}; --set fields on top)")
     pe.add_argument("--seed", type=_seed, default=0, help="episode seed: sensor noise, and the draws with --randomize (default 0)")
     pe.add_argument("--randomize", action="store_true", help="draw friction and delay from their measured ranges, as in training")
     pe.add_argument("--json", action="store_true", help="print JSON (default: a table)")
@@ -183,6 +187,7 @@ def build_parser() -> argparse.ArgumentParser:
     pb.add_argument("--split", choices=("test", "validation", "train"), default="test", help="the episodes (default test)")
     pb.add_argument("--seeds", default="0-4", type=_seeds, help="randomization seeds, e.g. 0-4 or 0,2,5 (default 0-4)")
     pb.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", help="override a parameter's default (repeatable)")
+    pb.add_argument("--actuator", choices=list(ACTUATORS), default=None, help=f"the actuator preset (default {DEFAULT_ACTUATOR}; --set fields on top)")
     pb.add_argument("--json", action="store_true", help="print JSON (default: a table)")
     pb.add_argument("--no-progress", action="store_true", help="no progress bar")
     pb.add_argument("--models", default=None, help="with --all: the folder of <algo>/seed<S>/ trained models (default: baselines/models here, "
@@ -229,7 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_params(args: argparse.Namespace) -> None:
-    p = default_params()
+    p = make_params(actuator=args.actuator)
     if args.json:
         print(json.dumps(p, indent=2))
     else:
@@ -249,7 +254,7 @@ def _print_episode(out: dict[str, Any], as_json: bool) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
-    params = make_params(_set_pairs(args.set))
+    params = make_params(_set_pairs(args.set), actuator=args.actuator)
     out = simulate(args.record, args.controller, q22=args.q22, r=args.r, params=params, pga_g=args.pga, scale=args.scale, seed=args.seed, dt=args.dt,
                    unit=args.unit, max_pga_g=args.max_pga)
     _print_episode(out, args.json)
@@ -332,7 +337,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     from .evaluation import evaluate
 
     overrides = _set_pairs(args.set)
-    params = make_params(with_drawn_df(overrides) if args.randomize else overrides)
+    params = make_params(with_drawn_df(overrides) if args.randomize else overrides, actuator=args.actuator)
     # The classical laws decode observations and scale commands with the episode's parameters.
     ctrl = controller(args.controller, args.q22, params) if args.q22 is not None else resolve_controller(args.controller, params=params)
     m = resolve(args.record, dt=args.dt, max_pga_g=args.max_pga, unit=args.unit)
@@ -340,7 +345,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
         m = m.scaled_to_pga(args.pga)
     elif args.scale is not None:
         m = m.scaled(args.scale)
-    kwargs: dict[str, Any] = dict(pga_g=None, params=params, **ctrl.env_kwargs)
+    kwargs: dict[str, Any] = dict(pga_g=None, params=params, actuator=args.actuator, **ctrl.env_kwargs)
     if not args.randomize:
         kwargs.update(NO_RANDOMIZATION)
     else:  # the env draws what was not set; a drawn parameter given with --set is fixed at its value
@@ -373,11 +378,12 @@ def cmd_bench(args: argparse.Namespace) -> None:
     if args.models is not None and not args.all:
         raise CliError("--models goes with --all (one controller is --controller DIR)")
     if args.all:
-        results = bench_all(split=args.split, seeds=args.seeds, params=_set_pairs(args.set),
+        results = bench_all(split=args.split, seeds=args.seeds, params=_set_pairs(args.set), actuator=args.actuator,
                             models_root=_models_root(args.models), progress=not args.no_progress, **where)
         print(json.dumps([dict(r) for r in results], indent=2) if args.json else table(results))
         return
-    r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress, **where)
+    r = bench(args.controller, split=args.split, seeds=args.seeds, params=_set_pairs(args.set), progress=not args.no_progress, actuator=args.actuator,
+              **where)
     if args.json:
         print(json.dumps(dict(r), indent=2))
         return

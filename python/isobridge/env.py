@@ -12,10 +12,10 @@ from gymnasium import spaces
 
 import isobridge._core as _core
 
-from .draws import DEFAULT_RANGES, NO_RANDOMIZATION  # noqa: F401  (NO_RANDOMIZATION: re-exported)
+from .draws import DEFAULT_RANGES, NO_RANDOMIZATION, PRESET, actuator_ranges  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, MotionView, resolve
 from .suites import suite as load_suite
-from .params import RK4, G, default_params, is_real, make_params, params_json
+from .params import DEFAULT_ACTUATOR, RK4, G, actuator_fields, default_params, is_real, make_params, params_json
 from .simulate import summarize
 
 #: The environment's id in gymnasium's registry (and Ray's: :mod:`isobridge.rllib`).
@@ -300,11 +300,12 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         fmax_range: Sequence[float] | None = D["fmax_range"],
         fmin_range: Sequence[float] | None = D["fmin_range"],
         df_range: Sequence[float] | None = D["df_range"],
-        equivalent_delay_range_s: Sequence[float] | None = D["equivalent_delay_range_s"],
-        delay_range_s: Sequence[float] | None = D["delay_range_s"],
-        servo_freq_range_hz: Sequence[float] | None = D["servo_freq_range_hz"],
-        servo_damping_range: Sequence[float] | None = D["servo_damping_range"],
+        equivalent_delay_range_s: Sequence[float] | str | None = PRESET,
+        delay_range_s: Sequence[float] | str | None = PRESET,
+        servo_freq_range_hz: Sequence[float] | str | None = PRESET,
+        servo_damping_range: Sequence[float] | str | None = PRESET,
         params: Mapping[str, float] | None = None,
+        actuator: str | None = None,
         reward_weights: Mapping[str, float] | None = None,
         inloop_q22: float = 0.0,
         n_pending: int | None = None,
@@ -331,11 +332,19 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         self.scale_range = _range("scale", scale, lo_ok=-math.inf)
         df_drawn = (fmin_range is not None or df_range is not None) and not (isinstance(params, Mapping) and "df" in params)
         given = with_drawn_df(params) if df_drawn else params
-        self.base_params = make_params(given)
-        draws = self._fix_given_params({"fmax_range": fmax_range, "fmin_range": fmin_range, "df_range": df_range,
-                                        "equivalent_delay_range_s": equivalent_delay_range_s, "delay_range_s": delay_range_s,
-                                        "servo_freq_range_hz": servo_freq_range_hz, "servo_damping_range": servo_damping_range},
-                                       skip=("df",) if given is not params else ())
+        self.actuator = DEFAULT_ACTUATOR if actuator is None else actuator
+        actuator_fields(self.actuator)  # a ValueError naming the presets
+        self.base_params = make_params(given, actuator=self.actuator)
+        self.actuator_ranges = actuator_ranges(self.actuator)
+        given_draws = {"fmax_range": fmax_range, "fmin_range": fmin_range, "df_range": df_range,
+                       "equivalent_delay_range_s": equivalent_delay_range_s, "delay_range_s": delay_range_s,
+                       "servo_freq_range_hz": servo_freq_range_hz, "servo_damping_range": servo_damping_range}
+        for k, v in given_draws.items():
+            if isinstance(v, str):
+                if v != PRESET:
+                    raise ValueError(f"`{k}` must be a (low, high) range, None, or {PRESET!r} (the actuator's range), got {v!r}")
+                given_draws[k] = self.actuator_ranges[k]
+        draws = self._fix_given_params(given_draws, skip=("df",) if given is not params else ())
         self.fmax_range = _range("fmax_range", draws["fmax_range"])
         self.fmin_range = _range("fmin_range", draws["fmin_range"])
         self.df_range = _range("df_range", draws["df_range"])
@@ -412,7 +421,7 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         fixed at it (:func:`fixed_draws`), instead of silently replaced by its draw; ``self.fixed``
         says which (``skip``: not set by the user). Refused when a range given explicitly (not its
         default) would draw it too."""
-        defaults = default_params()
+        defaults = make_params(actuator=self.actuator)
         self.fixed: dict[str, float] = {}
         for name, args in DRAWN_PARAMS.items():
             if name in skip:
@@ -424,13 +433,17 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
             if all(_same_range(draws[a], (v, v)) for a in drawing):
                 self.fixed[name] = v  # already fixed at this value (fixed_draws of the same params)
                 continue
-            explicit = [a for a in drawing if not _same_range(draws[a], D[a])]
+            explicit = [a for a in drawing if not _same_range(draws[a], self._default_range(a))]
             if explicit:
                 raise ValueError(f"`params['{name}']` = {v:g} and `{explicit[0]}` = {draws[explicit[0]]!r} both set {name}: the range would "
                                  f"replace the value in every episode; give one (a value fixed for every episode, or a range to draw from)")
             self.fixed[name] = v
             draws.update(fixed_draws({name: v}))
         return draws
+
+    def _default_range(self, arg: str) -> Any:
+        """The default of the draw argument ``arg`` for this env's actuator."""
+        return self.actuator_ranges[arg] if arg in self.actuator_ranges else D[arg]
 
     # -- episode set-up -------------------------------------------------------------------------
     def _pick_motion(self, choice: Any) -> Motion:

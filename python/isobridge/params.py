@@ -30,6 +30,21 @@ RK4: dict[str, float] = {"wen_map": 0.0, "physics_dt_s": 1e-4}
 EXACT_MAP: dict[str, float] = {"wen_map": 1.0, "physics_dt_s": 5e-4}
 
 
+#: The named actuators (the core's presets, ``env/src/presets.rs``), the default first: each name maps
+#: to its one-line summary and its fields (the actuator chain and the computer's period), which
+#: ``make_params(actuator=NAME)`` and ``gym.make(ENV_ID, actuator=NAME)`` apply under any ``params``.
+ACTUATORS: dict[str, dict[str, Any]] = {p["name"]: {"summary": p["summary"], "fields": p["fields"]} for p in json.loads(_core.actuator_presets_json())}
+#: The default actuator (``BridgeParams::default()`` carries its fields).
+DEFAULT_ACTUATOR: str = next(iter(ACTUATORS))
+
+
+def actuator_fields(name: str) -> dict[str, float]:
+    """The fields of the actuator preset ``name``, or a ValueError listing the presets."""
+    if not isinstance(name, str) or name not in ACTUATORS:
+        raise ValueError(f"unknown actuator {name!r}: the presets are {', '.join(ACTUATORS)}")
+    return dict(ACTUATORS[name]["fields"])
+
+
 def is_real(v: Any) -> bool:
     """A real number as an argument may be: a Python or NumPy int or float, not a bool."""
     return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))
@@ -47,9 +62,12 @@ def default_params() -> dict[str, float]:
     return json.loads(_core.default_params_json())
 
 
-def make_params(base: Mapping[str, Any] | None = None, **overrides: float) -> dict[str, float]:
-    """Defaults updated by ``base`` then ``overrides``; validated (ValueError names the field)."""
+def make_params(base: Mapping[str, Any] | None = None, *, actuator: str | None = None, **overrides: float) -> dict[str, float]:
+    """Defaults, then the ``actuator`` preset's fields (a name of :data:`ACTUATORS`; None: the
+    default's), then ``base``, then ``overrides``; validated (ValueError names the field)."""
     p = default_params()
+    if actuator is not None:
+        p.update(actuator_fields(actuator))
     if base is not None and not isinstance(base, Mapping):
         raise ValueError(f"parameters must be a mapping of names to numbers, got {base!r}")
     for src in (base or {}), overrides:

@@ -68,7 +68,8 @@ import isobridge._core as _core
 
 from ._version import __version__
 from .configfile import short
-from .draws import DEFAULT_RANGES
+from .draws import resolved_ranges
+from .params import ACTUATORS, DEFAULT_ACTUATOR
 from .env import ENV_ID
 from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name
 from .registry import residual_spec_of
@@ -478,8 +479,14 @@ def _resolve(algo: str, config: str | os.PathLike[str] | None, timesteps: int | 
         if isinstance(timesteps, bool) or not isinstance(timesteps, int) or timesteps < 1:
             raise ValueError(f"--timesteps must be a whole number >= 1, got {timesteps!r}")
         resolved["n_timesteps"] = timesteps
-    # The draws default to isobridge.draws; the resolved ranges are recorded with the model (config.yml).
-    env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in DEFAULT_RANGES.items()}, **resolved.get("env_kwargs", {})}
+    # The draws default to isobridge.draws (the actuator's draws to its preset's); the resolved ranges
+    # are recorded with the model (config.yml).
+    given = resolved.get("env_kwargs", {})
+    actuator = given.get("actuator") if isinstance(given, dict) else None
+    if not (actuator is None or (isinstance(actuator, str) and actuator in ACTUATORS)):
+        raise ValueError(f"{source}: env_kwargs: unknown actuator {actuator!r}: the presets are {', '.join(ACTUATORS)}")
+    ranges = resolved_ranges(None, actuator or DEFAULT_ACTUATOR)
+    env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in ranges.items()}, **given}
     env_kwargs.setdefault("suite", "train")
     resolved["env_kwargs"] = env_kwargs
     return resolved, source

@@ -87,7 +87,7 @@ def test_paper_reproduction_quick(tmp_path):
     assert list(t2[0]) == ["motion", "system", "table_accel_g", "table_disp_in", "deck_accel_g", "deck_rel_disp_in", "residual_disp_in", "peak_force_lb",
                            "deck_accel_measured_g", "tail_rms_g"]
     assert len(t2) == 9 and {r["motion"] for r in t2} == {"Pacoima Dam S16E 50%", "Hachinohe EW 100%", "Artificial motion"}
-    assert len(read_rows(tmp_path / "table1.csv")) == 6
+    assert len(read_rows(tmp_path / "table1.csv")) == 9
     lf = read_rows(tmp_path / "lowfriction_search.csv")
     assert len(lf) == 3 and all(0 < float(r["fmax"]) <= 0.22 for r in lf)
     sm = read_rows(tmp_path / "stability_map.csv")
@@ -101,7 +101,8 @@ def test_paper_reproduction_quick(tmp_path):
     for fig in ("fig478_time_histories.png", "fig5_frequency_response.png", "fig6_gains_with_delay.png", "stability_map.png"):
         assert (tmp_path / fig).stat().st_size > 10_000, fig
     text = (tmp_path / "REPRODUCTION.md").read_text()
-    assert "Where the model agrees" in text and "stand-in" in text and "What the remaining acceleration gap is not" in text
+    assert "Where the model agrees" in text and "stand-in" in text and "What the slow loop's acceleration gap is not" in text
+    assert "The `table` actuator is" in text
 
 
 def test_identified_delay_of_the_default_actuator_is_48_ms():
@@ -121,17 +122,35 @@ def test_actuator_calibration_quick(tmp_path):
     sys.path.insert(0, str(ROOT / "experiments" / "paper"))
     import calibrate_actuator
 
-    # the grid points whose loop alone stays within the 48 ms (the others cannot meet the identification)
-    assert len(rows) == len(calibrate_actuator.candidates(calibrate_actuator.QUICK_GRID)) >= 8
+    classes = calibrate_actuator.classes(quick=True)
+    assert len(rows) == sum(len(c) for c in classes.values()) >= 12
+    assert {r["class"] for r in rows} == set(classes)
     from isobridge.env import equivalent_delay_s
     from isobridge.params import make_params
 
-    keys = ("delay_s", "servo_freq_hz", "servo_damping_ratio", "spring_through_actuator", "accel_filter_hz")
-    for r in rows:  # every candidate meets the identification constraint (48 ms, a transport delay below one physics step rounded to it)
-        p = make_params({k: float(r[k]) for k in keys})
-        assert abs(equivalent_delay_s(p) - 0.048) < 1e-4 + 0.5 * p["physics_dt_s"]
-    assert {"table1_error", "fig6_ok", "tail_100_g", "tail_217_g", "pac_accel_measured_g"} <= set(rows[0])
-    assert "Chosen" in (tmp_path / "actuator_calibration.md").read_text()
+    for r in rows:  # the linear candidates' delay or load-cell filter is set for the 48 ms identification
+        if float(r["valve_overlap_n"]) == 0 and ("transport" in r["class"] or "load cells" in r["class"]):
+            p = make_params({k: float(r[k]) for k in calibrate_actuator.FIELDS})
+            assert abs(equivalent_delay_s(p) - 0.048) < 1e-4 + 0.5 * p["physics_dt_s"], r
+    assert {"table1_worst", "fig6_ok", "identified_ok", "tail_100_g", "tail_217_g", "pac_accel_measured_g", "misses"} <= set(rows[0])
+    # the valve class is identified by simulating the white-noise test, at two amplitudes
+    valve = [r for r in rows if float(r["valve_overlap_n"]) > 0]
+    assert valve and all(float(r["identified_ms"]) != float(r["identified_small_ms"]) for r in valve)
+    text = (tmp_path / "actuator_calibration.md").read_text()
+    assert "Chosen" in text and "what it misses" in text
+
+
+def test_the_simulated_white_noise_test_reads_the_closed_form_delay():
+    # A linear chain: the calibration's simulated identification and the closed form agree.
+    sys.path.insert(0, str(ROOT / "experiments" / "paper"))
+    import calibrate_actuator
+    from isobridge.env import equivalent_delay_s
+    from isobridge.params import make_params
+
+    for c in ({}, {"delay_s": 0.001, "servo_freq_hz": 120.0, "servo_damping_ratio": 0.7, "load_cell_filter_hz": 6.0, "control_dt_s": 0.005,
+               "physics_dt_s": 0.00025}):
+        got = calibrate_actuator.identified_delays([c], 0.08, seconds=120.0)[0]
+        assert abs(got - equivalent_delay_s(make_params(c))) < 0.002, (c, got)
 
 
 def test_tuned_classical_gains_reproduce():

@@ -52,6 +52,24 @@ def test_fig6_gains_on_the_calibrated_table(pacoima):
     assert r[100.62].peak_force_n / 4.4482216152605 == pytest.approx(560, rel=0.15)
 
 
+def test_the_table_actuator_reproduces_table_1_and_fig_6(pacoima, gm_dir):
+    # The `table` preset, the law sampled as on the table: Pacoima's three numbers within 15 % of the
+    # experiment, Fig. 6's pattern, and the artificial motion's acceleration and force.
+    m = isobridge.read_at2(pacoima).scaled_to_pga(0.540)
+    kw = dict(pga_g=None, stop_at_stroke=False, actuator="table", **NO_RANDOMIZATION)
+    r = {q: isobridge.evaluate(isobridge.PaperLaw(q), suite=[m], env_kwargs=kw, progress=False).iloc[0] for q in (100.62, 167.59, 217.88)}
+    lb = 4.4482216152605
+    assert r[100.62].peak_abs_accel_measured_g == pytest.approx(0.177, rel=0.15)
+    assert r[100.62].peak_rel_disp_in == pytest.approx(0.875, rel=0.15)
+    assert r[100.62].peak_force_measured_n / lb == pytest.approx(560, rel=0.15)
+    assert r[100.62].peak_force_measured_n < r[100.62].peak_force_n  # the load cells' low-pass
+    assert r[100.62].tail_rms_abs_accel_g < 0.005 and r[100.62].saturated_fraction == 0.0
+    assert r[167.59].tail_rms_abs_accel_g < 0.005 and r[167.59].peak_abs_accel_measured_g > r[100.62].peak_abs_accel_measured_g
+    assert r[217.88].tail_rms_abs_accel_g > 0.05
+    a = isobridge.evaluate(isobridge.PaperLaw(100.62), suite=[isobridge.artificial(0)], env_kwargs=kw, progress=False).iloc[0]
+    assert a.peak_abs_accel_measured_g == pytest.approx(0.175, rel=0.15) and a.peak_force_measured_n / lb == pytest.approx(558, rel=0.15)
+
+
 def test_energy_terms_balance(pacoima):
     r = run(pacoima, "paper")
     lhs = r["energy_stored_j"] + r["energy_friction_j"] + r["energy_damping_j"]

@@ -51,7 +51,7 @@ import pandas as pd
 import isobridge
 from isobridge.registry import BASELINE_NAMES, baseline, controller, tuned
 from isobridge.benchmark import admissible, disp_limit, floor_reached, model_dirs as finished_runs, paired_ratio, with_j
-from isobridge.draws import DEFAULT_RANGES, NO_RANDOMIZATION, describe
+from isobridge.draws import NO_RANDOMIZATION, actuator_ranges, describe
 from isobridge.evaluation import evaluate
 from isobridge.params import make_params
 from isobridge.splits import split_motions
@@ -345,7 +345,7 @@ def floor_markdown(rows: pd.DataFrame) -> str:
 
 
 def _delays() -> str:
-    lo, hi = DEFAULT_RANGES["equivalent_delay_range_s"]
+    lo, hi = actuator_ranges("slow-loop")["equivalent_delay_range_s"]  # type: ignore[misc]
     return f"{1000 * lo:g}-{1000 * hi:g} ms"
 
 

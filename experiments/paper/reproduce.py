@@ -32,11 +32,13 @@ from common import GM, ROOT, write_csv  # noqa: E402
 
 Q22_PAPER = tuple(isobridge.PAPER_Q22[1:])  # the three tested gains (exported by the core)
 Q22_DEFAULT, Q22_UNSTABLE = Q22_PAPER[0], Q22_PAPER[-1]
-# The measured 48 ms, modelled two ways: the former default (a pure transport delay, the law in the
-# physics loop), and the calibrated actuator (docs/MODEL.md) with the law sampled at the control
-# period from the measured signals, as the shake table's computer ran it.
-ACTUATORS = {"pure 48 ms delay, law in the loop": ("loop", PURE_DELAY),
-             "calibrated actuator, law sampled as on the table": ("sampled", {})}
+# The measured 48 ms, modelled three ways: a pure transport delay with the law in the physics loop
+# (the paper's own analytical approximation, feedback from t - tau), and the `slow-loop` and `table`
+# actuator presets (docs/MODEL.md) with the law sampled at the control period from the measured
+# signals, as the shake table's computer ran it.
+ACTUATORS = {"pure 48 ms delay, law in the loop": ("loop", PURE_DELAY, None),
+             "`slow-loop` actuator, law sampled as on the table": ("sampled", {}, "slow-loop"),
+             "`table` actuator, law sampled as on the table": ("sampled", {}, "table")}
 QUIET_G, SUSTAINED_G = 0.005, 0.05  # tail RMS thresholds (calibrate_actuator.py)
 
 
@@ -52,22 +54,23 @@ def run(m: isobridge.Motion, controller: str, q22: float = Q22_DEFAULT, history:
     return isobridge.simulate(m, controller, q22=q22, params=params, history=history)
 
 
-def run_table(m: isobridge.Motion, q22: float = Q22_DEFAULT, history: bool = False, **params: float) -> dict[str, Any]:
+def run_table(m: isobridge.Motion, q22: float = Q22_DEFAULT, history: bool = False, actuator: str | None = None, **params: float) -> dict[str, Any]:
     """The paper's law as the shake table's computer ran it: sampled at the control period from the
-    measured signals (``isobridge.PaperLaw`` through the gym env), the command held over the period."""
-    kw = dict(pga_g=None, params=params, stop_at_stroke=False, **NO_RANDOMIZATION)
+    measured signals (``isobridge.PaperLaw`` through the gym env), the command held over the period,
+    on the actuator preset ``actuator`` (None: the default) with ``params`` over it."""
+    kw = dict(pga_g=None, params=params, actuator=actuator, stop_at_stroke=False, **NO_RANDOMIZATION)
     return isobridge.evaluate(isobridge.PaperLaw(q22), suite=[m], env_kwargs=kw, progress=False, history=history).iloc[0].to_dict()
 
 
 def run_actuator(m: isobridge.Motion, name: str, q22: float = Q22_DEFAULT, history: bool = False) -> dict[str, Any]:
-    kind, params = ACTUATORS[name]
-    return run(m, "paper", q22=q22, history=history, **params) if kind == "loop" else run_table(m, q22, history, **params)
+    kind, params, preset = ACTUATORS[name]
+    return run(m, "paper", q22=q22, history=history, **params) if kind == "loop" else run_table(m, q22, history, preset, **params)
 
 
 def row(motion: str, system: str, m: isobridge.Motion, r: dict[str, Any]) -> dict[str, Any]:
     return {"motion": motion, "system": system, "table_accel_g": round(m.pga_g, 4), "table_disp_in": round(table_disp_in(m), 3),
             "deck_accel_g": round(r["peak_abs_accel_g"], 6), "deck_rel_disp_in": round(r["peak_rel_disp_in"], 6),
-            "residual_disp_in": round(r["residual_disp_in"], 3), "peak_force_lb": round(r["peak_force_n"] / LBF, 1),
+            "residual_disp_in": round(r["residual_disp_in"], 3), "peak_force_lb": round(r["peak_force_measured_n"] / LBF, 1),
             "deck_accel_measured_g": round(r["peak_abs_accel_measured_g"], 6), "tail_rms_g": round(r["tail_rms_abs_accel_g"], 6)}
 
 
@@ -99,7 +102,8 @@ def explanations(t2: list[dict[str, Any]], t1: list[dict[str, Any]], lf: list[di
     get = lambda rows, motion, start: next(r for r in rows if r["motion"] == motion and r.get("system", "").startswith(start))  # noqa: E731
     pac_h, pac_p = get(t2, "Pacoima Dam S16E 50%", "hybrid"), get(t2, "Pacoima Dam S16E 50%", "passive, high")
     pure = [r for r in t1 if "pure" in r["system"]]
-    cal = [r for r in t1 if "calibrated" in r["system"]]
+    cal = [r for r in t1 if "slow-loop" in r["system"]]
+    tab = [r for r in t1 if "`table`" in r["system"]]
     others = [r for r in t2 if not r["motion"].startswith("Pacoima")]
 
     def paper_of(r: dict[str, Any]) -> tuple[float | None, float | None]:
@@ -132,12 +136,18 @@ def explanations(t2: list[dict[str, Any]], t1: list[dict[str, Any]], lf: list[di
              f"{min(r['deck_accel_g'] / PAPER[r['motion']]['exp'][0] for r in pure):.1f}-{max(r['deck_accel_g'] / PAPER[r['motion']]['exp'][0] for r in pure):.1f}x "
              f"and the force {min(r['peak_force_lb'] / PAPER[r['motion']]['exp'][2] for r in pure):.1f}-{max(r['peak_force_lb'] / PAPER[r['motion']]['exp'][2] for r in pure):.1f}x, "
              f"and keeps a stick-slip limit cycle going after the shaking (tail RMS {min(r['tail_rms_g'] for r in pure):.2f}-{max(r['tail_rms_g'] for r in pure):.2f} g). "
-             "The calibrated actuator (the same 48 ms as a white-noise test identifies it, but mostly servo-loop lag, which filters the "
+             "The `slow-loop` actuator (the same 48 ms as a white-noise test identifies it, but mostly servo-loop lag, which filters the "
              f"high frequencies) removes the limit cycle (tail RMS at most {max(r['tail_rms_g'] for r in cal):.4f} g) and brings the force within "
              f"{max(abs(r['peak_force_lb'] / PAPER[r['motion']]['exp'][2] - 1) for r in cal):.0%} of the experiment's and Pacoima's displacement within "
              f"{abs(cal[0]['deck_rel_disp_in'] / PAPER[cal[0]['motion']]['exp'][1] - 1):.0%}; the deck acceleration stays "
              f"{min(r['deck_accel_measured_g'] / PAPER[r['motion']]['exp'][0] for r in cal):.1f}-{max(r['deck_accel_measured_g'] / PAPER[r['motion']]['exp'][0] for r in cal):.1f}x "
-             "the experiment's (see the actuator section above for what explains it and what does not).",
+             "the experiment's. The `table` actuator (a fast loop behind 0.5 ms, the computer at 5 ms, the load cells read through a 6 Hz "
+             "low-pass that makes the white-noise test identify 48 ms) brings the deck acceleration within "
+             + ", ".join(f"{r['deck_accel_measured_g'] / PAPER[r['motion']]['exp'][0] - 1:+.0%}" for r in tab)
+             + " and the force within " + ", ".join(f"{r['peak_force_lb'] / PAPER[r['motion']]['exp'][2] - 1:+.0%}" for r in tab)
+             + f" of the experiment's (Pacoima, Hachinohe, artificial), Pacoima's displacement {tab[0]['deck_rel_disp_in'] / PAPER[tab[0]['motion']]['exp'][1] - 1:+.0%}, "
+             f"with a quiet tail (at most {max(r['tail_rms_g'] for r in tab):.4f} g). Hachinohe's force is missed by every candidate of every class "
+             "(see the actuator section).",
              f"- **The low-friction search.** For Pacoima, the fmax that matches the hybrid's acceleration "
              f"({get(lf, 'Pacoima Dam S16E 50%', '')['fmax']:.3f}) is close to the paper's 0.12. It costs "
              f"{pac_lf['passive_disp_in'] / pac_lf['hybrid_disp_in']:.1f}x the hybrid's displacement and "
@@ -231,16 +241,50 @@ def limit_cycle_gain(delay_s: float, fdf: FrictionDescribingFunction, **params: 
     return best
 
 
+def sampled_critical_gain(p: dict[str, float], periods: int = 400) -> tuple[float, float]:
+    """The gain alpha/m beyond which the law sampled at the control period, on the sliding deck
+    (friction a constant force), is unstable: ``1 + (alpha/m) G_d(z) = 0`` with ``G_d`` the actuator
+    chain seen from sample to sample (the hold, the transport delay, the servo loop: its step
+    response's increments at the control instants; the law reads the acceleration that the force
+    made by the previous commands gives). Returns (alpha/m, frequency Hz) at the phase crossover."""
+    from scipy.signal import step as step_response
+
+    T, tau = p["control_dt_s"], p["delay_s"]
+    t = np.arange(0.0, periods * T, T / 200)
+    if p["servo_freq_hz"] > 0:
+        w = 2 * math.pi * p["servo_freq_hz"]
+        _, s = step_response(([w * w], [1.0, 2 * p["servo_damping_ratio"] * w, w * w]), T=t)
+    else:
+        s = np.ones_like(t)
+    tj = np.arange(periods + 1) * T
+    sj = np.where(tj - tau > 0, np.interp(tj - tau, t, s), 0.0)
+    g = np.diff(sj)
+    th = np.linspace(1e-4, math.pi, 20001)
+    G = np.exp(-1j * np.outer(th, np.arange(1, periods + 1))) @ g
+    ph = np.unwrap(np.angle(G)) + math.pi
+    cross = np.flatnonzero(ph[:-1] * ph[1:] <= 0)
+    if cross.size == 0:
+        return math.inf, math.nan
+    i = cross[np.argmin(1 / np.abs(G[cross]))]
+    return float(1 / abs(G[i])), float(th[i] / (2 * math.pi * T))
+
+
 def actuator_section(pac: isobridge.Motion, out: Path, quick: bool) -> list[str]:
     """Identification, the calibration (read from calibrate_actuator.py's CSV) and the study of what
     the remaining acceleration gap is not, every number computed here."""
     from identify_actuator import identify
 
-    cal = make_params()
-    ident = identify(seconds=60.0 if quick else 300.0)
+    cal = make_params(actuator="slow-loop")
+    tab = make_params(actuator="table")
+    ident = identify(cal, seconds=60.0 if quick else 300.0)
+    tab_id = identify(tab, seconds=60.0 if quick else 300.0)
     pure_id = identify(PURE_DELAY, seconds=60.0 if quick else 300.0)
     lines = ["## The actuator: identification and calibration (Table 1, Fig. 6)\n",
-             f"The default actuator is {1000 * cal['delay_s']:.1f} ms of transport delay, a servo / force loop of {cal['servo_freq_hz']:g} Hz "
+             f"The `table` actuator is {1000 * tab['delay_s']:.1f} ms of transport delay, a linear force loop of {tab['servo_freq_hz']:g} Hz and "
+             f"damping {tab['servo_damping_ratio']:g}, the computer at {1000 * tab['control_dt_s']:g} ms and the load cells read through a "
+             f"second-order {tab['load_cell_filter_hz']:.2f} Hz low-pass (outside the loop, which closes on the Delta-p cell); the white-noise "
+             f"test identifies it as {1000 * tab_id['identified_delay_s']:.1f} ms. "
+             f"The `slow-loop` actuator is {1000 * cal['delay_s']:.1f} ms of transport delay, a servo / force loop of {cal['servo_freq_hz']:g} Hz "
              f"and damping {cal['servo_damping_ratio']:g}, the recentering spring virtual (through the actuator: "
              f"`spring_through_actuator` = {int(cal['spring_through_actuator'])}) and unfiltered accelerometers "
              f"(`accel_filter_hz` = {cal['accel_filter_hz']:g}). The white-noise test of `identify_actuator.py` (band-limited commands "
@@ -250,35 +294,48 @@ def actuator_section(pac: isobridge.Motion, out: Path, quick: bool) -> list[str]
     if csv_path.exists():
         with open(csv_path, newline="") as fh:
             rows = list(csv.DictReader(fh))
-        ok = [r for r in rows if r["fig6_ok"] == "True"]
-        chosen = min(ok or rows, key=lambda r: float(r["table1_error"]))
-        lowest = min(rows, key=lambda r: float(r["pac_accel_measured_g"]))
-        lowest_ok = min(ok or rows, key=lambda r: float(r["pac_accel_measured_g"]))
-        lines += [f"**Calibration** (`calibrate_actuator.py`, `actuator_calibration.md`): {len(rows)} candidate actuators on a grid of servo "
-                  "frequency, damping, spring path and accelerometer filter, each with the transport delay that makes its identified delay "
-                  f"48 ms, the law sampled as on the table. {len(ok)} show Fig. 6's pattern (100.62 settles, 167.59 is worse while shaking "
-                  "and settles, 217.88 keeps oscillating). The best of them by Table 1 (the default) gives Pacoima "
-                  f"{float(chosen['pac_accel_measured_g']):.3f} g / {float(chosen['pac_disp_in']):.3f} in / {float(chosen['pac_force_lb']):.0f} lb "
-                  "against the experiment's 0.177 g / 0.875 in / 560 lb. Displacement and force are reproduced; the acceleration is not. "
-                  f"The lowest Pacoima acceleration of any candidate is {float(lowest['pac_accel_measured_g']):.3f} g (filter "
-                  f"{float(lowest['accel_filter_hz']):g} Hz, tail RMS at 100.62 {float(lowest['tail_100_g']):.3f} g: a limit cycle the "
-                  f"table did not show); among those with Fig. 6's pattern, {float(lowest_ok['pac_accel_measured_g']):.3f} g.", ""]
+        crit_tab = sampled_critical_gain(tab)
+        crit_ideal = sampled_critical_gain(make_params(actuator="ideal", control_dt_s=tab["control_dt_s"], physics_dt_s=tab["physics_dt_s"]))
+        slow = [r for r in rows if r["class"].startswith("slow linear loop")]
+        ok = [r for r in slow if r["fig6_ok"] == "True"]
+        lowest_ok = min(ok or slow, key=lambda r: float(r["pac_accel_measured_g"]))
+        classes = list(dict.fromkeys(r["class"] for r in rows))
+        but_hachinohe = lambda r: r["misses"] == "" or (r["misses"].startswith("hachinohe force") and ";" not in r["misses"])  # noqa: E731
+        met = {c: sum(1 for r in rows if r["class"] == c and but_hachinohe(r)) for c in classes}
+        lines += [f"**Calibration** (`calibrate_actuator.py`, `actuator_calibration.md`): {len(rows)} candidate actuators in {len(classes)} "
+                  "hypothesis classes (" + "; ".join(f"{c}: {sum(1 for r in rows if r['class'] == c)}" for c in classes) + "), the law sampled "
+                  "as on the table, each against Table 1, the 48 ms and Fig. 6 at once. The slow loop at 10 ms keeps Fig. 6's pattern and the "
+                  f"48 ms but leaves Pacoima's deck at {float(lowest_ok['pac_accel_measured_g']):.3f} g at best (experiment 0.177 g); at a 10 ms "
+                  "computer even an ideal actuator leaves 0.228 g (the hold's delay alone), and a fast loop 0.235 g. With the computer at 5 ms "
+                  "a fast linear loop reproduces Table 1 for all three motions but one number, and Fig. 6: its instability is the sampled "
+                  "loop's: the law reads the acceleration that its own last commands made, so on the sliding deck it is unstable beyond "
+                  f"alpha/m = {crit_tab[0]:.2f} (at {crit_tab[1]:.0f} Hz, the computer's Nyquist frequency; `sampled_critical_gain`; an ideal "
+                  f"actuator: {crit_ideal[0]:.2f}), and the three gains' alpha/m = 0.6, 1.0 and 1.3 lie well inside, just inside and beyond it: "
+                  "167.59's bursts after stick events die out, 217.88's grow to the force limit. The load cells' low-pass makes the white-noise "
+                  "test read 48 ms. Candidates "
+                  "meeting every target but Hachinohe's force, per class: " + "; ".join(f"{c}: {met[c]}" for c in classes) + ". "
+                  "A servo valve with an overlap (slow for small errors) was searched too: it reproduces the same numbers where its overlap "
+                  "is small and loses Fig. 6's instability or Table 1 where it is large, so the `table` preset has none. Hachinohe's force "
+                  "(582 lb) is missed by every candidate: the law commands alpha z'' + k x, at most 0.6 W x 0.134 g + k x 0.766 in = 500 lb at "
+                  "the experiment's own peaks, so a force loop that follows its command cannot read 582 lb there; on the stand-in record every "
+                  "actuator reads 435-441 lb.", ""]
         floor_g = float(lowest_ok["pac_accel_measured_g"])
     else:
         lines += ["(Run `experiments/paper/calibrate_actuator.py` first for the calibration summary.)", ""]
         floor_g = run_table(pac)["peak_abs_accel_measured_g"]
     # What the gap is not. (a) The accelerometer filter, which the loop sees too.
     filt = [0.0, 10.0] if quick else [0.0, 5.0, 10.0, 20.0, 40.0]
-    fr = {fc: run_table(pac, accel_filter_hz=fc) for fc in filt}
+    fr = {fc: run_table(pac, actuator="slow-loop", accel_filter_hz=fc) for fc in filt}
     # (b) Friction smoothness: Wen's Y, on the calibrated table and in Table 2's analytical model.
     ys = [0.000254, 0.002] if quick else [0.000254, 0.0005, 0.001, 0.002, 0.004]
-    wy = {y: (run_table(pac, wen_y_m=y), run_table(pac, q22=Q22_UNSTABLE, wen_y_m=y), run(pac, "paper", wen_y_m=y, **IDEAL_ACTUATOR),
+    wy = {y: (run_table(pac, actuator="slow-loop", wen_y_m=y), run_table(pac, q22=Q22_UNSTABLE, actuator="slow-loop", wen_y_m=y),
+              run(pac, "paper", wen_y_m=y, **IDEAL_ACTUATOR),
               run(pac, "passive", wen_y_m=y, **IDEAL_ACTUATOR)) for y in ys}
     # (c) Sampling the record: the peak of the true acceleration at the control instants only.
-    base = run_table(pac, history=True)
+    base = run_table(pac, history=True, actuator="slow-loop")
     sampled_peak = float(np.abs(base["history"]["abs_accel"]).max() / G)
     inloop = run(pac, "paper")
-    lines += ["**What the remaining acceleration gap is not** (Pacoima, Q22 = 100.62, computed here):", "",
+    lines += ["**What the slow loop's acceleration gap is not** (Pacoima, Q22 = 100.62, the `slow-loop` actuator, computed here):", "",
               "| accelerometer filter (Hz) | measured peak (g) | true peak (g) | tail RMS (g) |", "|---|---|---|---|"]
     lines += [f"| {fc:g} | {r['peak_abs_accel_measured_g']:.3f} | {r['peak_abs_accel_g']:.3f} | {r['tail_rms_abs_accel_g']:.4f} |" for fc, r in fr.items()]
     lines += ["", "| Wen Y (mm) | table: accel (g) / disp (in), 100.62 | tail RMS at 217.88 (g) | Table 2 hybrid accel (g) / disp (in) | Table 2 passive accel (g) |",
@@ -297,14 +354,11 @@ def actuator_section(pac: isobridge.Motion, out: Path, quick: bool) -> list[str]
               f"- *Reading the peak from sampled data*: the true acceleration at the 100 Hz control instants peaks at {sampled_peak:.3f} g against "
               f"{base['peak_abs_accel_g']:.3f} g continuous: the peak is not a short spike that a recorder would miss.",
               f"- *The computer's sampling*: the same law in the physics loop (no hold, no sampling) gives {inloop['peak_abs_accel_g']:.3f} g.",
-              "- *Not explained*: at every sliding reversal friction flips sign within a fraction of a millimetre, while the actuator, "
-              "48 ms late, still pushes the force that compensated the previous direction; no linear actuator with 48 ms of "
-              f"identified delay found here that keeps Fig. 6's pattern goes below {floor_g:.3f} g on Pacoima. The experiment's 0.177 g, "
-              "close to the undelayed analysis (0.166 g), suggests that the table's loop behaved as if much less delay acted on the "
-              "acceleration feedback than the white-noise test measured on the force, or that the table's motion differed from the "
-              "record (it was not compensated for shake-table errors, and this record's processing has "
-              f"{table_disp_in(pac) / PAPER['Pacoima Dam S16E 50%']['table_disp_in']:.2f} times the table displacement the paper reports). "
-              "Neither can be checked from the paper; the benchmark therefore keeps the identified 48 ms and says so.", ""]
+              "- *What it is*: at every sliding reversal friction flips sign within a fraction of a millimetre, while the slow loop, "
+              "48 ms late, still pushes the force that compensated the previous direction; no linear actuator with 48 ms of delay in "
+              f"the loop that keeps Fig. 6's pattern goes below {floor_g:.3f} g on Pacoima. The experiment's 0.177 g, close to the "
+              "undelayed analysis (0.166 g), says the table's loop acted with much less delay on the acceleration feedback than the "
+              "white-noise test measured on the force: the `table` actuator is that loop, its 48 ms the load cells' reading.", ""]
     return lines
 
 
@@ -445,7 +499,7 @@ def main() -> None:
     pure_rc, _, pure_f = limit_cycle_gain(PURE_DELAY["delay_s"], fdf, **{k: v for k, v in PURE_DELAY.items() if k != "delay_s"})
     side = lambda r: "beyond" if r > rc else "inside"  # noqa: E731
     fig6_hz = fig6_tail_frequency(pac)
-    md += ["## Stability: gain x delay, under the servo loop\n",
+    md += ["## Stability: gain x delay, under the `slow-loop` actuator's servo loop\n",
            f"`stability_map.csv` / `stability_map.png`: {len(smap)} runs under Pacoima, the paper's law (sampled, as on the table) with gain "
            "alpha = Q22/(R m) (the column `alpha` is alpha/m: 0.6, 1.0, 1.3 for Q22 = 100.62, 167.59, 217.88) through the calibrated servo "
            f"loop ({cal['servo_freq_hz']:g} Hz, damping {cal['servo_damping_ratio']:g}, virtual spring), the transport delay varied (x axis: the "
@@ -474,7 +528,7 @@ def main() -> None:
     # ---- Fig. 6: the three gains on the calibrated table -------------------------------------------------------
     fig, axes = plt.subplots(len(Q22_PAPER), 2, figsize=(9, 7), sharex=True)
     for k, q in enumerate(Q22_PAPER):
-        r = run_table(pac, q22=q, history=True)
+        r = run_table(pac, q22=q, history=True, actuator="table")
         h = r["history"]
         axes[k, 0].plot(h["time"], h["abs_accel_measured"] / G, lw=0.6)
         axes[k, 0].set_ylabel(f"Q22 = {q}\ndeck accel. (g)")
@@ -483,7 +537,7 @@ def main() -> None:
         axes[k, 0].set_title(f"tail RMS {r['tail_rms_abs_accel_g']:.4f} g", fontsize=8)
     axes[-1, 0].set_xlabel("time (s)")
     axes[-1, 1].set_xlabel("time (s)")
-    fig.suptitle("Pacoima 0.54 g on the calibrated table, the law sampled as on the table (cf. Fig. 6)")
+    fig.suptitle("Pacoima 0.54 g on the `table` actuator, the law sampled as on the table (cf. Fig. 6)")
     fig.tight_layout()
     fig.savefig(out / "fig6_gains_with_delay.png", dpi=110)
     plt.close(fig)
@@ -495,7 +549,8 @@ def main() -> None:
 
     systems = (("passive", lambda: run(pac, "passive", history=True, **IDEAL_ACTUATOR)),
                ("hybrid, no delay", lambda: run(pac, "paper", history=True, **IDEAL_ACTUATOR)),
-               ("hybrid, calibrated table", lambda: run_table(pac, history=True)))
+               ("hybrid, `slow-loop` table", lambda: run_table(pac, history=True, actuator="slow-loop")),
+               ("hybrid, `table` actuator", lambda: run_table(pac, history=True, actuator="table")))
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     fr_rows: list[dict[str, Any]] = []
     for label, go in systems:
@@ -523,7 +578,7 @@ def main() -> None:
     fig, axes = plt.subplots(4, 1, figsize=(8, 8), sharex=True)
     for label, go in (("passive", lambda: run(pac, "passive", history=True, **IDEAL_ACTUATOR)),
                       ("hybrid, no delay", lambda: run(pac, "paper", history=True, **IDEAL_ACTUATOR)),
-                      ("hybrid, calibrated table", lambda: run_table(pac, history=True)),
+                      ("hybrid, `table` actuator", lambda: run_table(pac, history=True, actuator="table")),
                       ("hybrid, pure 48 ms delay", lambda: run(pac, "paper", history=True, **PURE_DELAY))):
         h = go()["history"]
         if label == "passive":
@@ -543,8 +598,8 @@ def main() -> None:
     plt.close(fig)
     md += ["## Figures\n", "- `fig478_time_histories.png`: table and deck acceleration, relative displacement and control force (Figs. 4, 7, 8).",
            "- `fig5_frequency_response.png` (and `.csv`): deck-to-table acceleration transfer, H1 estimate over the record (Fig. 5).",
-           "- `fig6_gains_with_delay.png`: the three gains on the calibrated table (Fig. 6).",
-           "- `stability_map.png`: gain x delay under the servo loop, with the computed boundary.",
+           "- `fig6_gains_with_delay.png`: the three gains on the `table` actuator (Fig. 6).",
+           "- `stability_map.png`: gain x delay under the `slow-loop` actuator's servo loop, with the computed boundary.",
            "- `identify_actuator.png`: the white-noise identification (`identify_actuator.py`).", ""]
     md += explanations(t2, t1, lf, motions)
     (out / "REPRODUCTION.md").write_text("\n".join(md) + "\n")

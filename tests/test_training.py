@@ -366,15 +366,18 @@ def test_compare_quick_writes_the_documented_tables(tmp_path):
         assert (tmp_path / f).is_file(), f
     text = (tmp_path / "RESULTS.md").read_text()
     assert "## Who wins where" in text and "**predictor**" in text
-    # the target is decided from the numbers, and the floor is reported under both actuators
+    # the target is decided from the numbers, and the floor is reported under every actuator preset
     assert "The target is **met**" in text or "The target is **missed**" in text
     floors = pd.read_csv(tmp_path / "floor.csv")
-    assert set(floors.actuator) == {"calibrated actuator", "pure delay"}
+    from isobridge.params import ACTUATORS, DEFAULT_ACTUATOR
+
+    assert list(dict.fromkeys(floors.actuator)) == [DEFAULT_ACTUATOR] + [a for a in ACTUATORS if a != DEFAULT_ACTUATOR]
     assert set(floors.controller) >= {"passive", "predictor"} and "passive-lowfriction" not in set(floors.controller)
     p = floors.set_index(["actuator", "controller"])
-    assert p.loc[("pure delay", "passive"), "J1"] == pytest.approx(1.0) and p.loc[("pure delay", "passive"), "floor_reached"] == pytest.approx(0.0)
-    # the pure delay is a different actuator: the predictor's J1 moves
-    assert p.loc[("pure delay", "predictor"), "J1"] != p.loc[("calibrated actuator", "predictor"), "J1"]
+    for a in ACTUATORS:
+        assert p.loc[(a, "passive"), "J1"] == pytest.approx(1.0) and p.loc[(a, "passive"), "floor_reached"] == pytest.approx(0.0)
+    # each is a different actuator: the predictor's J1 moves
+    assert len({p.loc[(a, "predictor"), "J1"] for a in ACTUATORS}) == len(ACTUATORS)
 
 
 @pytest.mark.parametrize("name", ["predictor", "paper", "paper-retuned"])

@@ -14,8 +14,8 @@ Writes into ``experiments/results/comparison/`` (or ``--out``):
   mean over training seeds of the per-seed means, +- the std across training seeds;
 - ``per_model.csv``: every trained model on its own;
 - ``per_record.csv``: J1 (peak accel / passive) per test record, mean over seeds;
-- ``floor.csv``: per model, J1, the friction-reversal floor and the way to it, under the calibrated
-  actuator and under the pure delay (every ranked contender run again with ``PURE_DELAY``);
+- ``floor.csv``: per model, J1, the friction-reversal floor and the way to it, under every actuator
+  preset (``isobridge.params.ACTUATORS``: every ranked contender run again under each);
 - ``bars.png``, ``time_history.png``; ``RESULTS.md``: who wins where, from the numbers above, and
   whether the learned-policy target (J1 <= 0.90 x the best classical law's) is met.
 
@@ -44,6 +44,7 @@ import math
 import os
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -53,7 +54,7 @@ from isobridge.registry import BASELINE_NAMES, baseline, controller, tuned
 from isobridge.benchmark import admissible, disp_limit, floor_reached, model_dirs as finished_runs, paired_ratio, with_j
 from isobridge.draws import NO_RANDOMIZATION, actuator_ranges, describe
 from isobridge.evaluation import evaluate
-from isobridge.params import make_params
+from isobridge.params import ACTUATORS, DEFAULT_ACTUATOR, make_params
 from isobridge.splits import split_motions
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # experiments/: the shared helper
@@ -63,9 +64,6 @@ OUT = os.path.join(ROOT, "experiments", "results", "comparison")
 SEEDS = (0, 1, 2, 3, 4)
 HISTORY_RECORD = "fema:farfield:7:a"  # Kobe, Nishi-Akashi: a test-split record
 HISTORY_PGA = 0.5
-#: The pure-delay variant (docs/MODEL.md): no servo loop, the spring real; the identified delay
-#: drawn per episode is then a transport delay.
-PURE_DELAY = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
 #: The learned-policy target: J1 at most this times the best classical law's.
 TARGET_FACTOR = 0.90
 
@@ -101,14 +99,18 @@ def add_ratios(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
 
 
 def run_all(seeds: list[int], models_root: str, n_records: int | None, max_models: int | None,
-            overrides: dict[str, float] | None = None, names: tuple[str, ...] = BASELINE_NAMES) -> tuple[pd.DataFrame, dict[str, str]]:
-    """Every baseline of ``names`` and every model on the test split; ``overrides``: parameters
-    changed from the defaults for all of them (as ``isobridge bench --set`` does)."""
+            overrides: dict[str, float] | None = None, names: tuple[str, ...] = BASELINE_NAMES,
+            actuator: str | None = None) -> tuple[pd.DataFrame, dict[str, str]]:
+    """Every baseline of ``names`` and every model on the test split, on the actuator preset
+    ``actuator`` (None: the default); ``overrides``: parameters changed from it for all of them (as
+    ``isobridge bench --set`` does)."""
     motions = split_motions("test")
     if n_records is not None:
         motions = motions[:n_records]
-    p = make_params(overrides) if overrides else None  # in full, for the classical laws; the env gets what was changed
-    extra = {"params": dict(overrides)} if overrides else {}
+    p = make_params(overrides, actuator=actuator) if (overrides or actuator) else None  # in full, for the classical laws; the env gets what was changed
+    extra: dict[str, Any] = {"params": dict(overrides)} if overrides else {}
+    if actuator is not None:
+        extra["actuator"] = actuator
     frames = []
     kinds: dict[str, str] = {}
     for name in names:
@@ -444,10 +446,13 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.time()
     df, kinds = run_all(seeds, args.models, n_records, 1 if args.quick else None)
     summary, per_model = summarize(df, kinds)
-    # The ranked contenders again under the pure delay, for the floor table.
-    pure, _ = run_all(seeds, args.models, n_records, 1 if args.quick else None, overrides=PURE_DELAY,
-                      names=tuple(n for n in BASELINE_NAMES if not baseline(n).in_loop))
-    floors = pd.concat([floor_rows(df, "calibrated actuator"), floor_rows(pure, "pure delay")], ignore_index=True)
+    # The ranked contenders again under every other actuator preset, for the floor table.
+    ranked = tuple(n for n in BASELINE_NAMES if not baseline(n).in_loop)
+    blocks = [floor_rows(df, DEFAULT_ACTUATOR)]
+    for name in (a for a in ACTUATORS if a != DEFAULT_ACTUATOR):
+        other, _ = run_all(seeds, args.models, n_records, 0 if args.quick else None, names=ranked, actuator=name)  # quick: the laws alone
+        blocks.append(floor_rows(other, name))
+    floors = pd.concat(blocks, ignore_index=True)
     floors.to_csv(os.path.join(args.out, "floor.csv"), index=False)
     n_rec = df.record.nunique()
     df.drop(columns=[c for c in ("history",) if c in df]).to_csv(os.path.join(args.out, "episodes.csv"), index=False)
@@ -519,9 +524,9 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "The floor is `fmax g` over the passive peak on the same episode: the deck's acceleration while the bearings slide at full "
         "friction, which a causal law behind the actuator's delay cannot cancel at each velocity reversal. \"Way to the floor\" is "
         "(1 - mean J1) / (1 - mean floor): 0 is passive, 1 is the floor (`isobridge bench` reports both). Every ranked contender "
-        "ran twice: on the calibrated actuator (the default, as above) and on the pure delay (`servo_freq_hz = 0`, "
-        "`spring_through_actuator = 0`: the identified delay as a bare transport delay, the spring real; the learned models were "
-        "trained on the calibrated actuator only).",
+        f"ran under every actuator preset (`isobridge params --actuator NAME`): `{DEFAULT_ACTUATOR}` (the default, as above), "
+        + ", ".join(f"`{a}` ({ACTUATORS[a]['summary']})" for a in ACTUATORS if a != DEFAULT_ACTUATOR)
+        + f"; the learned models were trained on `{DEFAULT_ACTUATOR}` only, at its control period.",
         "",
         floors,
         "## Summary",

@@ -93,12 +93,6 @@ impl BridgeParams {
         BridgeParams::default().with_actuator("pure-delay").expect("a preset")
     }
 
-    /// The slow linear servo loop behind 8.8 ms at 10 ms (the `slow-loop` preset,
-    /// `isobridge/SlidingBridge-v0`).
-    pub fn slow_loop() -> Self {
-        BridgeParams::default().with_actuator("slow-loop").expect("a preset")
-    }
-
     /// These parameters with the actuator preset `name`'s fields.
     pub fn with_actuator(self, name: &str) -> Result<BridgeParams, String> {
         let preset = actuator_preset(name)?;

@@ -405,8 +405,16 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         print("the `table` preset is the calibration's choice")
         return 0
-    write_csv(out / "actuator_calibration.csv", [{k: v for k, v in r.items()} for r in rows])
-    md = markdown(rows, chosen, lambda r: bursts({k: r[k] for k in FIELDS}, ms["Pacoima Dam S16E 50%"]))
+    write_csv(out / "actuator_calibration.csv", rows)
+    seen: dict[tuple[float, ...], dict[str, float]] = {}  # the chosen is also its class's best: run it once
+
+    def bursts_of(r: dict[str, Any]) -> dict[str, float]:
+        key = tuple(r[k] for k in FIELDS)
+        if key not in seen:
+            seen[key] = bursts(dict(zip(FIELDS, key)), ms["Pacoima Dam S16E 50%"])
+        return seen[key]
+
+    md = markdown(rows, chosen, bursts_of)
     (out / "actuator_calibration.md").write_text(md)
     print(md)
     print("presets:", ", ".join(ACTUATORS))

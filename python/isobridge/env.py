@@ -15,7 +15,7 @@ import isobridge._core as _core
 from .draws import DEFAULT_RANGES, NO_RANDOMIZATION, PRESET, actuator_ranges  # noqa: F401  (NO_RANDOMIZATION: re-exported)
 from .motions import Motion, MotionView, resolve
 from .suites import suite as load_suite
-from .params import DEFAULT_ACTUATOR, RK4, G, actuator_fields, default_params, is_real, make_params, params_json
+from .params import DEFAULT_ACTUATOR, RK4, G, default_params, is_real, make_params, params_json
 from .simulate import summarize
 
 #: The environment's id in gymnasium's registry (and Ray's: :mod:`isobridge.rllib`).
@@ -333,7 +333,6 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
         df_drawn = (fmin_range is not None or df_range is not None) and not (isinstance(params, Mapping) and "df" in params)
         given = with_drawn_df(params) if df_drawn else params
         self.actuator = DEFAULT_ACTUATOR if actuator is None else actuator
-        actuator_fields(self.actuator)  # a ValueError naming the presets
         self.base_params = make_params(given, actuator=self.actuator)
         self.actuator_ranges = actuator_ranges(self.actuator)
         given_draws = {"fmax_range": fmax_range, "fmin_range": fmin_range, "df_range": df_range,

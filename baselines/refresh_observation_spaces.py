@@ -40,7 +40,7 @@ def refresh(zip_path: str, space: object) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from isobridge.env import SlidingBridgeEnv
+    from isobridge.env import SlidingBridgeEnv, env_kwargs_of
 
     root = (argv or sys.argv[1:] or [os.path.join(ROOT, "baselines", "models")])[0]
     for meta_path in sorted(glob.glob(os.path.join(root, "*", "seed*", "meta.json"))):
@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
             continue
         with open(meta_path) as f:
             meta = json.load(f)
-        kwargs = dict(meta["env_kwargs"], n_pending=meta["n_pending"])
+        kwargs = dict(env_kwargs_of(meta), n_pending=meta["n_pending"])
         kwargs.pop("window_s", None)
         kwargs.pop("max_episode_steps", None)
         space = SlidingBridgeEnv(**kwargs).observation_space

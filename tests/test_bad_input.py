@@ -195,7 +195,7 @@ def test_ctrl_c_stops_a_long_simulate_within_a_second(tmp_path):
 
 
 def test_long_history_is_refused_not_allocated():
-    env = gym.make("isobridge/SlidingBridge-v0", suite=[isobridge.synthetic(0, duration_s=40.0)], record_history=True,
+    env = gym.make("isobridge/SlidingBridge-v1", suite=[isobridge.synthetic(0, duration_s=40.0)], record_history=True,
                    params={"physics_dt_s": 1e-6, "control_dt_s": 1e-6, "tail_s": 0.0}, n_pending=0)
     with pytest.raises(ValueError, match="history of .* GB"):
         env.reset(seed=0)
@@ -211,7 +211,7 @@ def test_every_parameter_at_its_extremes(name):
     motion = isobridge.synthetic(0, duration_s=1.0, rise_s=0.2, strong_end_s=0.6)
     for v in EXTREMES:
         try:
-            env = gym.make("isobridge/SlidingBridge-v0", suite=[motion], params={name: v, "tail_s": 0.2} if name != "tail_s" else {name: v})
+            env = gym.make("isobridge/SlidingBridge-v1", suite=[motion], params={name: v, "tail_s": 0.2} if name != "tail_s" else {name: v})
             obs, _ = env.reset(seed=0)
         except ValueError as e:
             assert name in str(e), (name, v, str(e))
@@ -232,10 +232,10 @@ def test_cli_parameter_extremes_are_one_line(capsys, bad):
 
 def test_env_configuration_errors_come_at_make():
     for kw, needle in ((dict(reward_weights={"accel": math.nan}), "reward weight `accel`"),
-                       (dict(params={"physics_dt_s": 1e-6, "control_dt_s": 1e-6}), "control_dt_s"),
+                       (dict(actuator="slow-loop", params={"physics_dt_s": 1e-6, "control_dt_s": 1e-6}), "control_dt_s"),  # 56 ms of past commands
                        (dict(n_pending=10**6), "n_pending")):
         with pytest.raises(ValueError, match=needle):
-            gym.make("isobridge/SlidingBridge-v0", **kw)
+            gym.make("isobridge/SlidingBridge-v1", **kw)
 
 
 # -- model folders --------------------------------------------------------------------------------
@@ -364,7 +364,7 @@ def test_convert_model_is_the_explicit_trust_step(tmp_path, capsys):
     d = _copy(SHIPPED_PPO, tmp_path / "m")
     new = load_model(d)
     norm = json.loads((d / "normalization.json").read_text())
-    venv = VecNormalize(DummyVecEnv([lambda: gym.make("isobridge/SlidingBridge-v0")]), norm_obs=True)
+    venv = VecNormalize(DummyVecEnv([lambda: gym.make("isobridge/SlidingBridge-v1")]), norm_obs=True)
     venv.obs_rms = RunningMeanStd(shape=(len(norm["obs_mean"]),))
     venv.obs_rms.mean, venv.obs_rms.var, venv.obs_rms.count = np.array(norm["obs_mean"]), np.array(norm["obs_var"]), norm["count"]
     venv.clip_obs, venv.epsilon = norm["clip_obs"], norm["epsilon"]
@@ -516,7 +516,7 @@ def test_train_out_paths_that_would_fail_after_training(tmp_path, monkeypatch):
 
 def test_python_api_misuse_is_a_value_error_naming_it():
     motion = isobridge.synthetic(0, duration_s=1.0, rise_s=0.2, strong_end_s=0.6)
-    make = lambda **kw: gym.make("isobridge/SlidingBridge-v0", suite=[motion], **kw)  # noqa: E731
+    make = lambda **kw: gym.make("isobridge/SlidingBridge-v1", suite=[motion], **kw)  # noqa: E731
     for kw, needle in ((dict(params=[1, 2]), "parameters must be a mapping"), (dict(reward_weights=[1]), "`reward_weights` must be a mapping"),
                        (dict(pga_g=None, scale=(-1e308, 1e308)), "`scale`"), (dict(reward_weights={"termination_per_step": 1e308}), "termination_per_step"),
                        (dict(inloop_q22=1e308), "inloop_q22")):

@@ -30,8 +30,13 @@ def test_params_json():
     for k in PARAM_KEYS:
         assert isinstance(p[k], float), k
     assert p["weight_n"] == pytest.approx(22241.1, abs=0.1)
-    assert p["period_s"] == 2.0 and p["delay_s"] == 0.0088
-    assert (p["servo_freq_hz"], p["servo_damping_ratio"], p["spring_through_actuator"], p["accel_filter_hz"]) == (8.0, 0.9, 1.0, 0.0)
+    # The default actuator is the table's; the former one is a preset.
+    assert p["period_s"] == 2.0 and p["delay_s"] == 0.0005 and p["control_dt_s"] == 0.005
+    assert (p["servo_freq_hz"], p["servo_damping_ratio"], p["spring_through_actuator"], p["accel_filter_hz"], p["load_cell_filter_hz"]) == (100.0, 0.7, 1.0, 0.0, 6.007)
+    r = cli("params", "--actuator", "slow-loop", "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert (s["delay_s"], s["servo_freq_hz"], s["servo_damping_ratio"], s["load_cell_filter_hz"], s["control_dt_s"]) == (0.0088, 8.0, 0.9, 0.0, 0.01)
     assert p["friction_rate_s_per_m"] == pytest.approx(6 / 0.0254)
     assert p["force_limit_n"] == pytest.approx(24465.2, abs=0.1)
 
@@ -46,7 +51,7 @@ def test_simulate_json(pacoima):
     assert out["pga_g"] == pytest.approx(0.54)
     assert out["params"]["delay_s"] == 0.0
     assert out["diverged"] is False
-    assert out["equivalent_delay_s"] == pytest.approx(0.0392, abs=5e-4)  # the servo loop and the hold alone
+    assert out["equivalent_delay_s"] == pytest.approx(0.0475, abs=5e-4)  # the loop, the load cells and the hold alone
     assert 0 < out["peak_force_over_weight"] < 0.12
 
 

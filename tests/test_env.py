@@ -12,8 +12,8 @@ from isobridge import PaperLaw
 from isobridge.registry import IDEAL_ACTUATOR
 from isobridge.env import NO_RANDOMIZATION, SlidingBridgeEnv
 
-#: The former default actuator: a pure transport delay, nothing drawn but the transport delay.
-PURE = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
+#: A pure transport delay, nothing drawn but the transport delay (over the slow loop's 10 ms computer).
+PURE = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0, "load_cell_filter_hz": 0.0, "control_dt_s": 0.01}
 
 
 def make(**kw):
@@ -61,17 +61,22 @@ def test_same_seed_same_episode_bit_for_bit():
     assert not np.array_equal(a[0], c[0])
 
 
-def test_reset_draws_randomization_in_ranges():
-    env = make()
+@pytest.mark.parametrize("actuator", ["table", "slow-loop"])
+def test_reset_draws_randomization_in_ranges(actuator):
+    env = make(actuator=actuator)
     seen = []
     for s in range(300):
         _, info = env.reset(seed=s)
         assert 0.17 <= info["fmax"] <= 0.22
         # The friction at rest, fmax - df, is drawn from the Teflon band: never zero.
         assert 0.01 <= info["fmax"] - info["df"] <= 0.06
-        assert 0.040 <= info["equivalent_delay_s"] <= 0.056
-        assert 0.0 <= info["delay_s"] <= info["equivalent_delay_s"]
-        assert 6.5 <= info["servo_freq_hz"] <= 9.5 and 0.75 <= info["servo_damping_ratio"] <= 1.05
+        if actuator == "slow-loop":
+            assert 0.040 <= info["equivalent_delay_s"] <= 0.056
+            assert 0.0 <= info["delay_s"] <= info["equivalent_delay_s"]
+            assert 6.5 <= info["servo_freq_hz"] <= 9.5 and 0.75 <= info["servo_damping_ratio"] <= 1.05
+        else:  # the table's transport delay and loop; the load cells (most of its 48 ms) are not drawn
+            assert 0.0005 <= info["delay_s"] <= 0.002 and 0.045 <= info["equivalent_delay_s"] <= 0.050
+            assert 85 <= info["servo_freq_hz"] <= 125 and 0.6 <= info["servo_damping_ratio"] <= 0.8
         assert 0.2 <= info["pga_g"] <= 0.6 + 1e-12
         seen.append((info["record"], info["fmax"], info["delay_s"]))
     assert len(set(seen)) == 300
@@ -80,6 +85,7 @@ def test_reset_draws_randomization_in_ranges():
 
 
 def test_friction_and_delay_draw_options_are_checked():
+    make = lambda **kw: globals()["make"](actuator="slow-loop", **kw)  # noqa: E731  (the identified delay's draws)
     with pytest.raises(ValueError, match="df_range"):
         make(df_range=(0.16, 0.19))  # df could exceed fmax (the old capped draw)
     env = make(df_range=(0.10, 0.12), fmin_range=None)
@@ -132,6 +138,7 @@ def test_observation_is_markov_in_the_delay_line():
 
 def test_truncation_at_record_plus_tail_and_metrics_in_info():
     env = make(params={"tail_s": 2.0})
+    assert env.unwrapped.base_params["control_dt_s"] == 0.005
     obs, info = env.reset(seed=0)
     n = 0
     while True:
@@ -141,7 +148,7 @@ def test_truncation_at_record_plus_tail_and_metrics_in_info():
         if term or trunc:
             break
     assert trunc and not term
-    assert n == round((20.0 + 2.0) / 0.01)
+    assert n == round((20.0 + 2.0) / 0.005)
     m = info["episode_metrics"]
     assert m["energy_balance_error"] < 0.01
     assert m["peak_abs_accel_g"] > 0
@@ -327,8 +334,10 @@ def test_the_draw_schema_is_the_one_definition():
     for s in (1, 2, 3):  # nothing but the record drawn
         info = env.reset(seed=s)[1]
         assert all(info[k] == first[k] for k in keys)
-    assert "40-56 ms" in describe() and "0.01-0.06" in describe() and describe({"fmax_range": None}).count("fmax (measured)") == 0
-    assert DEFAULT_RANGES["equivalent_delay_range_s"] == PRESET and actuator_ranges(DEFAULT_ACTUATOR)["equivalent_delay_range_s"] == (0.040, 0.056)
+    assert "0.5-2 ms" in describe() and "0.01-0.06" in describe() and describe({"fmax_range": None}).count("fmax (measured)") == 0
+    assert "40-56 ms" in describe(actuator="slow-loop")
+    assert DEFAULT_RANGES["equivalent_delay_range_s"] == PRESET and actuator_ranges(DEFAULT_ACTUATOR)["delay_range_s"] == (0.0005, 0.002)
+    assert actuator_ranges("slow-loop")["equivalent_delay_range_s"] == (0.040, 0.056)
 
 
 def test_the_inloop_controller_crosses_as_its_serde_enum():

@@ -305,7 +305,7 @@ def test_raw_loop_runs_a_fixed_number_of_steps_and_names_a_bad_flag(gm_dir):
     ensure_rust_bench()
     rec = str(gm_dir / "RSN1111_KOBE_NIS000.AT2")
     run = lambda *a: subprocess.run([str(RUST_BENCH), "16", "0", *a, rec], capture_output=True, text=True, timeout=120)  # noqa: E731
-    for args in (["--steps=7"], ["--params={\"wen_map\":1,\"physics_dt_s\":0.002}", "--steps=7", "--same-rows"]):
+    for args in (["--steps=7"], ["--params={\"wen_map\":1,\"physics_dt_s\":0.002,\"control_dt_s\":0.01,\"servo_freq_hz\":8}", "--steps=7", "--same-rows"]):
         r = run(*args)
         assert r.returncode == 0, r.stderr
         assert json.loads(r.stdout)["batch_steps"] == 7, r.stdout

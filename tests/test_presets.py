@@ -24,7 +24,7 @@ def cli(*args: str) -> subprocess.CompletedProcess[str]:
 
 
 def test_the_presets_and_the_default():
-    assert list(ACTUATORS) == ["slow-loop", "table", "pure-delay", "ideal"]
+    assert list(ACTUATORS) == ["table", "slow-loop", "pure-delay", "ideal"]
     assert set(ACTUATOR_RANGES) == set(ACTUATORS)
     assert make_params(actuator=DEFAULT_ACTUATOR) == default_params()
     for name in ACTUATORS:
@@ -42,7 +42,7 @@ def test_the_presets_and_the_default():
 def test_single_fields_go_on_top_of_a_preset():
     p = make_params({"servo_freq_hz": 90.0}, actuator="table", fmax=0.2)
     assert (p["servo_freq_hz"], p["fmax"], p["load_cell_filter_hz"]) == (90.0, 0.2, 6.007)
-    with pytest.raises(ValueError, match="unknown actuator 'fast'.*slow-loop, table, pure-delay, ideal"):
+    with pytest.raises(ValueError, match="unknown actuator 'fast'.*table, slow-loop, pure-delay, ideal"):
         make_params(actuator="fast")
 
 
@@ -85,9 +85,10 @@ def test_a_parameter_set_on_a_preset_fixes_its_draw():
 
 def test_describe_reads_the_actuators_draws():
     assert "servo loop frequency 85-125 Hz" in describe(actuator="table")
-    assert "identified actuator delay (48 ms measured) 40-56 ms" in describe()
+    assert "identified actuator delay (48 ms measured) 40-56 ms" in describe(actuator="slow-loop")
+    assert describe() == describe(actuator="table")  # the default
     assert "servo" not in describe(actuator="ideal") and "delay" not in describe(actuator="ideal")
-    assert describe({"servo_freq_range_hz": PRESET}, actuator="slow-loop") == describe()
+    assert describe({"servo_freq_range_hz": PRESET}, actuator="slow-loop") == describe(actuator="slow-loop")
 
 
 def test_the_cli_names_the_presets():
@@ -107,3 +108,22 @@ def test_the_cli_names_the_presets():
     assert out["params"]["servo_freq_hz"] == 0.0 and out["params"]["delay_s"] == 0.0
     for sub in ("bench", "evaluate", "simulate"):
         assert "--actuator" in cli(sub, "--help").stdout, sub
+
+
+@pytest.mark.filterwarnings("ignore:.*SlidingBridge-v0 is out of date:DeprecationWarning")
+def test_v0_stays_registered_as_the_slow_loop():
+    """Published numbers stay reproducible: -v0 is -v1 with the slow loop, bit for bit, single and vector."""
+    assert list(isobridge.env.ENV_IDS) == [isobridge.ENV_ID, "isobridge/SlidingBridge-v0"] and isobridge.ENV_ID.endswith("-v1")
+    old = gym.make("isobridge/SlidingBridge-v0", suite="validation")
+    new = gym.make(isobridge.ENV_ID, actuator="slow-loop", suite="validation")
+    assert old.unwrapped.base_params == new.unwrapped.base_params and old.unwrapped.base_params["control_dt_s"] == 0.01
+    o1, i1 = old.reset(seed=4)
+    o2, i2 = new.reset(seed=4)
+    assert np.array_equal(o1, o2) and i1["servo_freq_hz"] == i2["servo_freq_hz"] < 10
+    for _ in range(50):
+        a = np.array([0.05], np.float32)
+        assert np.array_equal(old.step(a)[0], new.step(a)[0])
+    v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=2, suite="validation")
+    assert np.array_equal(v.reset(seed=4)[0][0], o1)
+    # A user's actuator still wins over -v0's default.
+    assert gym.make("isobridge/SlidingBridge-v0", actuator="table").unwrapped.base_params["control_dt_s"] == 0.005

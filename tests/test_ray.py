@@ -141,7 +141,7 @@ def test_cli_bench_ray_and_tune_designs(tmp_path):
     designs = []
     for name in ("ZE_ppo", "CA_cma"):
         doc = yaml.safe_load((ROOT / "baselines" / "designs" / f"{name}.yml").read_text())
-        hp = doc[ENV_ID]
+        hp = doc["isobridge/SlidingBridge-v0"]  # the design study ran on -v0 (its files train it again, on slow-loop)
         hp.update(n_envs=2, eval_seeds=[0])
         if name.endswith("ppo"):
             hp.update(n_steps=64, batch_size=64, n_epochs=1)

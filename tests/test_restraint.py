@@ -23,7 +23,7 @@ class Push:
 
 
 def test_the_stop_holds_the_deck_and_the_episode_goes_on():
-    env = gym.make("isobridge/SlidingBridge-v0", pga_g=0.5)
+    env = gym.make("isobridge/SlidingBridge-v1", pga_g=0.5)
     env.reset(seed=3, options={"record": 0})
     steps, info, contacts = 0, {}, False
     while True:
@@ -40,7 +40,7 @@ def test_the_stop_holds_the_deck_and_the_episode_goes_on():
     assert m["energy_balance_error"] < 1e-5
     assert steps == env.unwrapped._episode.n_steps
     # Ending at the stroke stays available for training, and is refused where episodes are scored.
-    env = gym.make("isobridge/SlidingBridge-v0", pga_g=0.5, stop_at_stroke=True)
+    env = gym.make("isobridge/SlidingBridge-v1", pga_g=0.5, stop_at_stroke=True)
     env.reset(seed=3, options={"record": 0})
     while True:
         *_, terminated, truncated, info = env.step(np.array([0.6], np.float32))

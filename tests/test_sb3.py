@@ -21,7 +21,7 @@ def test_same_step_reset_terminal_observation_and_truncation():
     obs = venv.reset()
     assert not np.shares_memory(obs, venv.venv._obs)  # what SB3 holds must not alias our buffers
     seen = False
-    for _ in range(130):
+    for _ in range(260):  # 1.2 s episodes at 5 ms
         venv.step_async(np.zeros((2, 1), np.float32))
         obs, rew, dones, infos = venv.step_wait()
         for out in (obs, rew, dones):
@@ -86,7 +86,7 @@ def test_the_fused_step_equals_the_gymnasium_vector_step(limit):
     ends = {"terminated": 0, "truncated": 0}
     partial = 0  # steps where some rows ended and others did not
     before = None
-    for t in range(300):
+    for t in range(600):
         a = 0.3 * rng.uniform(-1, 1, n)  # with the 2 cm stroke: about half the episodes terminate
         given = forms[t % len(forms)](a)
         exact = np.asarray(given, dtype=np.float64).reshape(n)  # float32's values, as float64

@@ -58,7 +58,7 @@ def test_a_short_search_writes_a_folder_that_loads_and_benches(tmp_path, capsys)
     for f in ("policy.json", "final_policy.json", "meta.json", "config.yml", "cmdline.txt", "curve.csv", "curve.png"):
         assert (out / f).is_file(), f
     pol = load_model(out)
-    assert isinstance(pol, SearchPolicy) and pol.n_pending == 6 and pol.base is not None
+    assert isinstance(pol, SearchPolicy) and pol.n_pending == 1 and pol.base is not None  # the table's delay: within one period
     kept = json.loads((out / "policy.json").read_text())["weights"]
     assert np.array_equal(pol.weights, kept)
     # Scored like any controller: the same validation numbers the run recorded for its kept policy.
@@ -110,7 +110,7 @@ def test_a_short_mlp_search_loads_as_its_family(tmp_path):
     meta = train("cma", seed=2, config=cfg, out_dir=tmp_path / "run", progress_bar=False)
     assert meta["family"] == "mlp-residual" and meta["hidden"] == 3
     pol = load_model(tmp_path / "run")
-    assert pol.family.hidden == 3 and pol.weights.size == 3 * (D + 2) + 1
+    assert pol.family.hidden == 3 and pol.weights.size == 3 * (_core.OBS_MEASURED + pol.n_pending + 2) + 1
     r = isobridge.bench(str(tmp_path / "run"), split="validation", seeds=[0], params={"tail_s": 0.0}, progress=False)
     assert r["j1"] == pytest.approx(meta["kept_checkpoint"]["val_peak_accel_ratio"], rel=1e-12)
     d = json.loads((tmp_path / "run" / "policy.json").read_text())

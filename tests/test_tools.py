@@ -43,10 +43,10 @@ def test_rl_zoo3_trains_the_shipped_ppo_file(tmp_path):
            "-f", str(tmp_path / "logs")]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
-    run = tmp_path / "logs" / "ppo" / "isobridge-SlidingBridge-v0_1"
-    assert (run / "isobridge-SlidingBridge-v0.zip").is_file() and (run / "isobridge-SlidingBridge-v0" / "vecnormalize.pkl").is_file()
+    run = tmp_path / "logs" / "ppo" / "isobridge-SlidingBridge-v1_1"
+    assert (run / "isobridge-SlidingBridge-v1.zip").is_file() and (run / "isobridge-SlidingBridge-v1" / "vecnormalize.pkl").is_file()
     assert "total_timesteps | 8192" in " ".join(r.stdout.split())
-    cfg = yaml.load((run / "isobridge-SlidingBridge-v0" / "config.yml").read_text(), Loader=yaml.UnsafeLoader)
+    cfg = yaml.load((run / "isobridge-SlidingBridge-v1" / "config.yml").read_text(), Loader=yaml.UnsafeLoader)
     assert dict(cfg)["env_wrapper"] == [{"isobridge.wrappers.ResidualAction": {"base": "predictor"}}]
 
 
@@ -92,7 +92,7 @@ def test_make_vec_takes_max_episode_steps_like_the_single_env():
             np.testing.assert_array_equal(obs[i], o)
             assert rew[i] == r and trunc[i] == tr and term[i] == te
         if trunc.any():
-            assert info["_episode_metrics"].sum() == n and info["episode_metrics"]["duration_s"][0] == pytest.approx(k * 0.01)
+            assert info["_episode_metrics"].sum() == n and info["episode_metrics"]["duration_s"][0] == pytest.approx(k * 0.005)
         ended += int(trunc.sum())
     assert ended == 2 * n
     with pytest.raises(ValueError, match="max_episode_steps"):
@@ -116,7 +116,7 @@ def test_windows_of_long_records_are_drawn_after_everything_else():
         steps += 1
         if term or trunc:
             break
-    assert steps == 500  # 4 s of record + 1 s of tail at 10 ms
+    assert steps == 1000  # 4 s of record + 1 s of tail at 5 ms
     _, c = win.reset(seed=5, options={"window_start_s": 0.0})
     assert c["record"].endswith("[0.00-4.00 s]")
     v = gym.make_vec(ENV_ID, num_envs=2, suite="nearfield", window_s=4.0, params={"tail_s": 1.0})
@@ -129,17 +129,22 @@ def test_windows_of_long_records_are_drawn_after_everything_else():
 
 
 def test_the_delay_channel_is_bounded_by_what_the_env_can_draw():
-    env = gym.make(ENV_ID)
+    env = gym.make(ENV_ID, actuator="slow-loop")
     hi = env.observation_space.high[5]
     assert 0.56 <= hi <= 0.562  # 56 ms (the draws' upper end) plus the rounding slack (0.1 ms), in units of 0.1 s
     seen = max(env.reset(seed=s)[0][5] for s in range(40))
     assert seen <= hi and seen > 0.5
+    # The table's: its draws' slowest loop with the load cells (about 50 ms), plus the slack.
+    table = gym.make(ENV_ID)
+    hi_t = table.observation_space.high[5]
+    seen = [table.reset(seed=s)[0][5] for s in range(40)]
+    assert max(seen) <= hi_t <= max(seen) + 0.01 and 0.45 < min(seen)
     with pytest.raises(ValueError, match="max_delay_s"):
         env.reset(options={"delay_s": 0.2})
     wide = gym.make(ENV_ID, max_delay_s=0.3)
     o, _ = wide.reset(options={"delay_s": 0.2})
     assert wide.observation_space.contains(o)
-    ideal = gym.make(ENV_ID, params=dict(delay_s=0.0, servo_freq_hz=0.0, spring_through_actuator=0.0), **isobridge.env.NO_RANDOMIZATION)
+    ideal = gym.make(ENV_ID, actuator="slow-loop", params=dict(delay_s=0.0, servo_freq_hz=0.0, spring_through_actuator=0.0), **isobridge.env.NO_RANDOMIZATION)
     assert ideal.observation_space.high[5] == pytest.approx(0.051, abs=1e-6)  # the hold of the 10 ms period: 5 ms
 
 
@@ -147,12 +152,12 @@ def test_the_zoo_on_the_batch_engine_logs_rollout_curves_on_windows(tmp_path):
     """python -m isobridge.zoo: the zoo's own train, its DummyVecEnv replaced by the batch engine."""
     cmd = [sys.executable, "-m", "isobridge.zoo", "--algo", "ppo", "--env", ENV_ID, "--gym-packages", "isobridge",
            "--conf-file", str(HYPERPARAMS / "ppo.yml"), "-n", "16384", "--eval-freq", "-1", "--num-threads", "1", "--seed", "0",
-           "-f", str(tmp_path / "logs"), "--env-kwargs", "window_s:2.0", "params:{'tail_s':1.0}"]
+           "-f", str(tmp_path / "logs"), "--env-kwargs", "window_s:1.0", "params:{'tail_s':1.0}"]
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-3000:]
     out = " ".join(r.stdout.split())
-    assert "ep_len_mean | 300" in out and "ep_rew_mean" in out  # 2 s windows + 1 s tail: episodes end, curves are logged
-    run = tmp_path / "logs" / "ppo" / "isobridge-SlidingBridge-v0_1"
+    assert "ep_len_mean | 400" in out and "ep_rew_mean" in out  # 1 s windows + 1 s tail at 5 ms: episodes end, curves are logged
+    run = tmp_path / "logs" / "ppo" / "isobridge-SlidingBridge-v1_1"
     rows = (run / "0.monitor.csv").read_text().splitlines()
     assert len(rows) > 2 + 16 and rows[1] == "r,l,t"
 
@@ -208,7 +213,7 @@ def test_sb3s_own_load_with_the_env_accepts_every_shipped_model():
     assert len(folders) >= 12
     for folder in folders:
         meta = json.loads((folder / "meta.json").read_text())
-        env_kwargs = {k: v for k, v in meta["env_kwargs"].items() if k not in ("window_s", "max_episode_steps")}
+        env_kwargs = {k: v for k, v in isobridge.env.env_kwargs_of(meta).items() if k not in ("window_s", "max_episode_steps")}
         venv = make_vec_env(1, seed=0, torch_threads=None, n_pending=meta["n_pending"], **env_kwargs)
         model = algo_class(meta["algo"]).load(str(folder / "model.zip"), env=venv, device="cpu")
         assert model.observation_space == venv.observation_space, folder

@@ -23,7 +23,7 @@ from isobridge.splits import SPLITS, TEST_EVENTS, VALIDATION_EVENTS, event_of, s
 from isobridge.training import load_hyperparams  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV_ID = "isobridge/SlidingBridge-v0"
+ENV_ID = "isobridge/SlidingBridge-v1"
 
 
 def cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
@@ -211,7 +211,7 @@ def test_a_loaded_feed_forward_policy_acts_as_sb3s_predict():
 
 def test_saved_model_loads_and_evaluates_like_the_cli(short_run, pacoima):
     pol = load_model(short_run)
-    assert pol.n_pending == 6 and pol.base is not None
+    assert pol.n_pending == 1 and pol.base is not None  # the table's transport delay, at most 2 ms, is within one 5 ms period
     assert load_model(short_run / "model.zip").obs_dim == pol.obs_dim
     a = pol(np.zeros((3, pol.obs_dim), np.float32))
     assert a.shape == (3, 1) and np.all(np.abs(a) <= 1)
@@ -220,9 +220,9 @@ def test_saved_model_loads_and_evaluates_like_the_cli(short_run, pacoima):
     out = json.loads(r.stdout)
     s = cli("simulate", "--record", str(pacoima), "--pga", "0.3", "--set", "tail_s=1", "--json")
     assert set(out) >= set(json.loads(s.stdout)) - {"q22", "r"}
-    assert out["delay_s"] == pytest.approx(0.0088) and out["equivalent_delay_s"] == pytest.approx(0.048, abs=5e-4) and out["params"]["fmax"] == 0.22
-    with pytest.raises(ValueError, match="takes 12 observations"):
-        pol(np.zeros((1, 11), np.float32))
+    assert out["delay_s"] == pytest.approx(0.0005) and out["equivalent_delay_s"] == pytest.approx(0.048, abs=5e-4) and out["params"]["fmax"] == 0.22
+    with pytest.raises(ValueError, match="takes 7 observations"):
+        pol(np.zeros((1, 6), np.float32))
 
 
 def _train_briefly_from_base(tmp_path, algo, timesteps, **updates):
@@ -314,9 +314,12 @@ def test_evaluate_cli_errors():
 def test_randomize_draws_friction_and_delay_from_the_seed():
     a = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4", "--json").stdout)
     b = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4", "--json").stdout)
-    assert a == b and 0.17 <= a["params"]["fmax"] <= 0.22 and 0.040 <= a["equivalent_delay_s"] <= 0.056
-    assert a["delay_s"] != 0.0088 and 0.01 <= a["params"]["fmax"] - a["params"]["df"] <= 0.06
-    assert 6.5 <= a["params"]["servo_freq_hz"] <= 9.5
+    assert a == b and 0.17 <= a["params"]["fmax"] <= 0.22 and 0.045 <= a["equivalent_delay_s"] <= 0.050
+    assert a["delay_s"] != 0.0005 and 0.0005 <= a["delay_s"] <= 0.002 and 0.01 <= a["params"]["fmax"] - a["params"]["df"] <= 0.06
+    assert 85 <= a["params"]["servo_freq_hz"] <= 125
+    c = json.loads(cli("evaluate", "--controller", "passive", "--record", "artificial", "--set", "tail_s=0", "--randomize", "--seed", "4",
+                       "--actuator", "slow-loop", "--json").stdout)
+    assert 0.040 <= c["equivalent_delay_s"] <= 0.056 and 6.5 <= c["params"]["servo_freq_hz"] <= 9.5
 
 
 # -- the shipped models ---------------------------------------------------------------------------

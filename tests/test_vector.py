@@ -33,7 +33,7 @@ def test_make_vec_uses_the_rust_vector_env():
 
 
 def test_rows_equal_single_envs_through_autoreset():
-    n, steps = 5, 450  # rows 0-3 form one vector-lane group, row 4 runs alone; two episode ends per row
+    n, steps = 5, 900  # rows 0-3 form one vector-lane group, row 4 runs alone; two episode ends per row
     v = gym.make_vec(isobridge.ENV_ID, num_envs=n, **KW)
     singles = [gym.make(isobridge.ENV_ID, **KW) for _ in range(n)]
     obs, _ = v.reset(seed=100)
@@ -108,7 +108,7 @@ def test_info_is_dict_of_arrays_in_si():
     for k in ("abs_accel_m_s2", "rel_disp_m", "control_force_n", "pga_g", "fmax", "delay_s", "record"):
         assert info[k].shape == (4,)
     _, _, _, _, info = v.step(np.zeros((4, 1), np.float32))
-    assert info["diverged"].dtype == bool and info["time_s"][0] == pytest.approx(0.01)
+    assert info["diverged"].dtype == bool and info["time_s"][0] == pytest.approx(0.005)  # one control period
 
 
 def test_bad_actions_and_calls():

@@ -43,16 +43,16 @@ pub struct BridgeParams {
     /// Actuator force limit, N (default: 24465.2 = 5500 lbf, the paper's 24.46 kN).
     pub force_limit_n: f64,
     /// Transport (pure) delay between the controller's command and the actuator's force loop, s
-    /// (default: 0.0088, calibrated; see docs/MODEL.md). Rounded to the nearest multiple of
+    /// (default: 0.0005, the `table` preset; see docs/MODEL.md). Rounded to the nearest multiple of
     /// `physics_dt_s`. The paper's 48 ms is the *equivalent* delay of the whole chain (this delay, the
     /// servo loop, the lag and the computer's zero-order hold), as a white-noise test identifies it:
     /// see `equivalent_delay_s` in the actuator module.
     pub delay_s: f64,
     /// Natural frequency of the second-order servo / force loop that follows the transport delay, Hz
-    /// (default: 8.0, calibrated). 0 disables the loop: the force is then the delayed
+    /// (default: 100, the `table` preset). 0 disables the loop: the force is then the delayed
     /// command itself (the harder "pure delay" variant).
     pub servo_freq_hz: f64,
-    /// Damping ratio of the servo / force loop, dimensionless (default: 0.9, calibrated).
+    /// Damping ratio of the servo / force loop, dimensionless (default: 0.7, the `table` preset).
     pub servo_damping_ratio: f64,
     /// Time constant of an optional first-order actuator lag after the servo loop, s (default: 0.0 = no lag).
     pub actuator_lag_s: f64,
@@ -67,7 +67,7 @@ pub struct BridgeParams {
     /// `servo_freq_hz sqrt(ratio)` and damping `servo_damping_ratio / sqrt(ratio)`.
     pub valve_leak_ratio: f64,
     /// Cut-off of the load cells' low-pass filter (second-order Butterworth) on the *recorded*
-    /// force, Hz (default: 0 = none). The force loop closes on the Delta-p cell, not on the load
+    /// force, Hz (default: 6.007, the `table` preset; 0 = none). The force loop closes on the Delta-p cell, not on the load
     /// cells, so this filter is outside the loop: it changes what the observation's force channel,
     /// the metrics' `peak_force_measured` and a white-noise identification read, not the force on
     /// the deck.
@@ -75,15 +75,16 @@ pub struct BridgeParams {
     /// 1: the recentering spring is virtual, as on the shake table ("implemented through the
     /// actuator"): its force `-k x` is added to the command, passes through the same delay and
     /// dynamics and counts against the force limit. 0: a physical spring acts on the deck directly
-    /// (default: 1, calibrated).
+    /// (default: 1, as on the table).
     pub spring_through_actuator: f64,
     /// Cut-off of the accelerometers' low-pass filter (second-order Butterworth) on the *measured*
-    /// deck and table accelerations, Hz (default: 0, calibrated: a filter low enough to change the
+    /// deck and table accelerations, Hz (default: 0: a filter low enough to change the
     /// measured peak destabilizes the loop; 0 = no filter).
     /// The observation and the in-loop law read the filtered signals; the benchmark's peak is the raw one.
     pub accel_filter_hz: f64,
-    /// Integration step of the physics, s (default: 0.0005, the largest step at which the exact Wen
-    /// map holds every cell of the accuracy table within 0.1 %: `experiments/benchmarks/bench_accuracy.py`).
+    /// Integration step of the physics, s (default: 0.00025, what the `table` preset's 100 Hz force
+    /// loop needs; 0.0005 is the largest step at which the exact Wen map holds every cell of the
+    /// accuracy table within 0.1 % with the slower presets: `experiments/benchmarks/bench_accuracy.py`).
     /// With `wen_map = 0` RK4's stiff Wen equation needs 0.0001.
     pub physics_dt_s: f64,
     /// How the Wen variable `y` is advanced. 0: eq. (3) is integrated by RK4 with the rest, which its
@@ -96,7 +97,8 @@ pub struct BridgeParams {
     /// about twice the rate of RK4 at 0.1 ms (default: 1; `wen_map = 0` with `physics_dt_s = 0.0001`
     /// is the RK4 scheme, kept bit for bit).
     pub wen_map: f64,
-    /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.01).
+    /// Control period: commands are held constant (zero-order hold) for this long, s (default: 0.005,
+    /// the `table` preset's computer; 0.01 in the other presets).
     /// Must be an integer multiple of `physics_dt_s`.
     pub control_dt_s: f64,
     /// Free-vibration tail simulated after the record ends, s (default: 10.0).
@@ -136,18 +138,18 @@ impl Default for BridgeParams {
             wen_beta: 0.1,
             incline_deg: -0.55,
             force_limit_n: 5500.0 * LBF,
-            delay_s: CAL_DELAY_S,
-            servo_freq_hz: CAL_SERVO_FREQ_HZ,
-            servo_damping_ratio: CAL_SERVO_DAMPING,
+            delay_s: TABLE_DELAY_S,
+            servo_freq_hz: TABLE_SERVO_FREQ_HZ,
+            servo_damping_ratio: TABLE_SERVO_DAMPING,
             actuator_lag_s: 0.0,
             valve_overlap_n: 0.0,
             valve_leak_ratio: 1.0,
-            load_cell_filter_hz: 0.0,
-            spring_through_actuator: CAL_SPRING_THROUGH_ACTUATOR,
-            accel_filter_hz: CAL_ACCEL_FILTER_HZ,
-            physics_dt_s: MAP_PHYSICS_DT_S,
+            load_cell_filter_hz: TABLE_LOAD_CELL_FILTER_HZ,
+            spring_through_actuator: 1.0,
+            accel_filter_hz: 0.0,
+            physics_dt_s: TABLE_PHYSICS_DT_S,
             wen_map: 1.0,
-            control_dt_s: 0.01,
+            control_dt_s: TABLE_CONTROL_DT_S,
             tail_s: 10.0,
             stroke_limit_m: 0.3,
             stop_stiffness_n_per_m: STOP_STIFFNESS_N_PER_M,
@@ -159,18 +161,32 @@ impl Default for BridgeParams {
     }
 }
 
-// The actuator and sensors as calibrated to the experiment (Table 1 and Fig. 6 of the paper, under the
-// 48 ms identification constraint): `experiments/paper/calibrate_actuator.py`, docs/MODEL.md.
-/// Calibrated transport delay, s.
-pub const CAL_DELAY_S: f64 = 0.0088;
-/// Calibrated servo-loop natural frequency, Hz.
-pub const CAL_SERVO_FREQ_HZ: f64 = 8.0;
-/// Calibrated servo-loop damping ratio.
-pub const CAL_SERVO_DAMPING: f64 = 0.9;
-/// Calibrated spring path (1 = virtual spring through the actuator).
-pub const CAL_SPRING_THROUGH_ACTUATOR: f64 = 1.0;
-/// Calibrated accelerometer filter cut-off, Hz (0 = none).
-pub const CAL_ACCEL_FILTER_HZ: f64 = 0.0;
+// The default actuator is the `table` preset (the presets module), calibrated to Table 1, the 48 ms
+// white-noise identification and Fig. 6 at once: `experiments/paper/calibrate_actuator.py`,
+// docs/MODEL.md. Of 375 candidates in five hypothesis classes it is the one with the fewest missed
+// targets and the smallest errors; the valve's overlap did not improve on the linear loop, so it is off.
+/// The table's transport delay, s.
+pub const TABLE_DELAY_S: f64 = 0.0005;
+/// The table's force-loop natural frequency, Hz.
+pub const TABLE_SERVO_FREQ_HZ: f64 = 100.0;
+/// The table's force-loop damping ratio.
+pub const TABLE_SERVO_DAMPING: f64 = 0.7;
+/// The table's load-cell filter cut-off, Hz (what makes the white-noise test identify 48 ms).
+pub const TABLE_LOAD_CELL_FILTER_HZ: f64 = 6.007;
+/// The table's computer period, s: at 10 ms even an ideal actuator leaves Pacoima's deck at
+/// 0.228 g against the experiment's 0.177 g.
+pub const TABLE_CONTROL_DT_S: f64 = 0.005;
+/// The physics step the table's fast loop needs with the exact map, s.
+pub const TABLE_PHYSICS_DT_S: f64 = 0.00025;
+
+// The `slow-loop` preset (the default of `isobridge/SlidingBridge-v0`): the best linear loop behind
+// a delay that identifies as 48 ms, calibrated the same way with the computer at 10 ms.
+/// The slow loop's transport delay, s.
+pub const SLOW_LOOP_DELAY_S: f64 = 0.0088;
+/// The slow loop's natural frequency, Hz.
+pub const SLOW_LOOP_SERVO_FREQ_HZ: f64 = 8.0;
+/// The slow loop's damping ratio.
+pub const SLOW_LOOP_SERVO_DAMPING: f64 = 0.9;
 
 /// The exact Wen map's step (the default): the largest that holds the accuracy table's cells
 /// within 0.1 %, s.
@@ -464,11 +480,6 @@ impl BridgeParams {
         BridgeParams { wen_map: 0.0, physics_dt_s: RK4_PHYSICS_DT_S, ..self }
     }
 
-    /// The same parameters with the exact Wen map at 0.5 ms (`wen_map = 1`, the default scheme).
-    pub fn exact_map(self) -> Self {
-        BridgeParams { wen_map: 1.0, physics_dt_s: MAP_PHYSICS_DT_S, ..self }
-    }
-
     /// Parse from JSON, rejecting unknown fields, then validate.
     pub fn from_json(text: &str) -> Result<Self, String> {
         let p: BridgeParams = serde_json::from_str(text).map_err(|e| format!("bridge parameters: {e}"))?;
@@ -489,7 +500,9 @@ mod tests {
         assert!((p.force_limit_n - 24465.2).abs() < 0.1);
         assert!((p.wen_y_m - 0.000254).abs() < 1e-12);
         assert_eq!(p.substeps_per_control(), 20);
-        assert_eq!(p.clone().rk4().substeps_per_control(), 100);
+        assert_eq!(p.clone().rk4().substeps_per_control(), 50);
+        assert_eq!(BridgeParams::slow_loop().substeps_per_control(), 20);
+        assert_eq!(BridgeParams::slow_loop().rk4().substeps_per_control(), 100);
         assert_eq!(BridgeParams::pure_delay().delay_steps(), 96);
         assert_eq!(BridgeParams::analytical().delay_steps(), 0);
     }

@@ -1,17 +1,20 @@
 //! The named actuators: each a set of the actuator chain's parameters and the computer's period,
 //! applied over the other parameters (single fields can still be set on top).
 //!
-//! - `table`: the reconciled shake-table actuator: a fast linear force loop (100 Hz, damping 0.7)
+//! - `table`: the default (`isobridge/SlidingBridge-v1`), the reconciled shake-table actuator: a fast linear force loop (100 Hz, damping 0.7)
 //!   behind 0.5 ms, the load cells read through a 6 Hz low-pass (what makes the white-noise test
 //!   identify 48 ms), the computer at 5 ms; calibrated to Table 1, the 48 ms and Fig. 6 at once
 //!   (`experiments/paper/calibrate_actuator.py`, docs/MODEL.md);
-//! - `slow-loop`: the default, a slow linear servo loop (8 Hz, damping 0.9) behind 8.8 ms, the
-//!   computer at 10 ms (`isobridge/SlidingBridge-v0`);
+//! - `slow-loop`: the default of `isobridge/SlidingBridge-v0`, a slow linear servo loop (8 Hz,
+//!   damping 0.9) behind 8.8 ms, the computer at 10 ms;
 //! - `pure-delay`: the bare 48 ms transport delay, no loop, a physical spring, the computer at 10 ms;
 //! - `ideal`: the paper's analytical actuator (no delay, no loop, a physical spring), the computer at
 //!   10 ms (Table 2's model; a law sampled at 10 ms then has the hold's 5 ms as its only delay).
 
-use crate::params::{BridgeParams, CAL_DELAY_S, CAL_SERVO_DAMPING, CAL_SERVO_FREQ_HZ, MAP_PHYSICS_DT_S};
+use crate::params::{
+    BridgeParams, MAP_PHYSICS_DT_S, SLOW_LOOP_DELAY_S, SLOW_LOOP_SERVO_DAMPING, SLOW_LOOP_SERVO_FREQ_HZ, TABLE_CONTROL_DT_S, TABLE_DELAY_S,
+    TABLE_LOAD_CELL_FILTER_HZ, TABLE_PHYSICS_DT_S, TABLE_SERVO_DAMPING, TABLE_SERVO_FREQ_HZ,
+};
 
 /// A named actuator: its name, one line on what it is, and its fields (every field any preset
 /// sets, so switching presets leaves nothing of the previous one behind).
@@ -21,21 +24,6 @@ pub struct ActuatorPreset {
     pub summary: &'static str,
     pub fields: [(&'static str, f64); 12],
 }
-
-/// The table preset's calibrated values (`experiments/paper/calibrate_actuator.py`: of 375
-/// candidates in five hypothesis classes, the one with the fewest missed targets and the smallest
-/// errors; the valve's overlap did not improve on the linear loop, so it is off).
-pub const TABLE_DELAY_S: f64 = 0.0005;
-pub const TABLE_SERVO_FREQ_HZ: f64 = 100.0;
-pub const TABLE_SERVO_DAMPING: f64 = 0.7;
-pub const TABLE_VALVE_OVERLAP_N: f64 = 0.0;
-pub const TABLE_VALVE_LEAK_RATIO: f64 = 1.0;
-pub const TABLE_LOAD_CELL_FILTER_HZ: f64 = 6.007;
-/// The table's computer period, s: at 10 ms even an ideal actuator leaves Pacoima's deck at
-/// 0.228 g against the experiment's 0.177 g.
-pub const TABLE_CONTROL_DT_S: f64 = 0.005;
-/// The physics step the table's fast loop needs with the exact map, s.
-pub const TABLE_PHYSICS_DT_S: f64 = 0.00025;
 
 #[allow(clippy::too_many_arguments)]
 const fn preset(name: &'static str, summary: &'static str, delay: f64, servo: f64, damping: f64, overlap: f64, leak: f64, load_cell: f64, spring: f64, control: f64, physics: f64) -> ActuatorPreset {
@@ -61,15 +49,15 @@ const fn preset(name: &'static str, summary: &'static str, delay: f64, servo: f6
 
 /// Every preset, the default first.
 pub const ACTUATOR_PRESETS: [ActuatorPreset; 4] = [
-    preset("slow-loop", "a slow servo loop (8 Hz, damping 0.9) behind 8.8 ms, the computer at 10 ms",
-           CAL_DELAY_S, CAL_SERVO_FREQ_HZ, CAL_SERVO_DAMPING, 0.0, 1.0, 0.0, 1.0, 0.01, MAP_PHYSICS_DT_S),
     preset("table", "the reconciled shake-table actuator: a fast force loop (100 Hz) behind 0.5 ms, the load cells read through 6 Hz, the computer at 5 ms",
-           TABLE_DELAY_S, TABLE_SERVO_FREQ_HZ, TABLE_SERVO_DAMPING, TABLE_VALVE_OVERLAP_N, TABLE_VALVE_LEAK_RATIO, TABLE_LOAD_CELL_FILTER_HZ, 1.0,
+           TABLE_DELAY_S, TABLE_SERVO_FREQ_HZ, TABLE_SERVO_DAMPING, 0.0, 1.0, TABLE_LOAD_CELL_FILTER_HZ, 1.0,
            TABLE_CONTROL_DT_S, TABLE_PHYSICS_DT_S),
+    preset("slow-loop", "a slow servo loop (8 Hz, damping 0.9) behind 8.8 ms, the computer at 10 ms",
+           SLOW_LOOP_DELAY_S, SLOW_LOOP_SERVO_FREQ_HZ, SLOW_LOOP_SERVO_DAMPING, 0.0, 1.0, 0.0, 1.0, 0.01, MAP_PHYSICS_DT_S),
     preset("pure-delay", "the bare 48 ms transport delay: no loop, a physical spring, the computer at 10 ms",
-           0.048, 0.0, CAL_SERVO_DAMPING, 0.0, 1.0, 0.0, 0.0, 0.01, MAP_PHYSICS_DT_S),
+           0.048, 0.0, SLOW_LOOP_SERVO_DAMPING, 0.0, 1.0, 0.0, 0.0, 0.01, MAP_PHYSICS_DT_S),
     preset("ideal", "the paper's analytical actuator (Table 2's model): no delay, no loop, a physical spring, the computer at 10 ms",
-           0.0, 0.0, CAL_SERVO_DAMPING, 0.0, 1.0, 0.0, 0.0, 0.01, MAP_PHYSICS_DT_S),
+           0.0, 0.0, SLOW_LOOP_SERVO_DAMPING, 0.0, 1.0, 0.0, 0.0, 0.01, MAP_PHYSICS_DT_S),
 ];
 
 /// The preset called `name`, or an error listing the names.
@@ -85,6 +73,11 @@ impl BridgeParams {
     /// delay, no servo loop, no lag, a physical spring, unfiltered sensors (the `ideal` preset).
     pub fn analytical() -> Self {
         BridgeParams::default().with_actuator("ideal").expect("a preset")
+    }
+
+    /// The default physics with the `slow-loop` actuator (the default of `isobridge/SlidingBridge-v0`).
+    pub fn slow_loop() -> Self {
+        BridgeParams::default().with_actuator("slow-loop").expect("a preset")
     }
 
     /// The pure 48 ms transport delay and nothing else (no servo loop, no lag, a physical spring,

@@ -27,7 +27,7 @@ fn step_forces(p: &BridgeParams, level: f64, seconds: f64) -> (Vec<f64>, Vec<f64
 }
 
 fn servo(freq: f64, zeta: f64) -> BridgeParams {
-    bench(BridgeParams { delay_s: 0.0, servo_freq_hz: freq, servo_damping_ratio: zeta, ..BridgeParams::default() })
+    bench(BridgeParams { delay_s: 0.0, servo_freq_hz: freq, servo_damping_ratio: zeta, ..BridgeParams::slow_loop() })
 }
 
 /// The first time the force reaches half the step, s.
@@ -75,7 +75,7 @@ fn the_valve_answers_large_errors_fast_and_small_ones_slowly() {
 fn the_load_cells_filter_the_record_not_the_deck() {
     // The force is the delayed command itself; the load cells read its Butterworth step response.
     let fc = 6.0;
-    let direct = bench(BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, ..BridgeParams::default() });
+    let direct = bench(BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, ..BridgeParams::slow_loop() });
     let filtered = BridgeParams { load_cell_filter_hz: fc, ..direct.clone() };
     let (u0, m0) = step_forces(&direct, 0.5, 1.0);
     let (u1, m1) = step_forces(&filtered, 0.5, 1.0);
@@ -95,7 +95,7 @@ fn the_load_cells_filter_the_record_not_the_deck() {
     // The metrics: the true peak and the recorded one.
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 3).unwrap();
     let law = Controller::paper(100.62, 1.0, direct.weight_n).unwrap();
-    let base = BridgeParams { tail_s: 1.0, ..BridgeParams::default() };
+    let base = BridgeParams { tail_s: 1.0, ..BridgeParams::slow_loop() };
     let (a, _) = simulate(&base, &m, law, 0, false).unwrap();
     let (b, _) = simulate(&BridgeParams { load_cell_filter_hz: fc, ..base }, &m, law, 0, false).unwrap();
     assert_eq!((a.peak_abs_accel, a.peak_rel_disp, a.peak_force), (b.peak_abs_accel, b.peak_rel_disp, b.peak_force));
@@ -108,7 +108,7 @@ fn valves_and_load_cells_share_a_lane_group_bit_for_bit() {
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 5).unwrap();
     for rk4 in [false, true] {
         let scheme = |p: BridgeParams| if rk4 { p.rk4() } else { p };
-        let table = scheme(BridgeParams { tail_s: 0.5, ..BridgeParams::default() }.with_actuator("table").unwrap());
+        let table = scheme(BridgeParams { tail_s: 0.5, ..BridgeParams::slow_loop() }.with_actuator("table").unwrap());
         let params = [
             BridgeParams { valve_overlap_n: 800.0, valve_leak_ratio: 0.2, ..table.clone() },
             BridgeParams { delay_s: 0.0088, servo_freq_hz: 8.0, servo_damping_ratio: 0.9, load_cell_filter_hz: 0.0, ..table.clone() },

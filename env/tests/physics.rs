@@ -436,7 +436,7 @@ fn mixed_actuators_share_a_lane_group_bit_for_bit() {
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 4).unwrap();
     for rk4 in [false, true] {
         let scheme = |p: BridgeParams| if rk4 { p.rk4() } else { p };
-        let base = scheme(BridgeParams { tail_s: 0.5, ..BridgeParams::default() });
+        let base = scheme(BridgeParams { tail_s: 0.5, ..BridgeParams::slow_loop() });
         let params = [
             scheme(BridgeParams::pure_delay()),
             base.clone(),

@@ -37,7 +37,7 @@ fn coarse_steps_meet_the_converged_reference_and_converge() {
     let law = |p: &BridgeParams| Controller::paper(100.62, 1.0, p.weight_n).unwrap();
     // Without the stop: at 1.0 g the passive deck slides past the stroke, and this measures the Wen
     // map's sliding alone (tests/restraint/mod.rs measures the scheme on the same pulse with the stop).
-    let cal = BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::default() };
+    let cal = BridgeParams { stop_stiffness_n_per_m: 0.0, ..BridgeParams::slow_loop() };
     let ideal = BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..cal.clone() };
     for (name, pga) in [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 1.0)] {
         let m = record(name, pga);
@@ -51,6 +51,22 @@ fn coarse_steps_meet_the_converged_reference_and_converge() {
             // opposite sign cancel at some steps.
             assert!(errs[2] < (0.5 * errs[0].max(errs[1])).max(2e-5), "{name} at {pga} g, {what}: no convergence as the step halves: {errs:?}");
         }
+    }
+}
+
+#[test]
+fn the_default_table_actuator_meets_the_converged_reference_at_its_step() {
+    // The default (the `table` preset: a 100 Hz force loop, load cells through 6 Hz, the computer at
+    // 5 ms) at its step, 0.25 ms, the largest its loop's pole allows: passive and the paper's law on
+    // a near-fault pulse at 0.54 g, against the same model at 10 us; and converging as it halves.
+    let p = BridgeParams { stop_stiffness_n_per_m: 0.0, tail_s: 2.0, ..BridgeParams::default() };
+    assert_eq!((p.physics_dt_s, p.control_dt_s), (2.5e-4, 5e-3));
+    let m = record("RSN77_SFERN_PUL164.AT2", 0.54);
+    for (what, c) in [("passive", Controller::Passive), ("the paper's law", Controller::paper(100.62, 1.0, p.weight_n).unwrap())] {
+        let (r, _) = simulate(&BridgeParams { physics_dt_s: 1e-5, ..p.clone() }, &m, c, 0, false).unwrap();
+        let errs: Vec<f64> = [2.5e-4, 1.25e-4].iter().map(|&h| worst(&simulate(&exact(&p, h), &m, c, 0, false).unwrap().0, &r)).collect();
+        assert!(errs[0] < 1e-3, "{what}: {:.4} % off at 0.25 ms", 100.0 * errs[0]);
+        assert!(errs[1] < errs[0].max(2e-5), "{what}: no convergence as the step halves: {errs:?}");
     }
 }
 
@@ -100,7 +116,7 @@ fn a_held_commands_jumps_through_the_bare_delay_keep_the_peaks_converged() {
 /// delay between step boundaries, the law at delay 0, a filtered accelerometer with a lag, and a
 /// pure delay; and the paper's law they run.
 fn four_loops(tail_s: f64) -> ([BridgeParams; 4], Controller) {
-    let base = BridgeParams { tail_s, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::default() };
+    let base = BridgeParams { tail_s, wen_map: 1.0, physics_dt_s: 2e-3, ..BridgeParams::slow_loop() };
     let gain = Controller::paper(100.62, 1.0, base.weight_n).unwrap();
     let params = [
         base.clone(),
@@ -235,7 +251,7 @@ fn every_lane_width_computes_what_each_row_computes_alone() {
 fn a_delay_between_step_boundaries_is_simulated_as_given() {
     // 8.8 ms at 2 ms steps is 4.4 steps: not rounded to 8 ms, and the same loop as at 0.4 ms steps,
     // where it is 22 whole steps; rounding it would move the equivalent delay by 0.8 ms.
-    let p = BridgeParams::default();
+    let p = BridgeParams::slow_loop();
     let coarse = exact(&p, 2e-3);
     assert_eq!((coarse.delay_steps(), coarse.effective_delay_s()), (4, p.delay_s));
     assert!((coarse.delay_fraction() - 0.4).abs() < 1e-9);
@@ -266,7 +282,7 @@ fn energy_balances_and_rest_stays_at_rest() {
     // under the map balance to their own order, tests/restraint/mod.rs).
     let m = record("RSN1086_NORTHR_SYL_032.AT2", 1.0);
     let free = |p: BridgeParams| exact(&BridgeParams { stop_stiffness_n_per_m: 0.0, ..p }, 2e-3);
-    let cal = free(BridgeParams::default());
+    let cal = free(BridgeParams::slow_loop());
     for (p, q22) in [(cal.clone(), 0.0), (cal.clone(), 100.62), (free(BridgeParams::analytical()), 100.62)] {
         let (r, _) = simulate(&p, &m, Controller::paper(q22, 1.0, p.weight_n).unwrap(), 0, false).unwrap();
         assert!(r.energy.friction > 0.0 && r.energy.input > 0.0);

@@ -61,7 +61,7 @@ from common import GM, ROOT, write_benchmark  # noqa: E402
 
 import plain_numpy  # noqa: E402
 from bench_vector import EXACT_MAP_1MS, EXACT_MAP_2MS, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, spread, timed  # noqa: E402
-from isobridge.params import RK4  # noqa: E402
+from isobridge.params import RK4, actuator_fields  # noqa: E402
 
 # Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
 RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
@@ -73,8 +73,12 @@ IDEAL = {"delay_s": 0.0, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
 PURE_DELAY = dict(IDEAL, delay_s=0.048)
 #: The loop OpenSees models: the passive bridge, its spring physical, no actuator.
 PASSIVE_PHYSICAL = "passive, physical spring"
-LOOPS = {"passive": ({}, 0.0), PASSIVE_PHYSICAL: (IDEAL, 0.0), "law, delay 0": (IDEAL, Q22), "law, delayed actuator": ({}, Q22),
-         "law, bare 48 ms delay": (PURE_DELAY, Q22)}
+#: The study runs on the slow-loop actuator (its 10 ms computer and 0.5 ms step; every scheme's step
+#: divides its period): the default `table`'s 100 Hz loop allows 0.25 ms at most, and
+#: env/tests/wen_map.rs holds the map there within 0.1 % of the converged reference.
+SLOW = actuator_fields("slow-loop")
+LOOPS = {"passive": (SLOW, 0.0), PASSIVE_PHYSICAL: ({**SLOW, **IDEAL}, 0.0), "law, delay 0": ({**SLOW, **IDEAL}, Q22), "law, delayed actuator": (SLOW, Q22),
+         "law, bare 48 ms delay": ({**SLOW, **PURE_DELAY}, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
 DEFAULT = "isobridge default: exact map 0.5 ms"
@@ -203,7 +207,7 @@ def episodes_j1(suite: Any, seeds: list[int]) -> dict[str, Any]:
     from isobridge.params import make_params
     from isobridge.registry import baseline
 
-    pure = {"servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
+    pure = {**SLOW, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0}
     peaks: dict[str, dict[str, np.ndarray]] = {}
     for name, over in {"reference": REFERENCE, **CONTENDERS}.items():
         p = dict(pure, **over)
@@ -317,7 +321,7 @@ def numpy_stepper(n: int, careful: bool = False, dt: float = 1e-4) -> Callable[[
 NUMPY_HELD = "numpy at its 0.1 % step"
 NUMPY_HELD_CAREFUL = "numpy careful at its 0.1 % step"
 MAKE_VEC_DEFAULT = "make_vec default (exact map 0.5 ms)"
-MAKE_VEC = {MAKE_VEC_DEFAULT: None, "make_vec exact map 1 ms": EXACT_MAP_1MS, "make_vec exact map 2 ms": EXACT_MAP_2MS, "make_vec RK4 0.1 ms": RK4}
+MAKE_VEC = {MAKE_VEC_DEFAULT: SLOW, "make_vec exact map 1 ms": EXACT_MAP_1MS, "make_vec exact map 2 ms": EXACT_MAP_2MS, "make_vec RK4 0.1 ms": {**SLOW, **RK4}}
 
 
 def cost(n: int, seconds: float, repeats: int, numpy_dt: float | None) -> dict[str, Any]:

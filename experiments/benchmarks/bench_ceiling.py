@@ -83,7 +83,7 @@ class MakeVecSplit:
     def __init__(self, n: int, warm_up_s: float) -> None:
         import gymnasium as gym
 
-        self.v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, params=EXACT_MAP_2MS)
+        self.v = gym.make_vec("isobridge/SlidingBridge-v1", num_envs=n, params=EXACT_MAP_2MS)
         self.v.reset(seed=0)
         self.a = np.zeros((n, 1), np.float32)
         self.split(warm_up_s)

@@ -71,7 +71,7 @@ def bench_render(repeats: int) -> dict[str, Any]:
     from isobridge.registry import baseline
 
     law = baseline("predictor").controller
-    env = gym.make("isobridge/SlidingBridge-v0", render_mode="rgb_array", suite="nearfield")
+    env = gym.make("isobridge/SlidingBridge-v1", render_mode="rgb_array", suite="nearfield")
     obs, _ = env.reset(seed=3)
     for _ in range(3000):  # 30 s into the record: the histories are long
         obs, *_ = env.step(np.asarray(law(obs[None]), np.float32).reshape(1))
@@ -83,7 +83,7 @@ def bench_render(repeats: int) -> dict[str, Any]:
         per_frame.append((time.perf_counter() - t) / 50 * 1000)
     rollout = []
     for _ in range(repeats):
-        rec = gym.wrappers.RenderCollection(gym.make("isobridge/SlidingBridge-v0", render_mode="rgb_array", suite="nearfield"))
+        rec = gym.wrappers.RenderCollection(gym.make("isobridge/SlidingBridge-v1", render_mode="rgb_array", suite="nearfield"))
         obs, _ = rec.reset(seed=3)
         t = time.perf_counter()
         for _ in range(200):
@@ -93,7 +93,7 @@ def bench_render(repeats: int) -> dict[str, Any]:
         assert len(frames) == 201
     before = []
     for _ in range(repeats):
-        env2 = gym.make("isobridge/SlidingBridge-v0", render_mode="rgb_array", suite="nearfield")
+        env2 = gym.make("isobridge/SlidingBridge-v1", render_mode="rgb_array", suite="nearfield")
         obs, _ = env2.reset(seed=3)
         t = time.perf_counter()
         frames = [matplotlib_frame(env2.unwrapped)]
@@ -154,7 +154,7 @@ def bench_zoo_vecenv(timesteps: int, repeats: int) -> dict[str, Any]:
     spec = residual_spec_of(hp["residual"], "ppo.yml", hp["residual_scale"])
 
     def zoo() -> Any:
-        spec_ = gym.spec("isobridge/SlidingBridge-v0")
+        spec_ = gym.spec("isobridge/SlidingBridge-v1")
         return sb3_make_vec_env(lambda **kw: spec_.make(**kw), n_envs=n, seed=0, env_kwargs=env_kwargs,
                                 wrapper_class=lambda e: ResidualAction(e, base=hp["residual"]), vec_env_cls=DummyVecEnv)
 

@@ -1,6 +1,6 @@
 """Vectorized-rollout benchmark: everything measured in one run, on this machine, printed as JSON.
 
-- env-steps/s of ``gymnasium.make_vec("isobridge/SlidingBridge-v0", num_envs=N)`` at the default
+- env-steps/s of ``gymnasium.make_vec("isobridge/SlidingBridge-v1", num_envs=N)`` at the default
   configuration (FEMA P695 far-field, randomized PGA, friction and delay), N in {1, 16, 256, 1024, 4096};
 - against, at the same N and the same fixed configuration (records, PGA 0.4 g, default parameters):
   (a) the pure-NumPy vectorized reference ``isobridge.reference.NumpyBridgeBatch`` (RK4 at 0.1 ms: it
@@ -38,6 +38,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
 from common import GM, ROOT, write_benchmark  # noqa: E402
+from isobridge.params import actuator_fields  # noqa: E402
 RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G03000.AT2", "RSN1244_CHICHI_CHY101-N.AT2"]
 #: The Cargo profile the Rust examples are built with: `dist`, the extension's own (fat LTO, one
 #: codegen unit), so that the raw loops are timed as the extension is built; the tests set
@@ -45,9 +46,10 @@ RECORDS = ["RSN1111_KOBE_NIS000.AT2", "RSN752_LOMAP_CAP000.AT2", "RSN767_LOMAP_G
 PROFILE = os.environ.get("ISOBRIDGE_CARGO_PROFILE", "dist")
 EXAMPLES = ROOT / "target" / PROFILE / "examples"
 RUST_BENCH = EXAMPLES / "bench_batch"
-#: The exact Wen map at 1 ms and 2 ms (see bench_accuracy.py).
-EXACT_MAP_1MS = {"wen_map": 1.0, "physics_dt_s": 1e-3}
-EXACT_MAP_2MS = {"wen_map": 1.0, "physics_dt_s": 2e-3}
+#: The exact Wen map at 1 ms and 2 ms on the slow-loop actuator (see bench_accuracy.py): the default
+#: `table` actuator's 100 Hz loop allows no step above 0.25 ms.
+EXACT_MAP_1MS = {**actuator_fields("slow-loop"), "wen_map": 1.0, "physics_dt_s": 1e-3}
+EXACT_MAP_2MS = {**actuator_fields("slow-loop"), "wen_map": 1.0, "physics_dt_s": 2e-3}
 
 
 def ensure_examples(*names: str) -> None:
@@ -120,7 +122,7 @@ def fixed_kwargs(motions: list[Any]) -> dict[str, Any]:
 def make_vec_stepper(n: int, **kw: Any) -> Callable[[], int]:
     import gymnasium as gym
 
-    v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, **kw)
+    v = gym.make_vec("isobridge/SlidingBridge-v1", num_envs=n, **kw)
     v.reset(seed=0)
     a = np.zeros((n, 1), np.float32)
 
@@ -167,7 +169,7 @@ def bench_numpy(n: int, motions: list[Any], seconds: float, repeats: int) -> dic
 def bench_sync(n: int, motions: list[Any], seconds: float, repeats: int) -> dict[str, float]:
     import gymnasium as gym
 
-    v = gym.make_vec("isobridge/SlidingBridge-v0", num_envs=n, vectorization_mode="sync", **fixed_kwargs(motions))
+    v = gym.make_vec("isobridge/SlidingBridge-v1", num_envs=n, vectorization_mode="sync", **fixed_kwargs(motions))
     v.reset(seed=0)
     a = np.zeros((n, 1), np.float32)
 
@@ -209,7 +211,7 @@ def memory_per_env(motions: list[Any], large: int | None = None) -> dict[str, fl
         "out = {}\n"
         "for n in [int(a) for a in sys.argv[1:]]:\n"
         "    before = b.rss_mb()\n"
-        "    v = gym.make_vec('isobridge/SlidingBridge-v0', num_envs=n, **b.fixed_kwargs(ms))\n"
+        "    v = gym.make_vec('isobridge/SlidingBridge-v1', num_envs=n, **b.fixed_kwargs(ms))\n"
         "    t = time.perf_counter(); v.reset(seed=0); t = time.perf_counter() - t\n"
         "    v.step(np.zeros((n, 1), np.float32))\n"
         "    out[n] = [b.rss_mb() - before, t]\n"

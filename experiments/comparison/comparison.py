@@ -53,6 +53,7 @@ import isobridge
 from isobridge.registry import BASELINE_NAMES, baseline, controller, tuned
 from isobridge.benchmark import admissible, disp_limit, floor_reached, model_dirs as finished_runs, paired_ratio, with_j
 from isobridge.draws import NO_RANDOMIZATION, actuator_ranges, describe
+from isobridge.env import env_kwargs_of
 from isobridge.evaluation import evaluate
 from isobridge.params import ACTUATORS, DEFAULT_ACTUATOR, make_params
 from isobridge.splits import split_motions
@@ -87,6 +88,21 @@ def model_dirs(models_root: str) -> dict[str, list[str]]:
     for d in finished_runs(models_root):
         out.setdefault(os.path.basename(os.path.dirname(d)), []).append(d)
     return out
+
+
+def trained_on(models_root: str) -> str:
+    """Which actuator the models under ``models_root`` were trained on (their meta.json: the
+    ``actuator`` of their env arguments, else their env id's default)."""
+    acts: dict[str, list[str]] = {}
+    for algo, dirs in model_dirs(models_root).items():
+        for d in dirs:
+            with open(os.path.join(d, "meta.json")) as fh:
+                meta = json.load(fh)
+            a = env_kwargs_of(meta)["actuator"]
+            acts.setdefault(a, []).append(algo)
+    if not acts:
+        return "no learned models were found"
+    return "; ".join(f"the {', '.join(sorted(set(algos)))} models were trained on `{a}` only, at its control period" for a, algos in acts.items())
 
 
 def add_ratios(df: pd.DataFrame, passive: pd.DataFrame) -> pd.DataFrame:
@@ -347,8 +363,19 @@ def floor_markdown(rows: pd.DataFrame) -> str:
 
 
 def _delays() -> str:
-    lo, hi = actuator_ranges("slow-loop")["equivalent_delay_range_s"]  # type: ignore[misc]
-    return f"{1000 * lo:g}-{1000 * hi:g} ms"
+    """What the default actuator's draws put between a command and its force."""
+    r = actuator_ranges(DEFAULT_ACTUATOR)
+    if r.get("equivalent_delay_range_s"):
+        lo, hi = r["equivalent_delay_range_s"]  # type: ignore[misc]
+        return f"{1000 * lo:g}-{1000 * hi:g} ms of equivalent delay"
+    parts = []
+    if r.get("delay_range_s"):
+        lo, hi = r["delay_range_s"]  # type: ignore[misc]
+        parts.append(f"{1000 * lo:g}-{1000 * hi:g} ms of transport delay")
+    if r.get("servo_freq_range_hz"):
+        lo, hi = r["servo_freq_range_hz"]  # type: ignore[misc]
+        parts.append(f"a {lo:g}-{hi:g} Hz force loop")
+    return " and ".join(parts) or "no delay"
 
 
 def target_lines(df: pd.DataFrame, summary: pd.DataFrame, per_model: pd.DataFrame) -> list[str]:
@@ -526,7 +553,7 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "(1 - mean J1) / (1 - mean floor): 0 is passive, 1 is the floor (`isobridge bench` reports both). Every ranked contender "
         f"ran under every actuator preset (`isobridge params --actuator NAME`): `{DEFAULT_ACTUATOR}` (the default, as above), "
         + ", ".join(f"`{a}` ({ACTUATORS[a]['summary']})" for a in ACTUATORS if a != DEFAULT_ACTUATOR)
-        + f"; the learned models were trained on `{DEFAULT_ACTUATOR}` only, at its control period.",
+        + f"; {trained_on(models_root)}.",
         "",
         floors,
         "## Summary",

@@ -1,7 +1,7 @@
 """Choose the physics step: how much the metrics move when the step halves, on real records.
 
 For each record (the shared AT2 files, scaled as listed), each system (passive; the paper's law
-without delay; through the calibrated actuator; behind the bare 48 ms delay) and each scheme (the
+without delay; through the slow-loop actuator; behind the bare 48 ms delay) and each scheme (the
 exact Wen map, the default; RK4 on eq. (3)) it simulates at physics steps dt, dt/2, ... and reports
 the largest relative change of peak and RMS acceleration, peak displacement and peak force when the
 step halves, and the runtime per simulated second. Each scheme's own step (0.5 ms for the map, 0.1 ms
@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 import isobridge
+from isobridge.params import actuator_fields
 from isobridge.registry import IDEAL_ACTUATOR, PURE_DELAY
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/: the shared helper
@@ -27,9 +28,11 @@ from common import GM, ROOT, write_csv  # noqa: E402
 
 RECORDS = [("RSN77_SFERN_PUL164.AT2", 0.54), ("RSN1086_NORTHR_SYL_032.AT2", 0.8), ("RSN1111_KOBE_NIS000.AT2", 0.6),
            ("RSN752_LOMAP_CAP000.AT2", 0.6)]
-# (name, in-loop controller, parameters): the calibrated actuator (the default), the ideal one of the
-# analytical model, and the pure delay.
-SYSTEMS = [("passive", "passive", {}), ("paper, ideal actuator", "paper", dict(IDEAL_ACTUATOR)), ("paper, calibrated actuator", "paper", {}),
+# (name, in-loop controller, parameters): the slow-loop actuator (whose 10 ms computer every step
+# scanned divides; the default `table`'s 100 Hz loop allows 0.25 ms at most, env/tests/wen_map.rs
+# checks it there), the ideal one of the analytical model, and the pure delay.
+SLOW = actuator_fields("slow-loop")
+SYSTEMS = [("passive", "passive", SLOW), ("paper, ideal actuator", "paper", dict(IDEAL_ACTUATOR)), ("paper, slow-loop actuator", "paper", SLOW),
            ("paper, pure 48 ms", "paper", PURE_DELAY)]
 KEYS = ["peak_abs_accel_g", "rms_abs_accel_g", "peak_rel_disp_m", "peak_force_n"]
 # (scheme, its parameters, the steps scanned, full and quick): each scheme's own step in the middle.

@@ -47,7 +47,7 @@ def identify(params: Mapping[str, float] | None = None, seconds: float = 300.0, 
     dt = p["control_dt_s"]
     n = int(round(seconds / dt))
     quiet = isobridge.Motion("quiet table", dt, np.zeros(n + 1))
-    env = gym.make("isobridge/SlidingBridge-v0", suite=[quiet], pga_g=None, params=dict(p, tail_s=0.0), stop_at_stroke=False,
+    env = gym.make("isobridge/SlidingBridge-v1", suite=[quiet], pga_g=None, params=dict(p, tail_s=0.0), stop_at_stroke=False,
                    **NO_RANDOMIZATION)
     rng = np.random.default_rng(seed)
     sos = signal.butter(4, NOISE_CUTOFF_HZ, fs=1.0 / dt, output="sos")

@@ -22,7 +22,7 @@ import isobridge
 from isobridge import _core
 from isobridge.registry import IDEAL_ACTUATOR, PURE_DELAY
 from isobridge.env import NO_RANDOMIZATION, equivalent_delay_s
-from isobridge.params import G, INCH, LBF, make_params, params_json
+from isobridge.params import G, INCH, LBF, actuator_fields, make_params, params_json
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from paper import PACOIMA, PAPER, band_share, hachinohe_stand_in  # noqa: E402,F401
@@ -451,7 +451,8 @@ def main() -> None:
     pac = motions["Pacoima Dam S16E 50%"]
     md += actuator_section(pac, out, args.quick)
 
-    # ---- Stability: gain x delay map, under the calibrated servo loop -------------------------------------
+    # ---- Stability: gain x delay map, under the slow loop's servo loop (its delay varied) ------------------
+    slow = actuator_fields("slow-loop")
     mass = isobridge.default_params()["weight_n"] / G
     ratios = [0.3, 1.3, 2.5] if args.quick else [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 2.0, 2.5]
     delays = [0.0, 0.0088] if args.quick else [0.0, 0.005, 0.0088, 0.015, 0.02, 0.03, 0.04]
@@ -459,17 +460,17 @@ def main() -> None:
     q_of = lambda ratio: 100.62 * ratio * mass / isobridge.paper_gain_kg(100.62)  # noqa: E731  (alpha/m is linear in Q22)
     from calibrate_actuator import run_sampled_law
 
-    res = run_sampled_law([({"delay_s": d}, pac, q_of(a)) for a, d in grid])
-    base_p = make_params()
+    res = run_sampled_law([(dict(slow, delay_s=d), pac, q_of(a)) for a, d in grid])
+    base_p = make_params(slow)
     fdf = FrictionDescribingFunction(base_p, np.geomspace(0.2 * base_p["wen_y_m"], 40 * base_p["wen_y_m"], 60), np.linspace(2.0, 45.0, 431))
-    lc = {d: limit_cycle_gain(d, fdf) for d in delays}
+    lc = {d: limit_cycle_gain(d, fdf, **slow) for d in delays}
     smap = []
     for (ratio, delay), r in zip(grid, res):
         state = 2 if (r["saturated"] > 0.01 or r["diverged"]) else (1 if r["tail_rms_g"] >= QUIET_G else 0)
-        smap.append({"alpha": ratio, "delay_s": delay, "equivalent_delay_s": round(equivalent_delay_s(make_params(delay_s=delay)), 5),
+        smap.append({"alpha": ratio, "delay_s": delay, "equivalent_delay_s": round(equivalent_delay_s(make_params(slow, delay_s=delay)), 5),
                      "stable": int(state == 0), "state": ("stable", "sustained oscillation", "grows to the force limit")[state],
                      "alpha_limit_cycle": round(lc[delay][0], 4), "limit_cycle_hz": round(lc[delay][2], 2),
-                     "alpha_critical_sliding": round(critical_gain(delay), 4),
+                     "alpha_critical_sliding": round(critical_gain(delay, **slow), 4),
                      "tail_rms_g": round(r["tail_rms_g"], 5),
                      "saturated_fraction": round(r["saturated"], 4), "deck_accel_g": round(r["accel_g"], 4)})
     write_csv(out / "stability_map.csv", smap)
@@ -478,13 +479,13 @@ def main() -> None:
         pts = [r for r in smap if r["state"] == state]
         ax.scatter([r["equivalent_delay_s"] * 1000 for r in pts], [r["alpha"] for r in pts], c=c, label=state, s=40)
     fine = np.linspace(0.0, max(delays), 41)
-    eq_fine = [1000 * equivalent_delay_s(make_params(delay_s=d)) for d in fine]
-    ax.plot(eq_fine, [limit_cycle_gain(d, fdf)[0] for d in fine], "k--", lw=1, label="friction limit cycle (describing function)")
-    ax.plot(eq_fine, [critical_gain(d) for d in fine], "k:", lw=1, label="linear, deck sliding: 1 / |G(j w_180)|")
+    eq_fine = [1000 * equivalent_delay_s(make_params(slow, delay_s=d)) for d in fine]
+    ax.plot(eq_fine, [limit_cycle_gain(d, fdf, **slow)[0] for d in fine], "k--", lw=1, label="friction limit cycle (describing function)")
+    ax.plot(eq_fine, [critical_gain(d, **slow) for d in fine], "k:", lw=1, label="linear, deck sliding: 1 / |G(j w_180)|")
     ax.set_ylim(0, max(ratios) + 0.3)
     ax.set_xlabel("equivalent (identified) delay of the actuator (ms)")
     ax.set_ylabel("gain alpha / m (dimensionless)")
-    ax.set_title("Pacoima 0.54 g: the paper's law on the calibrated table")
+    ax.set_title("Pacoima 0.54 g: the paper's law on the slow-loop actuator")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.tight_layout()
     fig.savefig(out / "stability_map.png", dpi=120)
@@ -493,9 +494,9 @@ def main() -> None:
     grows = [(r["state"] == "grows to the force limit") == (r["alpha"] > r["alpha_critical_sliding"]) for r in smap]
     off = [f"alpha/m {r['alpha']}, {1000 * r['equivalent_delay_s']:.0f} ms ({r['state']}, boundary {r['alpha_limit_cycle']:.2f})"
            for r, a in zip(smap, agree) if not a]
-    cal = make_params()
-    rc, a_c, f_c = limit_cycle_gain(cal["delay_s"], fdf)
-    rs = critical_gain(cal["delay_s"])
+    cal = make_params(slow)
+    rc, a_c, f_c = limit_cycle_gain(cal["delay_s"], fdf, **slow)
+    rs = critical_gain(cal["delay_s"], **slow)
     pure_rc, _, pure_f = limit_cycle_gain(PURE_DELAY["delay_s"], fdf, **{k: v for k, v in PURE_DELAY.items() if k != "delay_s"})
     side = lambda r: "beyond" if r > rc else "inside"  # noqa: E731
     fig6_hz = fig6_tail_frequency(pac)

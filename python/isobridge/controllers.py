@@ -60,7 +60,7 @@ def incline_force_n(params: Mapping[str, float] | None = None) -> float:
 
 
 class PaperLaw:
-    """The paper's law as a policy on ``SlidingBridge-v0`` observations: ``u = -alpha * measured z''``
+    """The paper's law as a policy on ``SlidingBridge-v1`` observations: ``u = -alpha * measured z''``
     (plus, with ``cancel_incline``, the constant :func:`incline_force_n`).
 
     Usable as ``policy(obs)`` or SB3-style ``policy.predict(obs)``; works on one observation or a batch.

@@ -3,7 +3,7 @@ defaults, read by the env (its arguments' defaults), the vector env and the SB3 
 it), evaluation and the benchmark (which pass the same arguments), training (which records the
 resolved ranges with each model) and the reports (which describe them from here).
 
-Each :class:`Draw` is one argument of ``SlidingBridge-v0``: a ``(low, high)`` range drawn uniformly
+Each :class:`Draw` is one argument of ``SlidingBridge-v1``: a ``(low, high)`` range drawn uniformly
 per episode, or ``None`` (not drawn: ``params`` holds the value). The order of the draws from the
 episode's generator is fixed by :meth:`isobridge.env.SlidingBridgeEnv.draw_episode`; adding a
 randomized parameter means a row here, its use there, and its documentation.

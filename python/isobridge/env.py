@@ -1,4 +1,4 @@
-"""The gymnasium environment ``isobridge/SlidingBridge-v0``."""
+"""The gymnasium environment ``isobridge/SlidingBridge-v1`` (and ``-v0``: the same env with the ``slow-loop`` actuator)."""
 
 from __future__ import annotations
 
@@ -18,8 +18,24 @@ from .suites import suite as load_suite
 from .params import DEFAULT_ACTUATOR, RK4, G, default_params, is_real, make_params, params_json
 from .simulate import summarize
 
-#: The environment's id in gymnasium's registry (and Ray's: :mod:`isobridge.rllib`).
-ENV_ID = "isobridge/SlidingBridge-v0"
+#: The environment's id in gymnasium's registry (and Ray's: :mod:`isobridge.rllib`): the ``table``
+#: actuator by default.
+ENV_ID = "isobridge/SlidingBridge-v1"
+#: The former id, kept so that published numbers stay reproducible: the same env with
+#: ``actuator="slow-loop"`` as its default (its 10 ms computer and its draws).
+ENV_ID_V0 = "isobridge/SlidingBridge-v0"
+#: Each registered id and the actuator it defaults to.
+ENV_IDS: dict[str, str] = {ENV_ID: DEFAULT_ACTUATOR, ENV_ID_V0: "slow-loop"}
+
+
+
+def env_kwargs_of(meta: Mapping[str, Any]) -> dict[str, Any]:
+    """The env arguments a trained run's ``meta.json`` records, with the actuator of its env id when
+    they name none (a run on ``-v0`` trained on ``slow-loop``)."""
+    kwargs = dict(meta.get("env_kwargs") or {})
+    kwargs.setdefault("actuator", ENV_IDS.get(str(meta.get("env_id", ENV_ID)), DEFAULT_ACTUATOR))
+    return kwargs
+
 
 Range = tuple[float, float]
 
@@ -157,15 +173,19 @@ class SlidingBridgeEnv(gym.Env[np.ndarray, np.ndarray]):
     isolation period), shaken by a real or synthetic earthquake, with a servo-hydraulic actuator in
     parallel: the hybrid-isolated shake-table bridge of Nagarajaiah, Riley & Reinhorn (1993). Friction
     is velocity dependent, ``mu = fmax - df exp(-a|v|)``, with Wen hysteresis for stick-slip. The
-    actuator is the table's, as calibrated to the experiment (docs/MODEL.md): a transport delay, a
-    second-order servo / force loop, a force limit (24.46 kN) and an optional lag, together 48 ms of
-    equivalent delay as a white-noise test identifies it; the recentering spring is virtual, its force
-    passing through the actuator; the accelerometers can be low-pass filtered (off by default). The goal is the
+    actuator is the table's, as calibrated to the experiment (docs/MODEL.md; the ``table`` preset): a
+    fast force loop (100 Hz) behind 0.5 ms under a 24.46 kN limit, its force read by load cells
+    through a 6 Hz low-pass, which is why a white-noise test identifies the chain as 48 ms; the
+    recentering spring is virtual, its force passing through the actuator. ``actuator=NAME`` selects
+    another preset (``isobridge.params.ACTUATORS``: ``slow-loop``, the default of ``-v0``;
+    ``pure-delay``; ``ideal``); the accelerometers can be low-pass filtered (off by default). The goal is the
     paper's: low absolute deck acceleration (the force passed to the piers) without large sliding
     displacement, under a delay that makes the paper's simple law amplify stick-slip spikes. The
-    physics runs in Rust (the exact Wen map with RK4 at 0.5 ms steps, within 0.1 % of the converged
-    reference; ``params=isobridge.params.RK4`` selects RK4 on eq. (3) at 0.1 ms); one env step is one control period (10 ms): the
-    computer's sampling period, over which a command is held (see docs/MODEL.md, "control period").
+    physics runs in Rust (the exact Wen map with RK4 at 0.25 ms steps under ``table``, 0.5 ms under
+    the other presets, within 0.1 % of the converged reference; ``params=isobridge.params.RK4`` selects
+    RK4 on eq. (3) at 0.1 ms); one env step is one control period (5 ms under ``table``, 10 ms under
+    the others): the computer's sampling period, over which a command is held (docs/MODEL.md,
+    "control period").
 
     ## Action Space
 

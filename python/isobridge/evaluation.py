@@ -1,6 +1,6 @@
 """Batch evaluation: a controller over a suite of motions x randomization seeds -> a tidy DataFrame.
 
-Episode ``(record r, seed s)`` is drawn exactly as ``SlidingBridge-v0`` draws after
+Episode ``(record r, seed s)`` is drawn exactly as ``SlidingBridge-v1`` draws after
 ``reset(seed=s, options={"record": r})``: the PGA, friction and delay come from seed ``s``. So every
 controller evaluated with the same suite, seeds and env arguments meets the *same* episodes, and
 comparisons are paired. Episodes run on the Rust batch engine, in parallel, in waves of ``n_envs``.
@@ -39,8 +39,8 @@ def evaluate(
     trained-model folder, ``"module:attr"`` (see :func:`isobridge.benchmark.load_spec`),
     ``"paper:<Q22>"`` (the paper's law in the physics loop), a callable ``obs (N, d) -> action (N, 1)``,
     or an SB3 model (its deterministic ``predict``).
-    ``suite`` is the env's (default ``"train"``, as ``SlidingBridge-v0``'s; the benchmark's episodes
-    are ``"test"``). ``env_kwargs`` are ``SlidingBridge-v0`` arguments (ranges, params, ...); ``options``
+    ``suite`` is the env's (default ``"train"``, as ``SlidingBridge-v1``'s; the benchmark's episodes
+    are ``"test"``). ``env_kwargs`` are ``SlidingBridge-v1`` arguments (ranges, params, ...); ``options``
     fix parts of every episode as in ``reset(options=...)``. Every episode runs to its end (a deck
     that reaches the stroke strikes its stop and goes on), so ``stop_at_stroke=True`` is refused. Columns: ``controller, record_index, seed`` and the
     draw (``record, pga_g, fmax, df, delay_s``), then every episode metric of ``isobridge.simulate``;

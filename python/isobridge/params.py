@@ -23,11 +23,9 @@ OBS = {name: i for i, name in enumerate(_core.OBS_FIELDS)}
 
 
 #: The RK4 scheme (eq. (3) integrated with the rest at 0.1 ms) as parameter overrides: the default is
-#: the exact Wen map at 0.5 ms; RK4 is the scheme the NumPy reference and the golden tests use.
+#: the exact Wen map (at the preset's step: 0.25 ms for ``table``, 0.5 ms for the others); RK4 is the
+#: scheme the NumPy reference and the golden tests use.
 RK4: dict[str, float] = {"wen_map": 0.0, "physics_dt_s": 1e-4}
-#: The default scheme, by name: the exact Wen map at 0.5 ms, the largest step at which it holds every
-#: cell of the accuracy table and the benchmark's pure-delay episodes within 0.1 % (docs/MODEL.md).
-EXACT_MAP: dict[str, float] = {"wen_map": 1.0, "physics_dt_s": 5e-4}
 
 
 #: The named actuators (the core's presets, ``env/src/presets.rs``), the default first: each name maps

@@ -44,13 +44,17 @@ import numpy as np
 
 from .configfile import short
 from .controllers import PAPER_Q22_DEFAULT, PaperLaw, StiffnessPredictor, controller_failed
+from .params import actuator_fields
 
 LOW_FRICTION = {"fmax": 0.12, "df": 0.11}
-#: The ideal actuator of the paper's analytical model (Table 2): no delay, no servo loop, no lag, a
-#: physical spring, unfiltered accelerometers.
-IDEAL_ACTUATOR = {"delay_s": 0.0, "servo_freq_hz": 0.0, "actuator_lag_s": 0.0, "spring_through_actuator": 0.0, "accel_filter_hz": 0.0}
-#: The former default: a pure 48 ms transport delay and nothing else (the harder variant).
-PURE_DELAY = dict(IDEAL_ACTUATOR, delay_s=0.048)
+#: The fields of an actuator preset that are the integration scheme's, not the actuator's: parameter
+#: sets laid over a user's leave them to the user (``params=isobridge.params.RK4`` stays RK4).
+SCHEME_FIELDS = ("physics_dt_s", "wen_map")
+#: The ideal actuator of the paper's analytical model (Table 2; the ``ideal`` preset's fields but the
+#: scheme's): no delay, no servo loop, no lag, a physical spring, unfiltered sensors, the computer at 10 ms.
+IDEAL_ACTUATOR = {k: v for k, v in actuator_fields("ideal").items() if k not in SCHEME_FIELDS}
+#: The bare 48 ms transport delay and nothing else (the harder variant; the ``pure-delay`` preset's fields but the scheme's).
+PURE_DELAY = {k: v for k, v in actuator_fields("pure-delay").items() if k not in SCHEME_FIELDS}
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,9 @@
 """RLlib: the plain env id in remote env runners, and a config that steps the Rust batch engine.
 
-``import isobridge`` registers ``isobridge/SlidingBridge-v0`` with gymnasium in *this* process, but
-RLlib's remote env runners are other processes that never import isobridge, so
-``.environment("isobridge/SlidingBridge-v0")`` alone would not resolve there. isobridge therefore also
-registers the id in Ray's env registry (``ray.tune.register_env``), which Ray ships to every worker
+``import isobridge`` registers ``isobridge/SlidingBridge-v1`` (and ``-v0``) with gymnasium in *this*
+process, but RLlib's remote env runners are other processes that never import isobridge, so
+``.environment("isobridge/SlidingBridge-v1")`` alone would not resolve there. isobridge therefore also
+registers both ids in Ray's env registry (``ray.tune.register_env``), which Ray ships to every worker
 of the cluster: at ``import isobridge`` when Ray Tune is already imported, otherwise the moment it is
 (a one-shot import hook that only watches ``ray.tune.registry``; importing isobridge never imports
 Ray). The registered creator, :func:`env_creator`, is pickled by reference, so a worker that
@@ -26,7 +26,7 @@ from __future__ import annotations
 import warnings
 from typing import Any, Mapping
 
-from .env import ENV_ID
+from .env import ENV_ID, ENV_ID_V0, ENV_IDS
 
 
 def env_creator(env_config: Mapping[str, Any]) -> Any:
@@ -45,11 +45,18 @@ def env_creator(env_config: Mapping[str, Any]) -> Any:
     return gym.make(ENV_ID, max_episode_steps=max_steps, **kwargs)
 
 
+def env_creator_v0(env_config: Mapping[str, Any]) -> Any:
+    """:func:`env_creator` for ``isobridge/SlidingBridge-v0``: the ``slow-loop`` actuator unless
+    ``env_config`` names another."""
+    return env_creator({"actuator": ENV_IDS[ENV_ID_V0], **dict(env_config)})
+
+
 def register() -> None:
-    """Register :data:`~isobridge.ENV_ID` in Ray's env registry (done for you; see the module doc)."""
+    """Register :data:`~isobridge.ENV_ID` and ``-v0`` in Ray's env registry (done for you; see the module doc)."""
     from ray.tune.registry import register_env
 
     register_env(ENV_ID, env_creator)
+    register_env(ENV_ID_V0, env_creator_v0)
 
 
 def config(algo: str = "PPO", env_config: Mapping[str, Any] | None = None, num_env_runners: int = 1,

@@ -58,7 +58,7 @@ def set_torch_threads(n: int | None) -> int | None:
 
 
 class IsobridgeVecEnv(VecEnv):
-    """``n_envs`` bridges for stable-baselines3; keyword arguments are those of ``SlidingBridge-v0``."""
+    """``n_envs`` bridges for stable-baselines3; keyword arguments are those of ``SlidingBridge-v1``."""
 
     def __init__(self, n_envs: int = 1, torch_threads: int | None = 1, **env_kwargs: Any):
         set_torch_threads(torch_threads)

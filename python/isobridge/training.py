@@ -14,7 +14,7 @@ too). These keys are isobridge's; every other key goes to the SB3 algorithm's co
   ``tanh``, ``relu``, ``elu``, ``leaky_relu``) or the zoo's string ``"dict(net_arch=[64, 64], activation_fn=nn.ReLU)"``, which is
   read, never evaluated;
 - ``normalize``: ``false``, ``true`` or the keyword arguments of ``VecNormalize``;
-- ``env_kwargs``: arguments of ``SlidingBridge-v0`` for training, plus the vector env's
+- ``env_kwargs``: arguments of ``SlidingBridge-v1`` for training, plus the vector env's
   ``max_episode_steps``; the validation env copies them with ``suite: validation``, without
   ``window_s`` and ``max_episode_steps`` (model selection is on whole episodes);
 - ``eval_freq`` (env steps) and ``eval_seeds``: the periodic validation evaluation;
@@ -70,7 +70,7 @@ from ._version import __version__
 from .configfile import short
 from .draws import resolved_ranges
 from .params import ACTUATORS, DEFAULT_ACTUATOR
-from .env import ENV_ID
+from .env import ENV_ID, ENV_IDS
 from .policies import ALGOS, SEARCH_ALGOS, algo_class, mlp_policy_name
 from .registry import residual_spec_of
 from .runs import ENV_SEED_STRIDE, ValidationTracker, git_revision, plain_json, plot_curve, write_curve
@@ -91,19 +91,26 @@ def default_config_path(algo: str) -> str:
     return str(resources.files("isobridge").joinpath(f"hyperparams/{algo}.yml"))
 
 
-def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, env_id: str = ENV_ID) -> dict[str, Any]:
-    """The hyperparameters of ``algo`` for ``env_id`` from ``config`` (default: the shipped YAML)."""
+def load_hyperparams(algo: str, config: str | os.PathLike[str] | None = None, env_id: str | None = None) -> dict[str, Any]:
+    """The hyperparameters of ``algo`` for ``env_id`` from ``config`` (default: the shipped YAML).
+    Without ``env_id``, the section of :data:`~isobridge.ENV_ID`, else of the former id
+    ``isobridge/SlidingBridge-v0`` (a run trained on it trains again): that id's actuator is then the
+    default of the section's ``env_kwargs``."""
     from .configfile import read_yaml
 
     path = os.fspath(config) if config is not None else default_config_path(algo)
     doc = read_yaml(path)
+    if env_id is None and isinstance(doc, dict):
+        env_id = next((i for i in ENV_IDS if i in doc), ENV_ID)
     if not isinstance(doc, dict) or env_id not in doc:
         keys = short(", ".join(map(str, doc)), 200) if isinstance(doc, dict) else "none"
-        raise ValueError(f"{path}: no section for env id {env_id!r} (sections: {keys})")
+        raise ValueError(f"{path}: no section for env id {env_id or ENV_ID!r} (sections: {keys})")
     hp = doc[env_id]
     if not isinstance(hp, dict):
         raise ValueError(f"{path}: section {env_id!r} must be a mapping")
     hp = copy.deepcopy(hp)
+    if env_id in ENV_IDS and ENV_IDS[env_id] != DEFAULT_ACTUATOR and isinstance(hp.get("env_kwargs", {}), dict):
+        hp["env_kwargs"] = {"actuator": ENV_IDS[env_id], **hp.get("env_kwargs", {})}
     own = doc.get(OWN_SECTION, {})
     if not isinstance(own, dict):
         raise ValueError(f"{path}: section {OWN_SECTION!r} must be a mapping")
@@ -488,6 +495,7 @@ def _resolve(algo: str, config: str | os.PathLike[str] | None, timesteps: int | 
     ranges = resolved_ranges(None, actuator or DEFAULT_ACTUATOR)
     env_kwargs = {**{k: (list(v) if v is not None else None) for k, v in ranges.items()}, **given}
     env_kwargs.setdefault("suite", "train")
+    env_kwargs.setdefault("actuator", DEFAULT_ACTUATOR)  # recorded: a later default does not change what the run was
     resolved["env_kwargs"] = env_kwargs
     return resolved, source
 

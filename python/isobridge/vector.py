@@ -1,7 +1,7 @@
 """``SlidingBridgeVectorEnv``: N bridges stepped in one Rust call, in parallel over all cores.
 
-It is the ``vector_entry_point`` of ``isobridge/SlidingBridge-v0``, so
-``gymnasium.make_vec("isobridge/SlidingBridge-v0", num_envs=N)`` builds it. Each row is drawn exactly
+It is the ``vector_entry_point`` of ``isobridge/SlidingBridge-v1``, so
+``gymnasium.make_vec("isobridge/SlidingBridge-v1", num_envs=N)`` builds it. Each row is drawn exactly
 as the single env draws its episodes (one :class:`~isobridge.env.SlidingBridgeEnv` per row holds its
 seeded generator and configuration), and is stepped by the same Rust code. So after
 ``reset(seed=s)`` row ``i`` is bit-identical to ``gym.make(...).reset(seed=s + i)`` under the same
@@ -34,7 +34,7 @@ def _check_max_episode_steps(value: Any) -> None:
 
 
 class SlidingBridgeVectorEnv(VectorEnv):
-    """``num_envs`` copies of ``SlidingBridge-v0`` stepped together in Rust.
+    """``num_envs`` copies of ``SlidingBridge-v1`` stepped together in Rust.
 
     Arguments are those of :class:`~isobridge.env.SlidingBridgeEnv`, plus ``num_envs`` and
     ``autoreset_mode`` (``NEXT_STEP``, the default, ``SAME_STEP`` or ``DISABLED``, as in gymnasium).

@@ -1,7 +1,7 @@
 """rl-baselines3-zoo on the Rust batch engine: ``python -m isobridge.zoo`` takes ``rl_zoo3.train``'s
 arguments and runs it with the zoo's ``DummyVecEnv`` of single envs replaced by the batch engine.
 
-    python -m isobridge.zoo --algo ppo --env isobridge/SlidingBridge-v0 --gym-packages isobridge \\
+    python -m isobridge.zoo --algo ppo --env isobridge/SlidingBridge-v1 --gym-packages isobridge \\
         --conf-file python/isobridge/hyperparams/ppo.yml --num-threads 1
 
 The zoo has no command-line option for another VecEnv; its one hook is the class attribute
@@ -34,7 +34,7 @@ from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 
-from .env import ENV_ID
+from .env import ENV_ID, ENV_IDS
 
 #: Wrappers the batch can stand for: gymnasium's own checks, SB3's Monitor and the residual base.
 _PASSIVE = ("OrderEnforcing", "PassiveEnvChecker", "Monitor", "ResidualAction")
@@ -63,8 +63,8 @@ def batch_vec_env(env_fns: Sequence[Callable[[], gym.Env]], **vec_env_kwargs: An
         if isinstance(e, Monitor):
             monitor = e
         e = e.env
-    if not isinstance(e, SlidingBridgeEnv) or e.spec is None or e.spec.id != ENV_ID:
-        raise ValueError(f"python -m isobridge.zoo runs {ENV_ID} only, got {getattr(e.spec, 'id', type(e).__name__)}")
+    if not isinstance(e, SlidingBridgeEnv) or e.spec is None or e.spec.id not in ENV_IDS:
+        raise ValueError(f"python -m isobridge.zoo runs {' and '.join(ENV_IDS)} only, got {getattr(e.spec, 'id', type(e).__name__)}")
     kwargs = dict(e.spec.kwargs)
     filename = None
     if monitor is not None and monitor.results_writer is not None:

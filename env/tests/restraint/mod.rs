@@ -114,7 +114,7 @@ fn pushing_into_the_stop_balances_energy_and_costs_the_deck() {
     // spring and friction hold: the deck strikes the stop, which stores and dissipates energy, and the
     // impacts raise the deck's peak acceleration far above the passive system's.
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 3).unwrap();
-    let p = BridgeParams { tail_s: 2.0, ..BridgeParams::default() };
+    let p = BridgeParams { tail_s: 2.0, ..BridgeParams::slow_loop() };
     let passive = pushed(&p, &m, 0.0);
     let r = pushed(&p, &m, 0.6);
     assert!(passive.stop_contacts == 0 && !passive.stroke_exceeded);
@@ -134,7 +134,7 @@ fn contacts_converge_as_the_step_halves_and_under_the_exact_map() {
     // RK4 at 0.1 ms against 50 us, and the exact Wen map at 1 and 2 ms (its steps that enter or
     // leave the contact retaken in substeps) against RK4 at 50 us, on an episode with impacts.
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 3).unwrap();
-    let p = BridgeParams { tail_s: 2.0, ..BridgeParams::default() };
+    let p = BridgeParams { tail_s: 2.0, ..BridgeParams::slow_loop() };
     let fine = pushed(&BridgeParams { physics_dt_s: 5e-5, ..p.clone() }, &m, 0.6);
     assert!(fine.stop_contacts >= 1);
     let cases = [("rk4 0.1 ms", p.clone(), 0.005), ("map 1 ms", BridgeParams { wen_map: 1.0, physics_dt_s: 1e-3, ..p.clone() }, 0.01),
@@ -154,7 +154,7 @@ fn contacts_converge_as_the_step_halves_and_under_the_exact_map() {
 fn rows_in_contact_share_a_lane_group_bit_for_bit() {
     // A short stroke, so that the jittery commands drive some rows into the stop and not others.
     let m = synthetic::generate(&SyntheticSpec::paper_artificial(), 4).unwrap();
-    let base = BridgeParams { tail_s: 0.5, stroke_limit_m: 0.02, ..BridgeParams::default() };
+    let base = BridgeParams { tail_s: 0.5, stroke_limit_m: 0.02, ..BridgeParams::slow_loop() };
     let params = [
         base.clone(),
         BridgeParams { stroke_limit_m: 0.3, ..base.clone() },
@@ -169,7 +169,7 @@ fn rows_in_contact_share_a_lane_group_bit_for_bit() {
 
 #[test]
 fn the_stop_is_checked_by_name() {
-    let d = BridgeParams::default;
+    let d = BridgeParams::slow_loop;
     let field = |p: BridgeParams| p.validate().unwrap_err().field;
     assert_eq!(field(BridgeParams { stop_stiffness_n_per_m: -1.0, ..d() }), "stop_stiffness_n_per_m");
     assert_eq!(field(BridgeParams { stop_damping_s_per_m: -0.1, ..d() }), "stop_damping_s_per_m");
@@ -200,7 +200,7 @@ fn impacts_of_a_near_fault_pulse_meet_the_converged_reference() {
     // 0.11 % off at 1 ms, its peak 0.48 % at 2 ms, which is not held here: the delayed law feeds the
     // impact's spike back, and the step it lands in is not retaken). With the contact steps
     // retaken at the reversals' 0.5 ms substeps, the map read the law's peaks 0.24 % and 0.23 % off.
-    let p = BridgeParams::default();
+    let p = BridgeParams::slow_loop();
     let ideal = BridgeParams { delay_s: 0.0, servo_freq_hz: 0.0, spring_through_actuator: 0.0, ..p.clone() };
     let law = |q: &BridgeParams| Controller::paper(100.62, 1.0, q.weight_n).unwrap();
     let sylmar = record("RSN1086_NORTHR_SYL_032.AT2", 1.0);

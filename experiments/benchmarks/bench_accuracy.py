@@ -83,10 +83,12 @@ METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
 DEFAULT = "isobridge default: exact map 0.5 ms"
 RK4_NAME = "isobridge RK4 0.1 ms"
+#: The schemes alone (laid over each loop's parameters).
+SCHEME_ONLY = ("wen_map", "physics_dt_s")
 CONTENDERS = {
     DEFAULT: {},
-    "isobridge exact map 1 ms": EXACT_MAP_1MS,
-    "isobridge exact map 2 ms": EXACT_MAP_2MS,
+    "isobridge exact map 1 ms": {k: EXACT_MAP_1MS[k] for k in SCHEME_ONLY},
+    "isobridge exact map 2 ms": {k: EXACT_MAP_2MS[k] for k in SCHEME_ONLY},
     RK4_NAME: RK4,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"

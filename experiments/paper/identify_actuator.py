@@ -84,7 +84,7 @@ def identify(params: Mapping[str, float] | None = None, seconds: float = 300.0, 
 
 VARIANTS = {
     **{f"`{name}` preset": actuator_fields(name) for name in ACTUATORS if name != "ideal"},
-    "18 ms delay + 30 ms lag": {"delay_s": 0.018, "actuator_lag_s": 0.030, "servo_freq_hz": 0.0, "spring_through_actuator": 0.0},
+    "18 ms delay + 30 ms lag": {**actuator_fields("pure-delay"), "delay_s": 0.018, "actuator_lag_s": 0.030},
 }
 
 

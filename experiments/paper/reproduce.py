@@ -210,9 +210,9 @@ class FrictionDescribingFunction:
         return (dxdth - g * np.abs(dxdth) * y * np.abs(y) - b * dxdth * y * y) / Y
 
 
-def fig6_tail_frequency(pac: isobridge.Motion, q22: float = Q22_UNSTABLE) -> float:
+def fig6_tail_frequency(pac: isobridge.Motion, q22: float = Q22_UNSTABLE, actuator: str | None = None) -> float:
     """Dominant frequency of the deck acceleration over the last 5 s of the tail, Hz (the law sampled on the table)."""
-    h = run_table(pac, q22=q22, history=True)["history"]
+    h = run_table(pac, q22=q22, history=True, actuator=actuator)["history"]
     sel = h["time"] > h["time"][-1] - 5.0
     a = h["abs_accel"][sel] - h["abs_accel"][sel].mean()
     f = np.fft.rfftfreq(a.size, h["time"][1] - h["time"][0])
@@ -322,7 +322,7 @@ def actuator_section(pac: isobridge.Motion, out: Path, quick: bool) -> list[str]
         floor_g = float(lowest_ok["pac_accel_measured_g"])
     else:
         lines += ["(Run `experiments/paper/calibrate_actuator.py` first for the calibration summary.)", ""]
-        floor_g = run_table(pac)["peak_abs_accel_measured_g"]
+        floor_g = run_table(pac, actuator="slow-loop")["peak_abs_accel_measured_g"]
     # What the gap is not. (a) The accelerometer filter, which the loop sees too.
     filt = [0.0, 10.0] if quick else [0.0, 5.0, 10.0, 20.0, 40.0]
     fr = {fc: run_table(pac, actuator="slow-loop", accel_filter_hz=fc) for fc in filt}
@@ -334,7 +334,7 @@ def actuator_section(pac: isobridge.Motion, out: Path, quick: bool) -> list[str]
     # (c) Sampling the record: the peak of the true acceleration at the control instants only.
     base = run_table(pac, history=True, actuator="slow-loop")
     sampled_peak = float(np.abs(base["history"]["abs_accel"]).max() / G)
-    inloop = run(pac, "paper")
+    inloop = run(pac, "paper", **actuator_fields("slow-loop"))
     lines += ["**What the slow loop's acceleration gap is not** (Pacoima, Q22 = 100.62, the `slow-loop` actuator, computed here):", "",
               "| accelerometer filter (Hz) | measured peak (g) | true peak (g) | tail RMS (g) |", "|---|---|---|---|"]
     lines += [f"| {fc:g} | {r['peak_abs_accel_measured_g']:.3f} | {r['peak_abs_accel_g']:.3f} | {r['tail_rms_abs_accel_g']:.4f} |" for fc, r in fr.items()]
@@ -453,6 +453,7 @@ def main() -> None:
 
     # ---- Stability: gain x delay map, under the slow loop's servo loop (its delay varied) ------------------
     slow = actuator_fields("slow-loop")
+    rest = {k: v for k, v in slow.items() if k != "delay_s"}  # the loop, its delay varied
     mass = isobridge.default_params()["weight_n"] / G
     ratios = [0.3, 1.3, 2.5] if args.quick else [0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 2.0, 2.5]
     delays = [0.0, 0.0088] if args.quick else [0.0, 0.005, 0.0088, 0.015, 0.02, 0.03, 0.04]
@@ -463,14 +464,14 @@ def main() -> None:
     res = run_sampled_law([(dict(slow, delay_s=d), pac, q_of(a)) for a, d in grid])
     base_p = make_params(slow)
     fdf = FrictionDescribingFunction(base_p, np.geomspace(0.2 * base_p["wen_y_m"], 40 * base_p["wen_y_m"], 60), np.linspace(2.0, 45.0, 431))
-    lc = {d: limit_cycle_gain(d, fdf, **slow) for d in delays}
+    lc = {d: limit_cycle_gain(d, fdf, **rest) for d in delays}
     smap = []
     for (ratio, delay), r in zip(grid, res):
         state = 2 if (r["saturated"] > 0.01 or r["diverged"]) else (1 if r["tail_rms_g"] >= QUIET_G else 0)
         smap.append({"alpha": ratio, "delay_s": delay, "equivalent_delay_s": round(equivalent_delay_s(make_params(slow, delay_s=delay)), 5),
                      "stable": int(state == 0), "state": ("stable", "sustained oscillation", "grows to the force limit")[state],
                      "alpha_limit_cycle": round(lc[delay][0], 4), "limit_cycle_hz": round(lc[delay][2], 2),
-                     "alpha_critical_sliding": round(critical_gain(delay, **slow), 4),
+                     "alpha_critical_sliding": round(critical_gain(delay, **rest), 4),
                      "tail_rms_g": round(r["tail_rms_g"], 5),
                      "saturated_fraction": round(r["saturated"], 4), "deck_accel_g": round(r["accel_g"], 4)})
     write_csv(out / "stability_map.csv", smap)
@@ -480,8 +481,8 @@ def main() -> None:
         ax.scatter([r["equivalent_delay_s"] * 1000 for r in pts], [r["alpha"] for r in pts], c=c, label=state, s=40)
     fine = np.linspace(0.0, max(delays), 41)
     eq_fine = [1000 * equivalent_delay_s(make_params(slow, delay_s=d)) for d in fine]
-    ax.plot(eq_fine, [limit_cycle_gain(d, fdf, **slow)[0] for d in fine], "k--", lw=1, label="friction limit cycle (describing function)")
-    ax.plot(eq_fine, [critical_gain(d, **slow) for d in fine], "k:", lw=1, label="linear, deck sliding: 1 / |G(j w_180)|")
+    ax.plot(eq_fine, [limit_cycle_gain(d, fdf, **rest)[0] for d in fine], "k--", lw=1, label="friction limit cycle (describing function)")
+    ax.plot(eq_fine, [critical_gain(d, **rest) for d in fine], "k:", lw=1, label="linear, deck sliding: 1 / |G(j w_180)|")
     ax.set_ylim(0, max(ratios) + 0.3)
     ax.set_xlabel("equivalent (identified) delay of the actuator (ms)")
     ax.set_ylabel("gain alpha / m (dimensionless)")
@@ -495,11 +496,11 @@ def main() -> None:
     off = [f"alpha/m {r['alpha']}, {1000 * r['equivalent_delay_s']:.0f} ms ({r['state']}, boundary {r['alpha_limit_cycle']:.2f})"
            for r, a in zip(smap, agree) if not a]
     cal = make_params(slow)
-    rc, a_c, f_c = limit_cycle_gain(cal["delay_s"], fdf, **slow)
-    rs = critical_gain(cal["delay_s"], **slow)
+    rc, a_c, f_c = limit_cycle_gain(cal["delay_s"], fdf, **rest)
+    rs = critical_gain(cal["delay_s"], **rest)
     pure_rc, _, pure_f = limit_cycle_gain(PURE_DELAY["delay_s"], fdf, **{k: v for k, v in PURE_DELAY.items() if k != "delay_s"})
     side = lambda r: "beyond" if r > rc else "inside"  # noqa: E731
-    fig6_hz = fig6_tail_frequency(pac)
+    fig6_hz = fig6_tail_frequency(pac, actuator="slow-loop")
     md += ["## Stability: gain x delay, under the `slow-loop` actuator's servo loop\n",
            f"`stability_map.csv` / `stability_map.png`: {len(smap)} runs under Pacoima, the paper's law (sampled, as on the table) with gain "
            "alpha = Q22/(R m) (the column `alpha` is alpha/m: 0.6, 1.0, 1.3 for Q22 = 100.62, 167.59, 217.88) through the calibrated servo "

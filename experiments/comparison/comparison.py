@@ -239,7 +239,9 @@ def moved_markdown(summary: pd.DataFrame, before_path: str) -> list[str]:
             "episode, which made those episodes the best of their controllers. Now the deck strikes a stiff, damped stop there and the "
             "episode goes on (docs/MODEL.md); the impact is in its peaks, and a controller that strikes the stop more often than the "
             "passive system does is not admissible. 'Before' is the saved summary of the last run under the old rule "
-            "(`before_restraint/summary.csv`), on the same episodes and models.", "",
+            "(`before_restraint/summary.csv`), on the same episodes and models, under the default actuator of then (`slow-loop`, its "
+            f"computer at 10 ms): where today's default (`{DEFAULT_ACTUATOR}`) is another, a change of J1 is the restraint's and the "
+            "actuator's together (the block per actuator below separates them).", "",
             *retuned_lines(os.path.join(os.path.dirname(before_path), "tuned_baselines.json")),
             f"- The order of the ranked contenders is {'unchanged' if same else 'changed'}: before "
             + ", ".join(order_before) + "; now " + ", ".join(order_now) + ".", "", *lines]
@@ -526,13 +528,14 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         f"Episodes: the {n_rec} test records (earthquakes never used in training or tuning) x seeds {seeds}; each episode's PGA, "
         f"friction and actuator are drawn from its seed as in training ({describe()}; `isobridge.draws`; the recentering spring through "
         "the actuator, as on the shake table: docs/MODEL.md). Every controller meets the same episodes. Every contender runs as the "
-        "table's computer ran the paper's law: sampled every 10 ms from the measured signals, its command held over the period. "
+        f"table's computer ran the paper's law: sampled every {1000 * make_params()['control_dt_s']:g} ms (the `{DEFAULT_ACTUATOR}` actuator's "
+        "computer) from the measured signals, its command held over the period. "
         "The peak force includes the virtual spring's, which the actuator carries for every controller (passive's is the spring alone).",
         "",
-        "The learned models were trained on this actuator (the calibrated default). PPO's and SAC's settings are those the "
-        "design study chose under the former pure-delay actuator (`experiments/results/designs/`; its rows since then are marked "
-        "\"calibrated actuator\"); RecurrentPPO's are PPO's with an LSTM; the search's were set on the validation split "
-        "(`baselines/README.md`).",
+        f"Of the learned models, {trained_on(models_root)}: where that is not `{DEFAULT_ACTUATOR}`, they meet here an actuator and a "
+        "control period they were not trained on, as they are shipped. PPO's and SAC's settings are those the design study chose "
+        "(`experiments/results/designs/`: under the pure-delay actuator, its later rows under the slow loop, marked \"calibrated "
+        "actuator\"); RecurrentPPO's are PPO's with an LSTM; the search's were set on the validation split (`baselines/README.md`).",
         "",
         "## Who wins where",
         "",

@@ -146,7 +146,7 @@ def search_into(out: str, seed: int, hp: dict[str, Any], source: str, progress: 
 
     from .params import make_params
 
-    p = make_params(env_kwargs.get("params"))
+    p = make_params(env_kwargs.get("params"), actuator=env_kwargs.get("actuator"))
     window = env_kwargs.get("window_s")
 
     def episode_steps(m: Any) -> int:

@@ -223,16 +223,16 @@ def test_accuracy_benchmark_script_runs(tmp_path):
         if row["loop"] == "law, bare 48 ms delay":
             # Its peak on this 6 s window is the map's known miss (docs/MODEL.md): 0.17 % at 0.5 ms and at
             # 0.25 ms alike; on the whole records the table holds 0.1 %.
-            assert worst["isobridge default: exact map 0.5 ms"] < 3e-3, row
+            assert worst["isobridge exact map 0.5 ms"] < 3e-3, row
         else:
-            assert worst["isobridge default: exact map 0.5 ms"] < 1e-3, row
+            assert worst["isobridge exact map 0.5 ms"] < 1e-3, row
             assert worst["isobridge exact map 2 ms"] < 1e-3, row
         assert 0 < worst["plain NumPy, semi-implicit Euler 0.1 ms"] < 0.05, row
     ej = res["episodes_j1"]
     assert ej["episodes"] == 4 and 0 < ej["j1_reference"]
     # Four episodes: single peaks of these limit cycles move by a few 0.1 % with either scheme's step
     # (RK4 at 0.1 ms: 0.25 % here); over the full 130 both are within 0.01 % (accuracy.md).
-    for name in ("isobridge default: exact map 0.5 ms", "isobridge RK4 0.1 ms"):
+    for name in ("isobridge exact map 0.5 ms", "isobridge RK4 0.1 ms"):
         assert abs(ej["schemes"][name]["j1_error"]) < 1e-2, (name, ej)
     scan = res["numpy_scan"]
     assert [r["dt"] for r in scan][:1] == [1e-4] and all(r["worst"] > 0 for r in scan)

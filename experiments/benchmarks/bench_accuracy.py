@@ -81,7 +81,7 @@ LOOPS = {"passive": (SLOW, 0.0), PASSIVE_PHYSICAL: ({**SLOW, **IDEAL}, 0.0), "la
          "law, bare 48 ms delay": ({**SLOW, **PURE_DELAY}, Q22)}
 METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs_accel_m_s2"), ("peak_rel_disp", "peak_rel_disp_m")]
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
-DEFAULT = "isobridge default: exact map 0.5 ms"
+DEFAULT = "isobridge exact map 0.5 ms"
 RK4_NAME = "isobridge RK4 0.1 ms"
 #: The schemes alone (laid over each loop's parameters).
 SCHEME_ONLY = ("wen_map", "physics_dt_s")
@@ -322,7 +322,7 @@ def numpy_stepper(n: int, careful: bool = False, dt: float = 1e-4) -> Callable[[
 
 NUMPY_HELD = "numpy at its 0.1 % step"
 NUMPY_HELD_CAREFUL = "numpy careful at its 0.1 % step"
-MAKE_VEC_DEFAULT = "make_vec default (exact map 0.5 ms)"
+MAKE_VEC_DEFAULT = "make_vec exact map 0.5 ms"
 MAKE_VEC = {MAKE_VEC_DEFAULT: SLOW, "make_vec exact map 1 ms": EXACT_MAP_1MS, "make_vec exact map 2 ms": EXACT_MAP_2MS, "make_vec RK4 0.1 ms": {**SLOW, **RK4}}
 
 
@@ -532,31 +532,31 @@ def table(res: dict[str, Any]) -> str:
     out.append("\n![accuracy per cost](accuracy.png)\n" if res.get("plotted") else "")
     out.append("### Targets, at equal accuracy\n")
     worst = worst_of(res, DEFAULT)
-    out.append(f"- The default within 0.1 % of the converged reference on every cell: worst {worst:.3%}: {'met' if worst <= TOL else 'NOT met'}.")
+    out.append(f"- The map at 0.5 ms (the slow loop's step) within 0.1 % of the converged reference on every cell: worst {worst:.3%}: {'met' if worst <= TOL else 'NOT met'}.")
     ejs = res["episodes_j1"]["schemes"]
     d = ejs[DEFAULT]
-    out.append(f"- The default on the benchmark's pure-delay episodes within 0.1 %: J1 {d['j1_error']:+.3%} (RK4 at 0.1 ms {ejs[RK4_NAME]['j1_error']:+.3%}), "
+    out.append(f"- The map at 0.5 ms on the benchmark's pure-delay episodes within 0.1 %: J1 {d['j1_error']:+.3%} (RK4 at 0.1 ms {ejs[RK4_NAME]['j1_error']:+.3%}), "
                f"the law's peaks {d['peak_error_mean']:+.3%} on average: {'met' if abs(d['j1_error']) <= TOL else 'NOT met'}.")
     if hd is not None:
         x = c["default_over_numpy_held"]
         never = numpy_held(res["numpy_scan"])[1]
-        out.append(f"- make_vec's default >= 100x the faster NumPy script at its 0.1 % step ({hd * 1e6:g} us{', on every loop but ' + ', '.join(never) if never else ''}), per wall second: "
+        out.append(f"- make_vec at the map's 0.5 ms >= 100x the faster NumPy script at its 0.1 % step ({hd * 1e6:g} us{', on every loop but ' + ', '.join(never) if never else ''}), per wall second: "
                    f"{x['median']:.0f}x [{x['min']:.0f}-{x['max']:.0f}]: {'met' if x['median'] >= 100 else 'NOT met'}.")
     else:
-        out.append("- make_vec's default >= 100x the NumPy script at equal accuracy: not judged (no NumPy step scanned held 0.1 %).")
+        out.append("- make_vec at the map's 0.5 ms >= 100x the NumPy script at equal accuracy: not judged (no NumPy step scanned held 0.1 %).")
     if os_ and os_["boucwen_held"]:
         b = os_["boucwen_held"]
         x = c["bridge_s_per_cpu_s"][MAKE_VEC_DEFAULT]["median"] / b["bridge_s_per_cpu_s"]
-        out.append(f"- make_vec's default >= 1000x OpenSees' Bouc-Wen form at its 0.1 % step ({b['dt'] * 1e3:g} ms), per CPU second: "
+        out.append(f"- make_vec at the map's 0.5 ms >= 1000x OpenSees' Bouc-Wen form at its 0.1 % step ({b['dt'] * 1e3:g} ms), per CPU second: "
                    f"{x:,.0f}x: {'met' if x >= 1000 else 'NOT met'}.")
     elif os_:
         fin = min(os_["forms"]["boucwen"], key=lambda r: r["dt"])
         x = c["bridge_s_per_cpu_s"][MAKE_VEC_DEFAULT]["median"] / fin["bridge_s_per_cpu_s"]
-        out.append(f"- make_vec's default >= 1000x OpenSees' Bouc-Wen form at equal accuracy: no OpenSees step scanned holds 0.1 %; at its finest "
-                   f"({fin['dt'] * 1e3:g} ms: worst {fin['worst']:.3%}, median {fin['median']:.3%}, where the default's worst is {worst:.3%}) the default runs "
+        out.append(f"- make_vec at the map's 0.5 ms >= 1000x OpenSees' Bouc-Wen form at equal accuracy: no OpenSees step scanned holds 0.1 %; at its finest "
+                   f"({fin['dt'] * 1e3:g} ms: worst {fin['worst']:.3%}, median {fin['median']:.3%}, where the map's worst is {worst:.3%}) the map runs "
                    f"{x:,.0f}x it per CPU second, a lower bound of the ratio at equal accuracy: {'met' if x >= 1000 else 'NOT met'}.")
     else:
-        out.append("- make_vec's default >= 1000x OpenSees' Bouc-Wen form at equal accuracy: not judged (OpenSees not measured).")
+        out.append("- make_vec at the map's 0.5 ms >= 1000x OpenSees' Bouc-Wen form at equal accuracy: not judged (OpenSees not measured).")
     return "\n".join(out) + "\n"
 
 

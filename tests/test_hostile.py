@@ -334,7 +334,7 @@ def test_ctrl_c_on_tune_takes_its_ray_down(tmp_path):
     ray_tmp = Path(tempfile.mkdtemp(prefix="rt", dir="/tmp"))  # short: Ray's socket paths must stay under 108 bytes
     env = {**os.environ, "RAY_TMPDIR": str(ray_tmp), "TMPDIR": str(ray_tmp)}
     # A grid that outlasts the wait below by far (a 2 x 2 grid on one seed could finish before Ctrl-C came).
-    p = subprocess.Popen([sys.executable, "-m", "isobridge.cli", "tune", "classical", "--q22", "0,5,10,20,40,80", "--beta", "0,0.1,0.3,0.5", "--seeds", "0,1",
+    p = subprocess.Popen([sys.executable, "-m", "isobridge.cli", "tune", "classical", "--q22", "0,5,10,20,40,80", "--beta", "0,0.1,0.3,0.5", "--seeds", "0,1,2,3",
                           "--out", str(tmp_path / "out")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
 
     def ours() -> list[str]:
@@ -345,6 +345,7 @@ def test_ctrl_c_on_tune_takes_its_ray_down(tmp_path):
     while time.time() < deadline and not [line for line in ours() if "raylet" in line or "ray::" in line or "default_worker" in line]:
         time.sleep(0.5)
     time.sleep(3)
+    assert p.poll() is None, "the grid ended before Ctrl-C: make it longer"
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=120)
     assert p.returncode == 130, (p.returncode, err[-2000:])

@@ -216,7 +216,8 @@ def episodes_j1(suite: Any, seeds: list[int]) -> dict[str, Any]:
         peaks[name] = {}
         for ctl in ("passive", "paper"):
             b = baseline(ctl, params=make_params(p))
-            df = evaluate(b.controller, suite=suite, seeds=seeds, options=b.options, env_kwargs={"params": p, **b.env_kwargs}, progress=False)
+            df = evaluate(b.controller, suite=suite, seeds=seeds, options=b.options, env_kwargs={"params": p, "actuator": "slow-loop", **b.env_kwargs},
+                          progress=False)  # the slow loop's draws: its identified delay, 40-56 ms, becomes the pure delay
             peaks[name][ctl] = df["peak_abs_accel_g"].to_numpy()
     ref = peaks["reference"]
     j1_ref = float(np.mean(ref["paper"] / ref["passive"]))

@@ -68,7 +68,9 @@ RETAKEN = 0.143
 RETAKE_SUBSTEPS = 2.6
 SUBSTEPS_PER_CONTROL_STEP = 5  # 10 ms of 2 ms physics steps
 TARGET = 30.0
-# The PPO share: SB3 PPO at 16 envs, the default (the exact map at 0.5 ms: 20 steps a control step).
+# The PPO share: SB3 PPO at 16 envs on the default actuator (`table`: 20 map steps of 0.25 ms a 5 ms
+# control step); the physics of a step is timed at 0.5 ms (bench_physics' finest map step: its cost per
+# step is the same, the retakes aside).
 PPO_ENVS = 16
 DEFAULT_DT = 0.0005
 DEFAULT_SUBSTEPS = 20
@@ -267,7 +269,8 @@ def table(res: dict[str, Any]) -> str:
     p = res.get("ppo")
     if p:
         lines += [
-            f"The env's share of SB3 PPO's frame time, {PPO_ENVS} envs, the default (the exact map at {DEFAULT_DT * 1e3:g} ms):",
+            f"The env's share of SB3 PPO's frame time, {PPO_ENVS} envs, the default `table` actuator ({DEFAULT_SUBSTEPS} map steps a control "
+            f"step; its physics timed at a {DEFAULT_DT * 1e3:g} ms step, the finest bench_physics takes):",
             "",
             "| part | measured |",
             "|---|---|",

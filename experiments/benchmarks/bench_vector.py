@@ -328,12 +328,17 @@ def bench_ppo(timesteps: int, n_envs: int, repeats: int, params: dict[str, float
 
 
 def table(res: dict[str, Any]) -> str:
+    from isobridge.params import DEFAULT_ACTUATOR, RK4, make_params
+
     m = res["machine"]
+    p = make_params()
+    dt = p["control_dt_s"]
+    sub, rk = round(dt / p["physics_dt_s"]), round(dt / RK4["physics_dt_s"])
     lines = [
         "Measured by `python experiments/benchmarks/bench_vector.py` on: "
         f"{m['cpu']}, {m['logical_cores']} logical cores, Python {m['python']}, NumPy {m['numpy']}, gymnasium {m['gymnasium']}. "
-        "Env-steps/s (one step = 10 ms of simulated time = 20 steps of the exact Wen map per env; the NumPy reference: 100 RK4 steps), median of "
-        f"{res['repeats']} runs [min-max].\n",
+        f"Env-steps/s of the default actuator (`{DEFAULT_ACTUATOR}`: one step = {dt * 1e3:g} ms of simulated time = {sub} steps of the exact "
+        f"Wen map per env; the NumPy reference: {rk} RK4 steps), median of {res['repeats']} runs [min-max].\n",
         "| N | make_vec (default config) | make_vec (fixed config) | raw Rust loop | NumPy reference | SyncVectorEnv | make_vec / NumPy | Python overhead vs raw Rust (per pair) |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -361,7 +366,8 @@ def table(res: dict[str, Any]) -> str:
     for key, over in (("ppo_exact_map", EXACT_MAP_1MS), ("ppo_exact_map_2ms", EXACT_MAP_2MS)):
         if res.get(key):
             p = res[key]
-            lines.append(f"With the exact Wen map at {over['physics_dt_s'] * 1e3:g} ms (`params={over}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
+            lines.append(f"On the `slow-loop` actuator (its 10 ms computer) with the exact Wen map at {over['physics_dt_s'] * 1e3:g} ms "
+                         f"(`actuator=\"slow-loop\", params={{'physics_dt_s': {over['physics_dt_s']:g}}}`): {p['isobridge_fps']:,.0f} frames/s against {p['zero_cost_fps']:,.0f}, "
                          f"the env's cost {p['env_cost_fraction']:.1%} (per-pair range {p['env_cost_range']['min']:.1%} to {p['env_cost_range']['max']:.1%}), "
                          f"its time inside the runs **{p['env_time_fraction']:.1%}** [{p['env_time_range']['min']:.1%}-{p['env_time_range']['max']:.1%}].")
     lines.append("\nTargets: >= 30x NumPy at N = 1024; Python overhead <= 10 % of raw Rust for N >= 256; "

@@ -28,7 +28,6 @@ ENV_ID_V0 = "isobridge/SlidingBridge-v0"
 ENV_IDS: dict[str, str] = {ENV_ID: DEFAULT_ACTUATOR, ENV_ID_V0: "slow-loop"}
 
 
-
 def env_kwargs_of(meta: Mapping[str, Any]) -> dict[str, Any]:
     """The env arguments a trained run's ``meta.json`` records, with the actuator of its env id when
     they name none (a run on ``-v0`` trained on ``slow-loop``)."""

@@ -34,7 +34,7 @@ from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 
-from .env import ENV_ID, ENV_IDS
+from .env import ENV_IDS
 
 #: Wrappers the batch can stand for: gymnasium's own checks, SB3's Monitor and the residual base.
 _PASSIVE = ("OrderEnforcing", "PassiveEnvChecker", "Monitor", "ResidualAction")

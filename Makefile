@@ -49,8 +49,8 @@ $(STAMPS)/ext-$(PROFILE): $(STAMPS)/deps $(RUST_SRC)
 	@rm -f $(STAMPS)/ext-* && touch $@
 
 # The main job: every registered controller and every shipped model on the test split (the default
-# randomization, seeds 0-4), ranked, through `isobridge bench`: 1 m 45 s in a fresh clone on 2 cores, after
-# the set-up (pip 1 m 48 s, the dist build 7 m 45 s; 11 m 19 s in all).
+# randomization, seeds 0-4), ranked, through `isobridge bench`: 3 m 29 s on 2 cores after the set-up (the
+# default `table` actuator's 5 ms computer: twice the control steps of the former 10 ms per episode).
 run: setup
 	$(VENV)/bin/isobridge bench --all
 

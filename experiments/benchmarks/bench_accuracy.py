@@ -62,6 +62,7 @@ from common import GM, ROOT, write_benchmark  # noqa: E402
 import plain_numpy  # noqa: E402
 from bench_vector import EXACT_MAP_1MS, EXACT_MAP_2MS, RECORDS as SPEED_RECORDS, RUST_BENCH, ensure_rust_bench, machine, spread, timed  # noqa: E402
 from isobridge.params import RK4, actuator_fields  # noqa: E402
+from isobridge.registry import SCHEME_FIELDS  # noqa: E402
 
 # Near-fault pulses (Pacoima Dam, Sylmar, Chi-Chi CHY101) and a far-field record (Kobe, Nishi-Akashi).
 RECORDS = ["RSN77_SFERN_PUL164.AT2", "RSN1086_NORTHR_SYL_032.AT2", "RSN1244_CHICHI_CHY101-N.AT2", "RSN1111_KOBE_NIS000.AT2"]
@@ -83,12 +84,10 @@ METRICS = [("peak_abs_accel", "peak_abs_accel_m_s2"), ("rms_abs_accel", "rms_abs
 REFERENCE = {"wen_map": 0.0, "physics_dt_s": 1e-5}
 DEFAULT = "isobridge exact map 0.5 ms"
 RK4_NAME = "isobridge RK4 0.1 ms"
-#: The schemes alone (laid over each loop's parameters).
-SCHEME_ONLY = ("wen_map", "physics_dt_s")
 CONTENDERS = {
     DEFAULT: {},
-    "isobridge exact map 1 ms": {k: EXACT_MAP_1MS[k] for k in SCHEME_ONLY},
-    "isobridge exact map 2 ms": {k: EXACT_MAP_2MS[k] for k in SCHEME_ONLY},
+    "isobridge exact map 1 ms": {k: EXACT_MAP_1MS[k] for k in SCHEME_FIELDS},  # the schemes alone, laid over each loop
+    "isobridge exact map 2 ms": {k: EXACT_MAP_2MS[k] for k in SCHEME_FIELDS},
     RK4_NAME: RK4,
 }
 NUMPY = "plain NumPy, semi-implicit Euler 0.1 ms"

@@ -521,6 +521,7 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         pm.append(f"| {r.controller} | {r.J1:.3f} | {r.J2:.3f} | {r.J3:.3f} | {r.J1_vs_predictor:.4f} ± {r.vs_predictor_ci95:.4f} | "
                   f"{r.vs_predictor_lower_pct:.0f} | {r.peak_rel_disp_m * 1000:.1f} | {r.peak_force_pct_w:.1f} | "
                   f"{r.worst_J1:.2f} ({r.worst_J1_record}) |")
+    trained = trained_on(models_root)  # each model's meta.json, read once
     text = [
         "# Controller comparison on the test split",
         "",
@@ -532,7 +533,7 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "computer) from the measured signals, its command held over the period. "
         "The peak force includes the virtual spring's, which the actuator carries for every controller (passive's is the spring alone).",
         "",
-        f"Of the learned models, {trained_on(models_root)}: where that is not `{DEFAULT_ACTUATOR}`, they meet here an actuator and a "
+        f"Of the learned models, {trained}: where that is not `{DEFAULT_ACTUATOR}`, they meet here an actuator and a "
         "control period they were not trained on, as they are shipped. PPO's and SAC's settings are those the design study chose "
         "(`experiments/results/designs/`: under the pure-delay actuator, its later rows under the slow loop, marked \"calibrated "
         "actuator\"); RecurrentPPO's are PPO's with an LSTM; the search's were set on the validation split (`baselines/README.md`).",
@@ -556,7 +557,7 @@ def write_results(path: str, summary: pd.DataFrame, per_model: pd.DataFrame, tab
         "(1 - mean J1) / (1 - mean floor): 0 is passive, 1 is the floor (`isobridge bench` reports both). Every ranked contender "
         f"ran under every actuator preset (`isobridge params --actuator NAME`): `{DEFAULT_ACTUATOR}` (the default, as above), "
         + ", ".join(f"`{a}` ({ACTUATORS[a]['summary']})" for a in ACTUATORS if a != DEFAULT_ACTUATOR)
-        + f"; {trained_on(models_root)}.",
+        + f"; {trained}.",
         "",
         floors,
         "## Summary",
